@@ -1,0 +1,10 @@
+//! `hkt-track` subcommand: Lowest eigenpairs.
+
+/// Arguments.
+#[derive(Debug, clap::Args)]
+pub struct Args {}
+
+/// Run the subcommand.
+pub fn run(_args: &Args) -> anyhow::Result<()> {
+    anyhow::bail!("this subcommand is not built yet")
+}

@@ -1,0 +1,1 @@
+//! Configuration file (`config/hkt-track.toml`): every knob with its default.

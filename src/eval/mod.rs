@@ -1,0 +1,1 @@
+//! Evaluation against ground truth: geodesic error, precision, the paper's Eq. 8.

@@ -1,0 +1,1 @@
+//! Per-frame track files, CSV and summaries, written atomically through a `Sink`.

@@ -1,0 +1,1 @@
+//! Heat kernel signature (HKS) and multi-scale feature points.

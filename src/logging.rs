@@ -1,0 +1,32 @@
+//! `tracing` set-up: text for people, JSON lines for machines.
+
+use tracing_subscriber::EnvFilter;
+
+/// Output format of log events.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum LogFormat {
+    /// Human-readable lines.
+    Text,
+    /// One JSON object per line.
+    Json,
+}
+
+/// Install the global subscriber. `verbosity` counts `-v` flags: 0 = info, 1 = debug,
+/// 2+ = trace. `RUST_LOG` overrides it. Logs go to stderr so that stdout stays clean
+/// for `--json` output.
+pub fn init(verbosity: u8, format: LogFormat) {
+    let level = match verbosity {
+        0 => "info",
+        1 => "debug",
+        _ => "trace",
+    };
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(level));
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr);
+    // A second init (tests calling `cli::run` twice) is harmless: ignore the error.
+    let _ = match format {
+        LogFormat::Text => builder.try_init(),
+        LogFormat::Json => builder.json().flatten_event(true).try_init(),
+    };
+}

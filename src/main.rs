@@ -1,0 +1,17 @@
+//! The `hkt-track` binary: parse, set up logging, run, and turn errors into one line.
+
+use clap::Parser;
+
+fn main() -> std::process::ExitCode {
+    let cli = hkt_track::cli::Cli::parse();
+    hkt_track::logging::init(cli.verbose, cli.log_format);
+    match hkt_track::cli::run(cli) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            // One line: the error and its causes, outermost first.
+            let chain: Vec<String> = e.chain().map(|c| c.to_string()).collect();
+            eprintln!("hkt-track: error: {}", chain.join(": "));
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,1 @@
+//! Cotangent Laplace–Beltrami stiffness matrix and lumped mass matrix.

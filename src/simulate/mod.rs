@@ -1,0 +1,1 @@
+//! Capture simulator: a skinned MakeHuman body seen by a virtual depth camera.

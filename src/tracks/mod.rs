@@ -1,0 +1,1 @@
+//! Chaining per-frame matches into tracks that keep identity over long sequences.
