@@ -1,1 +1,447 @@
 //! Configuration file (`config/hkt-track.toml`): every knob with its default.
+//!
+//! The file is TOML with one table per stage. Every key is optional; a missing key takes
+//! the default documented in `config/hkt-track.toml` (which is checked against
+//! [`Config::default`] by a test, so the two cannot drift apart). Unknown keys and bad
+//! values are rejected when the file is loaded, naming the key, so that a typo does not
+//! silently fall back to a default on a capture machine.
+//!
+//! Other commands can reuse single sections: [`EigenSection::params`] gives the
+//! [`EigenParams`] of `[eigen]`, [`MatchSection::params`] the [`MatchParams`] of `[match]`.
+//!
+//! ```
+//! use hkt_track::config::Config;
+//! let cfg = Config::from_toml_str("[eigen]\nk = 30\n[tracks]\nmax_gap = 3\n", "inline").unwrap();
+//! assert_eq!(cfg.eigen.k, 30);
+//! assert_eq!(cfg.tracks.max_gap, 3);
+//! // Typos are errors that name the key.
+//! let err = Config::from_toml_str("[tracks]\nmax_gapp = 3\n", "inline").unwrap_err();
+//! assert!(err.to_string().contains("max_gapp"));
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::hkt::{MatchParams, Method};
+use crate::spectrum::{EigenParams, MassKind, OperatorKind};
+
+/// Why a configuration could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read config file {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The file is not valid TOML or has unknown keys / wrong types (the message names the key).
+    #[error("config file {path}: {message}")]
+    Parse {
+        /// The file (or a label for inline text).
+        path: PathBuf,
+        /// The TOML parser's message: names the key and the line.
+        message: String,
+    },
+    /// A value is out of range.
+    #[error("config {origin}: bad value for `{key}`: {message}")]
+    Invalid {
+        /// Where the config came from (file name or "command line").
+        origin: String,
+        /// Dotted key, e.g. `eigen.k`.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// The whole configuration.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    /// Which files are frames and when they count as complete.
+    pub frames: FramesSection,
+    /// Eigensolver.
+    pub eigen: EigenSection,
+    /// Matcher.
+    #[serde(rename = "match")]
+    pub matching: MatchSection,
+    /// Track chaining.
+    pub tracks: TracksSection,
+    /// Threads and queues.
+    pub pipeline: PipelineSection,
+    /// Optional outputs.
+    pub export: ExportSection,
+}
+
+/// `[frames]`: which files are frames, when they count as complete, size limits.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FramesSection {
+    /// Glob patterns on the file name (`*` and `?`), case-insensitive.
+    pub patterns: Vec<String>,
+    /// A file whose size and mtime have not changed for this long counts as complete
+    /// (fallback when no close-after-write event arrives, e.g. NFS or non-Linux).
+    pub settle_ms: u64,
+    /// After a close-after-write event, wait this long for further writes before reading.
+    pub close_grace_ms: u64,
+    /// Full rescan of the folder this often, so that dropped events lose nothing.
+    pub rescan_ms: u64,
+    /// Frames larger than this (bytes) are rejected without being read.
+    pub max_file_bytes: u64,
+    /// Frames with more vertices than this are rejected.
+    pub max_vertices: usize,
+}
+
+impl Default for FramesSection {
+    fn default() -> Self {
+        Self {
+            patterns: ["*.ply", "*.obj", "*.off", "*.stl"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            settle_ms: 1000,
+            close_grace_ms: 100,
+            rescan_ms: 2000,
+            max_file_bytes: 512 * 1024 * 1024,
+            max_vertices: 2_000_000,
+        }
+    }
+}
+
+/// `[eigen]`: the eigensolve of every frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EigenSection {
+    /// Number of eigenpairs.
+    pub k: usize,
+    /// Target relative residual.
+    pub tol: f64,
+    /// Iteration budget per solve.
+    pub max_iters: usize,
+    /// Stiffness operator: "cotan" or "robust".
+    pub operator: OperatorKind,
+    /// Mass matrix: "barycentric" or "voronoi".
+    pub mass: MassKind,
+    /// Seed of random start vectors.
+    pub seed: u64,
+    /// Warm-start each frame from the previous good frame's basis.
+    pub warm_start: bool,
+}
+
+impl Default for EigenSection {
+    fn default() -> Self {
+        Self {
+            k: 100,
+            tol: 1e-8,
+            max_iters: 200,
+            operator: OperatorKind::Cotan,
+            mass: MassKind::Barycentric,
+            seed: 0x5eed,
+            warm_start: true,
+        }
+    }
+}
+
+impl EigenSection {
+    /// The solver parameters of this section (fields the section does not know keep
+    /// the solver's own defaults).
+    pub fn params(&self) -> EigenParams {
+        EigenParams {
+            k: self.k,
+            tol: self.tol,
+            max_iters: self.max_iters,
+            operator: self.operator,
+            mass: self.mass,
+            seed: self.seed,
+            ..EigenParams::default()
+        }
+    }
+}
+
+/// `[match]`: the HKT matcher.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MatchSection {
+    /// "hkt" (the paper) or "hks-nn" (nearest neighbour in HKS space).
+    pub method: Method,
+    /// Skip the upper (cluster) level of the hierarchy.
+    pub one_level: bool,
+    /// Seed for triangle sampling.
+    pub seed: u64,
+}
+
+impl Default for MatchSection {
+    fn default() -> Self {
+        Self {
+            method: Method::Hkt,
+            one_level: false,
+            seed: 0x5eed,
+        }
+    }
+}
+
+impl MatchSection {
+    /// The matcher parameters of this section (unknown fields keep the matcher's defaults).
+    pub fn params(&self) -> MatchParams {
+        MatchParams {
+            method: self.method,
+            one_level: self.one_level,
+            seed: self.seed,
+            ..MatchParams::default()
+        }
+    }
+}
+
+/// `[tracks]`: chaining matches into tracks.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TracksSection {
+    /// A track not seen for more than this many good frames ends.
+    pub max_gap: u32,
+    /// Matches with a score below this are ignored.
+    pub min_confidence: f64,
+}
+
+impl Default for TracksSection {
+    fn default() -> Self {
+        Self {
+            max_gap: 5,
+            min_confidence: 0.0,
+        }
+    }
+}
+
+/// `[pipeline]`: threads and queues.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PipelineSection {
+    /// Capacity of each queue between stages (back-pressure: a full queue stalls the
+    /// stage before it instead of buffering frames in memory).
+    pub queue_depth: usize,
+}
+
+impl Default for PipelineSection {
+    fn default() -> Self {
+        Self { queue_depth: 2 }
+    }
+}
+
+/// `[export]`: optional outputs.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExportSection {
+    /// Also write `OUT/ply/<stem>.ply` with per-vertex colours by track id.
+    pub ply: bool,
+}
+
+impl Config {
+    /// Read, parse and validate a config file.
+    pub fn load(path: &Path) -> Result<Config, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// Parse and validate TOML text; `origin` names it in errors.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Config, ConfigError> {
+        let cfg: Config = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: PathBuf::from(origin),
+            // One line: the parser's message names the key; the span gives the line.
+            message: e.to_string().replace('\n', " ").trim().to_string(),
+        })?;
+        cfg.validate(origin)?;
+        Ok(cfg)
+    }
+
+    /// Check every value's range; the error names the first bad key.
+    pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        let bad = |key: &str, message: String| ConfigError::Invalid {
+            origin: origin.to_string(),
+            key: key.to_string(),
+            message,
+        };
+        let f = &self.frames;
+        if f.patterns.is_empty() {
+            return Err(bad("frames.patterns", "needs at least one pattern".into()));
+        }
+        for p in &f.patterns {
+            if p.is_empty() || p.contains('/') || p.contains('\\') {
+                return Err(bad(
+                    "frames.patterns",
+                    format!("pattern {p:?} must be a non-empty file-name glob without '/'"),
+                ));
+            }
+        }
+        if f.settle_ms > 600_000 {
+            return Err(bad("frames.settle_ms", format!("{} > 600000", f.settle_ms)));
+        }
+        if f.close_grace_ms > 60_000 {
+            return Err(bad(
+                "frames.close_grace_ms",
+                format!("{} > 60000", f.close_grace_ms),
+            ));
+        }
+        if !(10..=3_600_000).contains(&f.rescan_ms) {
+            return Err(bad(
+                "frames.rescan_ms",
+                format!("{} is outside 10..=3600000", f.rescan_ms),
+            ));
+        }
+        if f.max_file_bytes == 0 {
+            return Err(bad("frames.max_file_bytes", "must be > 0".into()));
+        }
+        if f.max_vertices < 4 {
+            return Err(bad("frames.max_vertices", "must be >= 4".into()));
+        }
+        let e = &self.eigen;
+        if !(2..=2000).contains(&e.k) {
+            return Err(bad("eigen.k", format!("{} is outside 2..=2000", e.k)));
+        }
+        if !(e.tol.is_finite() && e.tol > 0.0 && e.tol < 1.0) {
+            return Err(bad("eigen.tol", format!("{} is not in (0, 1)", e.tol)));
+        }
+        if e.max_iters == 0 {
+            return Err(bad("eigen.max_iters", "must be >= 1".into()));
+        }
+        let t = &self.tracks;
+        if !(t.min_confidence.is_finite() && (0.0..=1.0).contains(&t.min_confidence)) {
+            return Err(bad(
+                "tracks.min_confidence",
+                format!("{} is not in [0, 1]", t.min_confidence),
+            ));
+        }
+        if t.max_gap > 1_000_000 {
+            return Err(bad("tracks.max_gap", format!("{} > 1000000", t.max_gap)));
+        }
+        if !(1..=64).contains(&self.pipeline.queue_depth) {
+            return Err(bad(
+                "pipeline.queue_depth",
+                format!("{} is outside 1..=64", self.pipeline.queue_depth),
+            ));
+        }
+        Ok(())
+    }
+
+    /// A stable fingerprint of everything that changes the outputs (stored in the
+    /// daemon state so that a restart with a different config is noticed).
+    pub fn output_fingerprint(&self) -> String {
+        // Frame discovery knobs do not change what a frame's outputs are.
+        let relevant = (&self.eigen, &self.matching, &self.tracks, &self.export);
+        let text = serde_json::to_string(&relevant).unwrap_or_default();
+        // FNV-1a 64: tiny, dependency-free and stable across Rust versions.
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in text.bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+        format!("{h:016x}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shipped() -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("config/hkt-track.toml")
+    }
+
+    #[test]
+    fn shipped_file_documents_the_defaults() {
+        let cfg = Config::load(&shipped()).expect("shipped config loads");
+        assert_eq!(cfg, Config::default());
+    }
+
+    #[test]
+    fn shipped_file_mentions_every_key() {
+        // Every key of the default config, serialised, must appear in the shipped file
+        // (uncommented), so that the file really documents every knob.
+        let text = std::fs::read_to_string(shipped()).unwrap();
+        let value = toml::Value::try_from(Config::default()).unwrap();
+        for (section, table) in value.as_table().unwrap() {
+            assert!(
+                text.contains(&format!("[{section}]")),
+                "section [{section}] missing"
+            );
+            for key in table.as_table().unwrap().keys() {
+                let found = text
+                    .lines()
+                    .any(|l| l.trim_start().starts_with(&format!("{key} =")));
+                assert!(
+                    found,
+                    "key {section}.{key} not documented in the shipped file"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn unknown_keys_are_rejected_naming_the_key() {
+        for (text, key) in [
+            ("[eigen]\nkk = 3\n", "kk"),
+            ("[nope]\n", "nope"),
+            ("[frames]\nsettle = 3\n", "settle"),
+            ("[match]\nmethods = \"hkt\"\n", "methods"),
+        ] {
+            let err = Config::from_toml_str(text, "x.toml").unwrap_err();
+            assert!(matches!(err, ConfigError::Parse { .. }), "{err}");
+            assert!(err.to_string().contains(key), "{err} should name {key}");
+        }
+    }
+
+    #[test]
+    fn bad_values_are_rejected_naming_the_key() {
+        for (text, key) in [
+            ("[eigen]\nk = 1\n", "eigen.k"),
+            ("[eigen]\ntol = -1.0\n", "eigen.tol"),
+            ("[eigen]\nmax_iters = 0\n", "eigen.max_iters"),
+            ("[frames]\npatterns = []\n", "frames.patterns"),
+            ("[frames]\npatterns = [\"a/*.ply\"]\n", "frames.patterns"),
+            ("[frames]\nrescan_ms = 1\n", "frames.rescan_ms"),
+            ("[frames]\nmax_file_bytes = 0\n", "frames.max_file_bytes"),
+            ("[tracks]\nmin_confidence = 1.5\n", "tracks.min_confidence"),
+            ("[pipeline]\nqueue_depth = 0\n", "pipeline.queue_depth"),
+        ] {
+            let err = Config::from_toml_str(text, "x.toml").unwrap_err();
+            match &err {
+                ConfigError::Invalid { key: k, .. } => assert_eq!(k, key, "{err}"),
+                other => panic!("expected Invalid for {key}, got {other}"),
+            }
+            assert!(err.to_string().contains(key));
+        }
+        // Wrong types are parse errors naming the key.
+        let err = Config::from_toml_str("[eigen]\nk = \"many\"\n", "x.toml").unwrap_err();
+        assert!(err.to_string().contains('k'), "{err}");
+        let err = Config::from_toml_str("[eigen]\noperator = \"fancy\"\n", "x.toml").unwrap_err();
+        assert!(err.to_string().contains("fancy"), "{err}");
+    }
+
+    #[test]
+    fn sections_convert_to_stage_params() {
+        let cfg = Config::from_toml_str(
+            "[eigen]\nk = 12\ntol = 1e-6\n[match]\nmethod = \"hks-nn\"\none_level = true\n",
+            "x",
+        )
+        .unwrap();
+        let e = cfg.eigen.params();
+        assert_eq!((e.k, e.tol), (12, 1e-6));
+        let m = cfg.matching.params();
+        assert_eq!(m.method, Method::HksNn);
+        assert!(m.one_level);
+    }
+
+    #[test]
+    fn fingerprint_changes_with_output_relevant_knobs_only() {
+        let a = Config::default();
+        let mut b = a.clone();
+        b.frames.settle_ms += 1;
+        assert_eq!(a.output_fingerprint(), b.output_fingerprint());
+        b.eigen.k += 1;
+        assert_ne!(a.output_fingerprint(), b.output_fingerprint());
+    }
+}
