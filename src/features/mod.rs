@@ -1,1 +1,535 @@
 //! Heat kernel signature (HKS) and multi-scale feature points.
+//!
+//! # Normalisation (why results do not depend on scale or resolution)
+//!
+//! Everything here is expressed in units of the scan's own surface area `A`:
+//! eigenvalues become `lambda~ = lambda * A`, M-orthonormal eigenvectors become
+//! `phi~ = phi * sqrt(A)` (so `sum_x M_x phi~(x)^2 = A`, i.e. unit mean square), and
+//! time is given as `tau = t / A`. The HKS is reported in its Weyl-normalised form
+//!
+//! ```text
+//! hks(x, tau) = 4 pi tau * sum_l exp(-lambda~_l tau) phi~_l(x)^2      (= 4 pi t h_t(x, x))
+//! ```
+//!
+//! which tends to 1 for small `tau` on any smooth surface, is dimensionless, and is
+//! exactly invariant under a uniform scale change of the scan (cotangent weights are
+//! scale-free, the mass matrix scales with `s^2`, so `lambda A` and `phi sqrt(A)` are
+//! unchanged). Resolution enters only through the discretisation error of the operator.
+//! A partial scan has a smaller `A` than the full body; for the HKS this amounts to a
+//! shift of `ln(A1/A2)` in log-time, which the log-spaced descriptor tolerates (and the
+//! matcher measures descriptor distances in log-HKS space).
+//!
+//! # Features
+//!
+//! Local maxima of `hks(., tau_i)` at every time `tau_i` over a geodesic ball of radius
+//! `radius * sqrt(tau_i)` (in units of `sqrt(A)`, at least the 2-ring), with strength
+//! `ln(hks(x) / mean_ball(hks))` (how much the point stands out at its own scale). The
+//! scales are merged greedily by strength with a minimum geodesic separation.
+//!
+//! On partial scans the Neumann boundary reflects heat, so the HKS near the scan
+//! boundary is inflated: at distance `d` from the boundary the distortion decays roughly
+//! like `exp(-d^2 / (4 t))` (the real-data test `hks_boundary_distortion` measures it).
+//! Features whose distance to the boundary is below `boundary_margin * sqrt(t)` at their
+//! detection scale are therefore rejected.
+//!
+//! ```
+//! use hkt_track::features::{log_times, Graph};
+//! use hkt_track::mesh::shapes;
+//! let taus = log_times(0.01, 0.1, 3);
+//! assert!((taus[1] - 0.01f64.sqrt() * 0.1f64.sqrt()).abs() < 1e-12);
+//! let g = Graph::new(&shapes::icosphere(1));
+//! assert_eq!(g.vertex_count(), 42);
+//! ```
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+use crate::mesh::{dist, Mesh};
+use crate::spectrum::Spectrum;
+
+/// Parameters of HKS and feature detection (all lengths in units of `sqrt(area)`, all
+/// times in units of `area`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FeatureParams {
+    /// Number of log-spaced HKS times.
+    pub times: usize,
+    /// Smallest HKS time `t / A`.
+    pub tau_min: f64,
+    /// Largest HKS time `t / A`.
+    pub tau_max: f64,
+    /// Local-maximum radius at time `tau` is `radius * sqrt(tau)` (units of `sqrt(A)`).
+    pub radius: f64,
+    /// Minimum geodesic distance between two features (units of `sqrt(A)`).
+    pub min_separation: f64,
+    /// Reject features closer than `boundary_margin * sqrt(tau)` to the scan boundary.
+    pub boundary_margin: f64,
+    /// Minimum strength `ln(hks / mean_ball hks)` of a feature.
+    pub min_strength: f64,
+    /// At most this many features (strongest first).
+    pub max_features: usize,
+}
+
+impl Default for FeatureParams {
+    fn default() -> Self {
+        Self {
+            times: 12,
+            tau_min: 0.004,
+            tau_max: 0.25,
+            radius: 1.0,
+            min_separation: 0.035,
+            boundary_margin: 1.5,
+            min_strength: 0.002,
+            max_features: 160,
+        }
+    }
+}
+
+/// `n` log-spaced values from `lo` to `hi` inclusive.
+pub fn log_times(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    if n == 1 {
+        return vec![(lo * hi).sqrt()];
+    }
+    let (a, b) = (lo.ln(), hi.ln());
+    (0..n)
+        .map(|i| (a + (b - a) * i as f64 / (n - 1) as f64).exp())
+        .collect()
+}
+
+/// Area-normalised spectrum: `lambda~ = lambda A`, rows `phi~(x) = phi(x) sqrt(A)`.
+#[derive(Clone, Debug)]
+pub struct NormalSpectrum {
+    /// Surface area `A` the spectrum is normalised by.
+    pub area: f64,
+    /// `lambda_l * A`, ascending.
+    pub lambda: Vec<f64>,
+    /// Number of eigenpairs `k`.
+    pub k: usize,
+    /// Row-major `n x k`: `phi~_l(x)` at `[x * k + l]`.
+    pub phi: Vec<f64>,
+}
+
+impl NormalSpectrum {
+    /// Normalise `spectrum` by the area of `mesh` (clamps tiny negative eigenvalues to 0).
+    pub fn new(mesh: &Mesh, spectrum: &Spectrum) -> Self {
+        let area = mesh.total_area();
+        let n = spectrum.eigenvectors.nrows();
+        let k = spectrum
+            .eigenvectors
+            .ncols()
+            .min(spectrum.eigenvalues.len());
+        let s = area.sqrt();
+        let mut phi = vec![0.0; n * k];
+        for l in 0..k {
+            let col = spectrum.eigenvectors.col(l);
+            for x in 0..n {
+                phi[x * k + l] = col[x] * s;
+            }
+        }
+        let lambda = spectrum.eigenvalues[..k]
+            .iter()
+            .map(|&l| (l * area).max(0.0))
+            .collect();
+        Self {
+            area,
+            lambda,
+            k,
+            phi,
+        }
+    }
+
+    /// Number of vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.phi.len().checked_div(self.k).unwrap_or(0)
+    }
+
+    /// Row `phi~(x)` (length k).
+    #[inline]
+    pub fn row(&self, x: usize) -> &[f64] {
+        &self.phi[x * self.k..(x + 1) * self.k]
+    }
+
+    /// Normalised heat kernel `4 pi tau h(x, y)` at time `tau`, given the weights
+    /// `w_l = exp(-lambda~_l tau)` from [`Self::weights`] (so the caller reuses them).
+    #[inline]
+    pub fn kernel(&self, w: &[f64], tau: f64, x: &[f64], y: &[f64]) -> f64 {
+        let mut s = 0.0;
+        for l in 0..w.len() {
+            s += w[l] * x[l] * y[l];
+        }
+        4.0 * std::f64::consts::PI * tau * s
+    }
+
+    /// `exp(-lambda~_l tau)` for all l.
+    pub fn weights(&self, tau: f64) -> Vec<f64> {
+        self.lambda.iter().map(|&l| (-l * tau).exp()).collect()
+    }
+
+    /// Relative truncation of the heat kernel at time `tau`: `exp(-lambda~_k tau)`, the
+    /// weight of the first eigenpair left out (small means the k pairs resolve `tau`).
+    pub fn truncation(&self, tau: f64) -> f64 {
+        self.lambda.last().map_or(1.0, |&l| (-l * tau).exp())
+    }
+}
+
+/// HKS of every vertex at the times `taus`: row-major `n x taus.len()`.
+pub fn hks(ns: &NormalSpectrum, taus: &[f64]) -> Vec<f64> {
+    let n = ns.vertex_count();
+    let nt = taus.len();
+    let w: Vec<Vec<f64>> = taus.iter().map(|&t| ns.weights(t)).collect();
+    let mut out = vec![0.0; n * nt];
+    let four_pi = 4.0 * std::f64::consts::PI;
+    for x in 0..n {
+        let row = ns.row(x);
+        for (i, wi) in w.iter().enumerate() {
+            let mut s = 0.0;
+            for l in 0..ns.k {
+                s += wi[l] * row[l] * row[l];
+            }
+            out[x * nt + i] = four_pi * taus[i] * s;
+        }
+    }
+    out
+}
+
+/// Vertex adjacency with edge lengths (CSR), the graph for Dijkstra distances.
+#[derive(Clone, Debug)]
+pub struct Graph {
+    offsets: Vec<usize>,
+    targets: Vec<u32>,
+    lengths: Vec<f64>,
+}
+
+impl Graph {
+    /// Edges of `mesh` (each undirected edge once per direction).
+    pub fn new(mesh: &Mesh) -> Self {
+        let n = mesh.vertex_count();
+        let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(mesh.face_count() * 6);
+        for f in &mesh.faces {
+            for e in 0..3 {
+                let (a, b) = (f[e], f[(e + 1) % 3]);
+                if a != b && (a as usize) < n && (b as usize) < n {
+                    pairs.push((a, b));
+                    pairs.push((b, a));
+                }
+            }
+        }
+        pairs.sort_unstable();
+        pairs.dedup();
+        let mut offsets = vec![0usize; n + 1];
+        for &(a, _) in &pairs {
+            offsets[a as usize + 1] += 1;
+        }
+        for i in 0..n {
+            offsets[i + 1] += offsets[i];
+        }
+        let targets: Vec<u32> = pairs.iter().map(|p| p.1).collect();
+        let lengths = pairs
+            .iter()
+            .map(|&(a, b)| dist(mesh.positions[a as usize], mesh.positions[b as usize]))
+            .collect();
+        Self {
+            offsets,
+            targets,
+            lengths,
+        }
+    }
+
+    /// Number of vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    /// Neighbours of `v` with edge lengths.
+    #[inline]
+    pub fn neighbors(&self, v: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let r = self.offsets[v]..self.offsets[v + 1];
+        self.targets[r.clone()]
+            .iter()
+            .zip(&self.lengths[r])
+            .map(|(&t, &l)| (t as usize, l))
+    }
+}
+
+#[derive(Clone, Copy, PartialEq)]
+struct HeapItem(f64, usize);
+impl Eq for HeapItem {}
+impl PartialOrd for HeapItem {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for HeapItem {
+    // Min-heap on distance.
+    fn cmp(&self, o: &Self) -> Ordering {
+        o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
+    }
+}
+
+/// Reusable Dijkstra state: bounded searches touch only what they reach and reset only
+/// that, so many small balls on a big mesh cost nothing per vertex of the mesh.
+#[derive(Clone, Debug)]
+pub struct Dijkstra {
+    dist: Vec<f64>,
+    touched: Vec<usize>,
+    heap: BinaryHeap<HeapItem>,
+}
+
+impl std::fmt::Debug for HeapItem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "({}, {})", self.0, self.1)
+    }
+}
+
+impl Dijkstra {
+    /// State for graphs of `n` vertices.
+    pub fn new(n: usize) -> Self {
+        Self {
+            dist: vec![f64::INFINITY; n],
+            touched: Vec::new(),
+            heap: BinaryHeap::new(),
+        }
+    }
+
+    /// Distances from `sources` up to `radius`; calls `visit(v, d)` for every settled
+    /// vertex in order of distance. Returning `false` from `visit` stops the search.
+    pub fn run(
+        &mut self,
+        g: &Graph,
+        sources: &[usize],
+        radius: f64,
+        mut visit: impl FnMut(usize, f64) -> bool,
+    ) {
+        for &v in &self.touched {
+            self.dist[v] = f64::INFINITY;
+        }
+        self.touched.clear();
+        self.heap.clear();
+        for &s in sources {
+            if self.dist[s] > 0.0 {
+                self.dist[s] = 0.0;
+                self.touched.push(s);
+                self.heap.push(HeapItem(0.0, s));
+            }
+        }
+        while let Some(HeapItem(d, v)) = self.heap.pop() {
+            if d > self.dist[v] {
+                continue;
+            }
+            if !visit(v, d) {
+                return;
+            }
+            for (u, l) in g.neighbors(v) {
+                let nd = d + l;
+                if nd <= radius && nd < self.dist[u] {
+                    if self.dist[u].is_infinite() {
+                        self.touched.push(u);
+                    }
+                    self.dist[u] = nd;
+                    self.heap.push(HeapItem(nd, u));
+                }
+            }
+        }
+    }
+
+    /// Distance of `v` found by the last run (infinite if not reached).
+    pub fn distance(&self, v: usize) -> f64 {
+        self.dist[v]
+    }
+}
+
+/// Vertices on an edge used by exactly one face (the scan boundary).
+pub fn boundary_vertices(mesh: &Mesh) -> Vec<usize> {
+    let mut edges: Vec<(u32, u32)> = Vec::with_capacity(mesh.face_count() * 3);
+    for f in &mesh.faces {
+        for e in 0..3 {
+            let (a, b) = (f[e], f[(e + 1) % 3]);
+            edges.push((a.min(b), a.max(b)));
+        }
+    }
+    edges.sort_unstable();
+    let mut on = vec![false; mesh.vertex_count()];
+    let mut i = 0;
+    while i < edges.len() {
+        let mut j = i + 1;
+        while j < edges.len() && edges[j] == edges[i] {
+            j += 1;
+        }
+        if j - i == 1 {
+            on[edges[i].0 as usize] = true;
+            on[edges[i].1 as usize] = true;
+        }
+        i = j;
+    }
+    (0..on.len()).filter(|&v| on[v]).collect()
+}
+
+/// Geodesic (graph) distance of every vertex to the boundary; infinite on closed meshes.
+pub fn boundary_distance(mesh: &Mesh, g: &Graph) -> Vec<f64> {
+    let b = boundary_vertices(mesh);
+    let mut out = vec![f64::INFINITY; mesh.vertex_count()];
+    if b.is_empty() {
+        return out;
+    }
+    let mut dj = Dijkstra::new(mesh.vertex_count());
+    dj.run(g, &b, f64::INFINITY, |v, d| {
+        out[v] = d;
+        true
+    });
+    out
+}
+
+/// One detected feature.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Feature {
+    /// Vertex (internal index).
+    pub vertex: usize,
+    /// Index of the HKS time at which it was detected.
+    pub scale: usize,
+    /// `ln(hks / mean over its ball)` at that time: how much it stands out.
+    pub strength: f64,
+}
+
+/// Multi-scale HKS maxima (see the module docs). `hks` is from [`hks`] at `taus`;
+/// `bdist` from [`boundary_distance`] in the mesh's own units.
+pub fn detect(
+    mesh: &Mesh,
+    g: &Graph,
+    hks: &[f64],
+    taus: &[f64],
+    bdist: &[f64],
+    p: &FeatureParams,
+) -> Vec<Feature> {
+    let n = mesh.vertex_count();
+    let nt = taus.len();
+    let len_unit = mesh.total_area().sqrt();
+    let mut dj = Dijkstra::new(n);
+    let mut cands: Vec<Feature> = Vec::new();
+    for (i, &tau) in taus.iter().enumerate() {
+        let r = (p.radius * tau.sqrt() * len_unit).max(1e-300);
+        let margin = p.boundary_margin * tau.sqrt() * len_unit;
+        let val = |v: usize| hks[v * nt + i];
+        for v in 0..n {
+            if bdist[v] < margin {
+                continue;
+            }
+            let hv = val(v);
+            // Cheap 1-ring test first; most vertices fail it.
+            if g.neighbors(v).any(|(u, _)| val(u) >= hv) || g.neighbors(v).next().is_none() {
+                continue;
+            }
+            let mut is_max = true;
+            let mut sum = 0.0;
+            let mut cnt = 0usize;
+            let mut hops_ok = 0usize;
+            dj.run(g, &[v], r, |u, _| {
+                if u != v && val(u) >= hv {
+                    is_max = false;
+                    return false;
+                }
+                sum += val(u);
+                cnt += 1;
+                hops_ok += 1;
+                true
+            });
+            if !is_max {
+                continue;
+            }
+            // The ball must reach at least the 2-ring: extend with a hop-based check.
+            if cnt < 8 {
+                let mut ok = true;
+                'outer: for (u, _) in g.neighbors(v) {
+                    for (w, _) in g.neighbors(u) {
+                        if w != v && val(w) >= hv {
+                            ok = false;
+                            break 'outer;
+                        }
+                        sum += val(w);
+                        cnt += 1;
+                    }
+                }
+                if !ok {
+                    continue;
+                }
+            }
+            let mean = sum / cnt as f64;
+            let strength = (hv / mean).ln();
+            if strength >= p.min_strength {
+                cands.push(Feature {
+                    vertex: v,
+                    scale: i,
+                    strength,
+                });
+            }
+        }
+    }
+    // Merge scales: strongest first, suppress within min_separation (geodesic).
+    cands.sort_by(|a, b| {
+        b.strength
+            .total_cmp(&a.strength)
+            .then(a.vertex.cmp(&b.vertex))
+            .then(a.scale.cmp(&b.scale))
+    });
+    let sep = p.min_separation * len_unit;
+    let mut blocked = vec![false; n];
+    let mut out = Vec::new();
+    for c in cands {
+        if out.len() >= p.max_features {
+            break;
+        }
+        if blocked[c.vertex] {
+            continue;
+        }
+        out.push(c);
+        dj.run(g, &[c.vertex], sep, |u, _| {
+            blocked[u] = true;
+            true
+        });
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::shapes;
+
+    #[test]
+    fn log_times_endpoints() {
+        let t = log_times(0.004, 0.25, 12);
+        assert_eq!(t.len(), 12);
+        assert!((t[0] - 0.004).abs() < 1e-15 && (t[11] - 0.25).abs() < 1e-12);
+        assert!(t.windows(2).all(|w| w[1] > w[0]));
+    }
+
+    #[test]
+    fn dijkstra_on_grid_is_bounded_and_reusable() {
+        let m = shapes::grid(10, 10);
+        let g = Graph::new(&m);
+        let mut dj = Dijkstra::new(m.vertex_count());
+        let mut seen = 0;
+        dj.run(&g, &[0], 1e9, |_, _| {
+            seen += 1;
+            true
+        });
+        assert_eq!(seen, m.vertex_count());
+        let mut seen2 = 0;
+        dj.run(&g, &[0], 1e-9, |_, _| {
+            seen2 += 1;
+            true
+        });
+        assert_eq!(seen2, 1);
+    }
+
+    #[test]
+    fn boundary_of_grid_and_sphere() {
+        let grid = shapes::grid(5, 5);
+        let b = boundary_vertices(&grid);
+        assert!(!b.is_empty() && b.len() < grid.vertex_count());
+        assert!(boundary_vertices(&shapes::icosphere(2)).is_empty());
+        let g = Graph::new(&grid);
+        let d = boundary_distance(&grid, &g);
+        assert!(d.iter().all(|x| x.is_finite()));
+        assert!(d.iter().any(|&x| x > 0.0));
+    }
+}

@@ -1,10 +1,54 @@
 //! Heat kernel tensor matching: tensor over feature triangles, power iteration, discretisation.
 //!
-//! (Interface fixed early so that the tracker can build against it; the matcher behind
-//! [`prepare_shape`] and [`match_shapes`] is filled in by the matcher work.)
+//! Pipeline of [`match_shapes`] for [`Method::Hkt`]:
+//!
+//! 1. (two-level only) cluster centres at the extrema of the first two non-trivial
+//!    eigenfunctions ([`hierarchy`]), an HKT on the centres at time `tau_upper`, and for
+//!    every first-shape centre the second-shape centres scoring `>= relax * best`
+//!    (the paper's 80 % rule). Features belong to the centre with the largest heat kernel.
+//! 2. Candidate matches: for every feature of A the `candidates` nearest features of B
+//!    in log-HKS space, restricted (two-level) to features of B in clusters allowed for
+//!    the feature's cluster. One tensor is built over all these restricted candidates, so
+//!    triangles may span cluster pairs (this is the per-cluster-pair HKT of the paper with
+//!    the cross-cluster triangles kept: stronger constraints for the same search space).
+//! 3. The tensor ([`tensor`]), power iteration, greedy one-to-one discretisation of the
+//!    assignment scores `>= min_assignment` (Eq. 3).
+//! 4. Outlier rejection the paper leaves open: every match must be geometrically
+//!    consistent with the others, i.e. its mean affinity over the triangles it forms with
+//!    pairs of other matches must be `>= min_support`; the least consistent match is
+//!    dropped until all pass. That mean affinity (in [0, 1]) is the match's `score`.
+//!
+//! Times are relative to the scan's own area, `tau = t / A`: the defaults
+//! `tau_two = 0.01` and `tau_one = 0.02` play the role of the paper's t = 20 and t = 60
+//! (the paper does not say what its t is relative to). All quantities are
+//! area-normalised, so a uniform scale change of either scan changes nothing.
+//!
+//! Orientation: the angles of a triangle equal those of its mirror image, so each
+//! triangle also carries `o = ((p2 - p1) x (p3 - p1)) . n / |..|`, its orientation against
+//! the mean outward normal of its corners, and the tensor's distance is
+//! `|theta_1 - theta_2|^2 + orientation_weight * (o_1 - o_2)^2`: a left-right swap
+//! (which reverses every triangle's orientation) pays `4 o^2` on every triangle.
+//!
+//! ```
+//! use hkt_track::hkt::MatchParams;
+//! let p = MatchParams::default();
+//! assert!(p.tau_two < p.tau_one && p.relax == 0.8);
+//! ```
 
+pub mod hierarchy;
+pub mod points;
+pub mod tensor;
+
+use std::time::Instant;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::features::{self, Feature, FeatureParams, Graph, NormalSpectrum};
 use crate::mesh::Mesh;
 use crate::spectrum::Spectrum;
+use points::PointSet;
+use tensor::{Candidates, TensorParams, Verifier};
 
 /// Matching method.
 #[derive(
@@ -27,8 +71,10 @@ pub enum Method {
     HksNn,
 }
 
-/// Matcher parameters.
+/// Matcher parameters. Times are `t / A`, lengths are in units of `sqrt(A)` (A = the
+/// scan's surface area), so none of them depends on the scan's scale.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct MatchParams {
     /// Method.
     pub method: Method,
@@ -36,6 +82,38 @@ pub struct MatchParams {
     pub one_level: bool,
     /// Seed for triangle sampling.
     pub seed: u64,
+    /// HKS and feature detection.
+    pub features: FeatureParams,
+    /// Candidate matches per feature (nearest in HKS space).
+    pub candidates: usize,
+    /// Diffusion time of the triangle distances, one-level matching.
+    pub tau_one: f64,
+    /// Diffusion time of the triangle distances, lower level of two-level matching.
+    pub tau_two: f64,
+    /// Diffusion time of the centre level.
+    pub tau_upper: f64,
+    /// Pairs with a normalised heat kernel `4 pi tau h(x, y)` below this are not used.
+    pub eps_h: f64,
+    /// Triangles sampled per feature of the first scan (the paper: 64).
+    pub triangles_per_feature: usize,
+    /// Nearest candidate triangles kept per sampled triangle.
+    pub triangle_neighbours: usize,
+    /// Weight of the orientation term (0 = plain, mirror-blind HKT).
+    pub orientation_weight: f64,
+    /// Power iterations at most.
+    pub iterations: usize,
+    /// Discretisation keeps assignment scores at least this (row-normalised, in [0, 1]).
+    pub min_assignment: f64,
+    /// A match needs a mean triangle affinity with the other matches of at least this.
+    pub min_support: f64,
+    /// ... over at least this many triangles.
+    pub min_support_triangles: usize,
+    /// Local-extremum radius of cluster centres (units of `sqrt(A)`).
+    pub centre_radius: f64,
+    /// Centres closer than this are duplicates (units of `sqrt(A)`).
+    pub centre_separation: f64,
+    /// Centre candidates scoring at least `relax * best` stay allowed (the paper: 0.8).
+    pub relax: f64,
 }
 
 impl Default for MatchParams {
@@ -44,8 +122,35 @@ impl Default for MatchParams {
             method: Method::Hkt,
             one_level: false,
             seed: 0x5eed,
+            features: FeatureParams::default(),
+            candidates: 6,
+            tau_one: 0.02,
+            tau_two: 0.01,
+            tau_upper: 0.05,
+            eps_h: 1e-6,
+            triangles_per_feature: 64,
+            triangle_neighbours: 4,
+            orientation_weight: 1.0,
+            iterations: 50,
+            min_assignment: 0.2,
+            min_support: 0.5,
+            min_support_triangles: 3,
+            centre_radius: 0.15,
+            centre_separation: 0.15,
+            relax: 0.8,
         }
     }
+}
+
+/// Milliseconds spent in [`prepare_shape`].
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct ShapeTimings {
+    /// HKS at all vertices and times.
+    pub hks_ms: f64,
+    /// Graph, boundary distance, feature detection.
+    pub features_ms: f64,
+    /// Heat kernels between features / centres, cluster assignment.
+    pub kernels_ms: f64,
 }
 
 /// A mesh with everything the matcher needs precomputed (spectrum, HKS, features).
@@ -57,6 +162,22 @@ pub struct Shape {
     pub spectrum: Spectrum,
     /// Feature vertices (internal indices).
     pub features: Vec<usize>,
+    /// Detection details of each feature (same order as `features`).
+    pub feature_info: Vec<Feature>,
+    /// Surface area (the unit of time is `A`, of length `sqrt(A)`).
+    pub area: f64,
+    /// HKS times `t / A`.
+    pub taus: Vec<f64>,
+    /// Features with descriptors and pairwise diffusion distances.
+    pub points: PointSet,
+    /// Cluster centres (two-level only) with their pairwise distances at `tau_upper`.
+    pub centres: PointSet,
+    /// Cluster (index into `centres`) of every feature; empty for one-level.
+    pub cluster: Vec<usize>,
+    /// Where the time went.
+    pub timings: ShapeTimings,
+    /// The parameters the shape was prepared with (both shapes must agree).
+    pub params: MatchParams,
 }
 
 /// One correspondence between feature vertices (internal indices of each shape's mesh).
@@ -70,35 +191,373 @@ pub struct Match {
     pub score: f64,
 }
 
+/// What one matching did.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct MatchStats {
+    /// Features of A and B.
+    pub features: [usize; 2],
+    /// Cluster centres of A and B (0 for one-level).
+    pub centres: [usize; 2],
+    /// Whether the upper level was used.
+    pub two_level: bool,
+    /// Candidate matches (tensor variables).
+    pub variables: usize,
+    /// Triangles sampled on A.
+    pub triangles: usize,
+    /// Non-zero tensor entries.
+    pub nnz: usize,
+    /// `sigma = mean(d_theta)`.
+    pub sigma: f64,
+    /// Power iterations run.
+    pub iterations: usize,
+    /// Matches after discretisation, before the consistency check.
+    pub discretised: usize,
+    /// Milliseconds: upper level.
+    pub upper_ms: f64,
+    /// Milliseconds: candidates and tensor construction.
+    pub tensor_ms: f64,
+    /// Milliseconds: power iteration.
+    pub power_ms: f64,
+    /// Milliseconds: discretisation and consistency check.
+    pub discretise_ms: f64,
+}
+
 /// Result of matching two shapes.
 #[derive(Clone, Debug, Default)]
 pub struct Matching {
     /// One-to-one matches; outliers are absent.
     pub matches: Vec<Match>,
+    /// What the matcher did and how long it took.
+    pub stats: MatchStats,
 }
 
 /// Why matching failed.
 #[derive(Debug, thiserror::Error)]
 pub enum MatchError {
-    /// Not built yet.
+    /// Not built yet (kept for interface stability; no longer returned).
     #[error("matcher not built yet")]
     NotBuilt,
+    /// The spectrum does not belong to the mesh or is too small.
+    #[error("spectrum does not fit the mesh: {0}")]
+    BadSpectrum(String),
+    /// The mesh cannot be matched (empty, zero area).
+    #[error("mesh cannot be matched: {0}")]
+    BadMesh(String),
+    /// The two shapes were prepared with different parameters.
+    #[error("shapes were prepared with different matcher parameters")]
+    ParamsMismatch,
+    /// A parameter is out of range.
+    #[error("bad matcher parameter `{0}`: {1}")]
+    BadParam(&'static str, String),
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+fn check_params(p: &MatchParams) -> Result<(), MatchError> {
+    let f = &p.features;
+    let pos = |name: &'static str, x: f64| {
+        if x.is_finite() && x > 0.0 {
+            Ok(())
+        } else {
+            Err(MatchError::BadParam(name, format!("{x} must be > 0")))
+        }
+    };
+    pos("features.tau_min", f.tau_min)?;
+    pos("features.tau_max", f.tau_max)?;
+    pos("tau_one", p.tau_one)?;
+    pos("tau_two", p.tau_two)?;
+    pos("tau_upper", p.tau_upper)?;
+    pos("eps_h", p.eps_h)?;
+    if f.times == 0 || f.tau_max < f.tau_min {
+        return Err(MatchError::BadParam(
+            "features.times",
+            "need times >= 1 and tau_max >= tau_min".into(),
+        ));
+    }
+    if p.candidates == 0 || p.triangle_neighbours == 0 || p.triangle_neighbours > tensor::MAX_KEEP {
+        return Err(MatchError::BadParam(
+            "candidates / triangle_neighbours",
+            format!(
+                "need candidates >= 1 and 1 <= triangle_neighbours <= {}",
+                tensor::MAX_KEEP
+            ),
+        ));
+    }
+    if !(0.0..=1.0).contains(&p.relax) {
+        return Err(MatchError::BadParam("relax", "must be in [0, 1]".into()));
+    }
+    Ok(())
 }
 
 /// Compute features (and whatever else matching needs) for one mesh and its spectrum.
 pub fn prepare_shape(
     mesh: Mesh,
     spectrum: Spectrum,
-    _params: &MatchParams,
+    params: &MatchParams,
 ) -> Result<Shape, MatchError> {
+    check_params(params)?;
+    let n = mesh.vertex_count();
+    if n < 4 || mesh.faces.is_empty() {
+        return Err(MatchError::BadMesh(format!(
+            "{n} vertices, {} faces",
+            mesh.face_count()
+        )));
+    }
+    if spectrum.eigenvectors.nrows() != n {
+        return Err(MatchError::BadSpectrum(format!(
+            "{} eigenvector rows for {n} vertices",
+            spectrum.eigenvectors.nrows()
+        )));
+    }
+    let k = spectrum
+        .eigenvectors
+        .ncols()
+        .min(spectrum.eigenvalues.len());
+    if k < 3 {
+        return Err(MatchError::BadSpectrum(format!(
+            "{k} eigenpairs; need at least 3"
+        )));
+    }
+    let area = mesh.total_area();
+    if !(area.is_finite() && area > 0.0) {
+        return Err(MatchError::BadMesh(format!("surface area {area}")));
+    }
+    let t0 = Instant::now();
+    let ns = NormalSpectrum::new(&mesh, &spectrum);
+    let fp = &params.features;
+    let taus = features::log_times(fp.tau_min, fp.tau_max, fp.times);
+    let trunc = ns.truncation(taus[0]);
+    if trunc > 1e-2 {
+        tracing::warn!(
+            k,
+            tau_min = taus[0],
+            truncation = trunc,
+            "too few eigenpairs to resolve the smallest HKS time; small-scale HKS is smoothed"
+        );
+    }
+    let hks = features::hks(&ns, &taus);
+    let hks_ms = ms(t0);
+
+    let t1 = Instant::now();
+    let g = Graph::new(&mesh);
+    let bdist = features::boundary_distance(&mesh, &g);
+    let info = features::detect(&mesh, &g, &hks, &taus, &bdist, fp);
+    let feats: Vec<usize> = info.iter().map(|f| f.vertex).collect();
+    let features_ms = ms(t1);
+
+    let t2 = Instant::now();
+    let normals = mesh.vertex_normals();
+    let nt = taus.len();
+    let tau = if params.one_level {
+        params.tau_one
+    } else {
+        params.tau_two
+    };
+    let points = PointSet::new(
+        &ns,
+        &mesh.positions,
+        &normals,
+        &hks,
+        nt,
+        &feats,
+        tau,
+        params.eps_h,
+    );
+    let (centres, cluster) = if params.one_level || params.method == Method::HksNn {
+        (PointSet::default(), Vec::new())
+    } else {
+        let len_unit = area.sqrt();
+        let cv = hierarchy::centres(
+            &ns,
+            &g,
+            &bdist,
+            params.centre_radius,
+            params.centre_separation,
+            len_unit,
+        );
+        let cl = hierarchy::assign(&ns, &cv, &feats, params.tau_upper);
+        let cs = PointSet::new(
+            &ns,
+            &mesh.positions,
+            &normals,
+            &hks,
+            nt,
+            &cv,
+            params.tau_upper,
+            params.eps_h,
+        );
+        (cs, cl)
+    };
+    let kernels_ms = ms(t2);
     Ok(Shape {
         mesh,
         spectrum,
-        features: Vec::new(),
+        features: feats,
+        feature_info: info,
+        area,
+        taus,
+        points,
+        centres,
+        cluster,
+        timings: ShapeTimings {
+            hks_ms,
+            features_ms,
+            kernels_ms,
+        },
+        params: params.clone(),
     })
 }
 
+fn tensor_params(p: &MatchParams) -> TensorParams {
+    TensorParams {
+        triangles_per_point: p.triangles_per_feature,
+        keep: p.triangle_neighbours,
+        orientation_weight: p.orientation_weight,
+        iterations: p.iterations,
+        tol: 1e-7,
+    }
+}
+
 /// Match shape `a` to shape `b`.
-pub fn match_shapes(_a: &Shape, _b: &Shape, _params: &MatchParams) -> Result<Matching, MatchError> {
-    Err(MatchError::NotBuilt)
+pub fn match_shapes(a: &Shape, b: &Shape, params: &MatchParams) -> Result<Matching, MatchError> {
+    check_params(params)?;
+    if a.params.features != b.params.features || a.points.tau != b.points.tau || a.taus != b.taus {
+        return Err(MatchError::ParamsMismatch);
+    }
+    let mut stats = MatchStats {
+        features: [a.points.len(), b.points.len()],
+        ..MatchStats::default()
+    };
+    if a.points.is_empty() || b.points.is_empty() {
+        return Ok(Matching {
+            matches: Vec::new(),
+            stats,
+        });
+    }
+    match params.method {
+        Method::HksNn => Ok(hks_nn(a, b, stats)),
+        Method::Hkt => {
+            let t0 = Instant::now();
+            let tp = tensor_params(params);
+            let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
+            // Upper level: which clusters of B each cluster of A may map to.
+            let allowed: Option<Vec<Vec<bool>>> = if !params.one_level
+                && a.centres.len() >= 3
+                && b.centres.len() >= 3
+                && a.cluster.len() == a.points.len()
+                && b.cluster.len() == b.points.len()
+            {
+                stats.two_level = true;
+                stats.centres = [a.centres.len(), b.centres.len()];
+                Some(upper_level(&a.centres, &b.centres, &tp, params, &mut rng))
+            } else {
+                None
+            };
+            stats.upper_ms = ms(t0);
+
+            let t1 = Instant::now();
+            let lists =
+                tensor::nearest_candidates(&a.points, &b.points, params.candidates, |i, j| {
+                    allowed
+                        .as_ref()
+                        .is_none_or(|al| al[a.cluster[i]][b.cluster[j]])
+                });
+            let cand = Candidates::from_lists(&lists);
+            let active: Vec<bool> = lists.iter().map(|l| !l.is_empty()).collect();
+            let tris =
+                tensor::sample_triangles(&a.points, &active, tp.triangles_per_point, &mut rng);
+            let t = tensor::build(&a.points, &b.points, &cand, &tris, &tp);
+            stats.variables = cand.len();
+            stats.triangles = tris.len();
+            stats.nnz = t.idx.len();
+            stats.sigma = t.sigma;
+            stats.tensor_ms = ms(t1);
+
+            let t2 = Instant::now();
+            let (v, iters) = tensor::power_iteration(&t, &cand, &tp);
+            stats.iterations = iters;
+            stats.power_ms = ms(t2);
+
+            let t3 = Instant::now();
+            let disc = tensor::discretise(&v, &cand, params.min_assignment);
+            stats.discretised = disc.len();
+            let ver = Verifier::new(&a.points, &b.points, t.sigma, params.orientation_weight);
+            let kept = ver.prune(&disc, params.min_support, params.min_support_triangles);
+            stats.discretise_ms = ms(t3);
+            let matches = kept
+                .into_iter()
+                .map(|(i, j, s)| Match {
+                    a: a.points.vertices[i],
+                    b: b.points.vertices[j],
+                    score: s,
+                })
+                .collect();
+            Ok(Matching { matches, stats })
+        }
+    }
+}
+
+/// HKT on the cluster centres; returns `allowed[ca][cb]` (the paper's 80 % relaxation).
+fn upper_level(
+    a: &PointSet,
+    b: &PointSet,
+    tp: &TensorParams,
+    params: &MatchParams,
+    rng: &mut ChaCha8Rng,
+) -> Vec<Vec<bool>> {
+    let lists: Vec<Vec<usize>> = (0..a.len()).map(|_| (0..b.len()).collect()).collect();
+    let cand = Candidates::from_lists(&lists);
+    let active = vec![true; a.len()];
+    let tp_up = TensorParams {
+        // Centres are few: take all their triangles, and more neighbours per triangle.
+        triangles_per_point: a.len() * a.len(),
+        keep: tensor::MAX_KEEP,
+        ..tp.clone()
+    };
+    let tris = tensor::sample_triangles(a, &active, tp_up.triangles_per_point, rng);
+    let t = tensor::build(a, b, &cand, &tris, &tp_up);
+    let (v, _) = tensor::power_iteration(&t, &cand, &tp_up);
+    (0..a.len())
+        .map(|i| {
+            let r = cand.offsets[i]..cand.offsets[i + 1];
+            let best = v[r.clone()].iter().cloned().fold(0.0, f64::max);
+            if best <= 0.0 {
+                // No geometric support at all: no constraint from this level.
+                return vec![true; b.len()];
+            }
+            let mut row = vec![false; b.len()];
+            for x in r {
+                if v[x] >= params.relax * best {
+                    row[cand.targets[x]] = true;
+                }
+            }
+            row
+        })
+        .collect()
+}
+
+/// The baseline: every feature of A to its nearest feature of B in log-HKS space;
+/// score `exp(-d^2 / median(d^2))`.
+fn hks_nn(a: &Shape, b: &Shape, stats: MatchStats) -> Matching {
+    let lists = tensor::nearest_candidates(&a.points, &b.points, 1, |_, _| true);
+    let d2: Vec<f64> = lists
+        .iter()
+        .enumerate()
+        .map(|(i, l)| tensor::sqdist(a.points.descriptor(i), b.points.descriptor(l[0])))
+        .collect();
+    let mut sorted = d2.clone();
+    sorted.sort_by(|x, y| x.total_cmp(y));
+    let med = sorted[sorted.len() / 2].max(1e-300);
+    let matches = lists
+        .iter()
+        .enumerate()
+        .map(|(i, l)| Match {
+            a: a.points.vertices[i],
+            b: b.points.vertices[l[0]],
+            score: (-d2[i] / med).exp(),
+        })
+        .collect();
+    Matching { matches, stats }
 }
