@@ -1,7 +1,51 @@
 //! Lowest eigenpairs of the pencil (L, M), verified and warm-startable.
 //!
-//! (Interface fixed early so that other stages can build against it; the solver
-//! behind [`solve`] is filled in by the spectral-core work.)
+//! [`solve`] computes the lowest `k` eigenpairs of `L phi = lambda M phi` (`L` the PSD
+//! cotangent stiffness, `M` the lumped mass, see [`crate::operators`]) by shift-invert:
+//! `C = L + s M` is factorised once with faer's sparse Cholesky (fill-reducing ordering;
+//! the symbolic analysis is cached and reused while the connectivity stays the same), and
+//! a block Krylov–Schur method ([`krylov`]) finds the largest eigenvalues
+//! `theta = 1/(lambda + s)` of `M^{1/2} C^{-1} M^{1/2}`.
+//!
+//! Every solve checks itself before it returns ([`verify`]):
+//!
+//! * residual: `max_i ||L phi_i - lambda_i M phi_i|| / (max(|lambda_i|, lambda_floor) ||M phi_i||)`
+//!   (Euclidean norms) must be `<= tol`. `lambda_floor = 1e-3 * lambda_{k+g}` (the top of the guard
+//!   band) stands in for `|lambda|` at the zero eigenvalues of the components, where a
+//!   relative residual is undefined; it makes the test scale-invariant;
+//! * M-orthonormality: `max |Phi^T M Phi - I| <= 1e-8`;
+//! * guard band: `g` extra pairs beyond `k` are computed and must converge too (to
+//!   `sqrt(tol)`), so the `k`-th eigenvalue is known not to be followed by a missed lower
+//!   one within the Krylov space, and degenerate clusters that straddle `k` are complete;
+//! * nothing doubled: eigenvalues ascending, vectors orthonormal (a repeated pair would
+//!   show as orthogonality error 1).
+//!
+//! A failed check triggers a retry with a larger basis and another seed, then (small
+//! meshes) a dense solve; if all fail, [`SpectrumError::NotConverged`] is returned.
+//!
+//! Warm start ([`WarmStart`]): the previous frame's eigenvectors become the start block
+//! (same faces: directly; other connectivity: transferred by nearest vertex with a
+//! kd-tree), M-orthonormalised on the new mesh; if that does not converge within a small
+//! budget the solve falls back to a cold start and says so in [`SolveReport`].
+//!
+//! ```
+//! use hkt_track::mesh::shapes;
+//! use hkt_track::spectrum::{solve, EigenParams};
+//! let sphere = shapes::icosphere(3);
+//! let params = EigenParams { k: 9, ..Default::default() };
+//! let (spec, report) = solve(&sphere, &params, None).unwrap();
+//! assert!(spec.eigenvalues[0].abs() < 1e-8);
+//! // l = 1 has multiplicity 3 and eigenvalue ~ l (l + 1) = 2 on the unit sphere
+//! for l in &spec.eigenvalues[1..4] {
+//!     assert!((l - 2.0).abs() < 0.05);
+//! }
+//! assert!(report.max_rel_residual <= params.tol);
+//! ```
+
+pub mod krylov;
+pub mod solver;
+pub mod verify;
+pub mod warm;
 
 use crate::mesh::Mesh;
 
@@ -105,6 +149,34 @@ pub struct SolveReport {
     pub factor_ms: f64,
     /// Milliseconds: iterations and checks.
     pub solve_ms: f64,
+    /// Milliseconds of the symbolic analysis (0 when reused).
+    pub symbolic_ms: f64,
+    /// True when a cached symbolic factorisation (same connectivity) was reused.
+    pub symbolic_reused: bool,
+    /// Columns passed through the shift-inverted operator (sparse triangular solves).
+    pub solves: usize,
+    /// Guard-band pairs computed beyond k.
+    pub guard: usize,
+    /// Max relative residual over the guard band.
+    pub guard_max_rel_residual: f64,
+    /// The shift s in C = L + s M.
+    pub shift: f64,
+    /// Eigenvalues below `1e-8 * lambda_{k-1}` (one per connected component).
+    pub zero_eigenvalues: usize,
+    /// Strategy that produced the answer (e.g. "krylov-schur", "krylov-schur-retry", "dense").
+    pub strategy: String,
+    /// A warm start was given but did not converge within its budget: solved cold instead.
+    pub fallback_to_cold: bool,
+    /// Warm start only: iterations of the warm attempt (also when it fell back).
+    pub warm_iterations: usize,
+    /// Warm start only: milliseconds of the warm attempt.
+    pub warm_solve_ms: f64,
+    /// Warm start with different connectivity: milliseconds for the nearest-vertex transfer.
+    pub transfer_ms: f64,
+    /// Warm start: the previous frame had the same faces (no transfer needed).
+    pub same_connectivity: bool,
+    /// Strategies tried before the one that succeeded, with why each was rejected.
+    pub rejected: Vec<String>,
 }
 
 /// A previous frame's mesh and basis to start from.
@@ -133,16 +205,23 @@ pub enum SpectrumError {
     /// The self-check failed on every strategy tried.
     #[error("eigensolve did not verify: {0}")]
     NotConverged(String),
-    /// Not built yet.
+    /// Not built yet (kept for interface compatibility; never returned).
     #[error("eigensolver not built yet")]
     NotBuilt,
+    /// The input cannot define the pencil (e.g. vertices without area, NaN coordinates).
+    #[error("invalid input for the eigensolver: {0}")]
+    InvalidInput(String),
 }
 
 /// Lowest `params.k` eigenpairs of `mesh`, optionally warm-started.
+///
+/// Builds `L` and `M` with `params.operator` / `params.mass`, factorises, iterates and
+/// verifies (see the module docs). Eigenvectors are M-orthonormal, eigenvalues
+/// ascending.
 pub fn solve(
-    _mesh: &Mesh,
-    _params: &EigenParams,
-    _warm: Option<WarmStart<'_>>,
+    mesh: &Mesh,
+    params: &EigenParams,
+    warm: Option<WarmStart<'_>>,
 ) -> Result<(Spectrum, SolveReport), SpectrumError> {
-    Err(SpectrumError::NotBuilt)
+    solver::solve(mesh, params, warm)
 }

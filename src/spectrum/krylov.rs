@@ -1,0 +1,347 @@
+//! Block Krylov–Schur (thick-restart block Lanczos) for the largest eigenvalues of a
+//! symmetric operator `T`, here the shift-inverted, mass-symmetrised pencil
+//! `T = M^{1/2} (L + s M)^{-1} M^{1/2}` whose largest eigenvalues `theta = 1/(lambda + s)`
+//! are the lowest `lambda` of `L phi = lambda M phi`.
+//!
+//! Why this method: shift-invert makes the wanted end of the spectrum well separated, and
+//! a Krylov space reaches it with a few solves per wanted pair (subspace iteration would
+//! need tens). Every orthogonalisation is block classical Gram–Schmidt done twice (CGS2)
+//! with dense matrix–matrix products (BLAS-3 via faer's gemm); only the few columns of
+//! one new block are orthogonalised among themselves one at a time. The projected matrix
+//! `H = V^T T V` comes for free from the Gram–Schmidt coefficients. Restarts keep the
+//! best Ritz vectors (Krylov–Schur), so memory stays at `max_basis` columns.
+//!
+//! The start block may be random (cold) or a previous frame's basis (warm); for a warm
+//! start the block width is the number of warm vectors, so one expansion improves all of
+//! them at once.
+
+use faer::linalg::matmul::matmul;
+use faer::prelude::*;
+use faer::{Accum, Mat, MatMut, MatRef};
+use rand::Rng;
+use rand_chacha::rand_core::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+/// Parameters of one Krylov–Schur run.
+#[derive(Clone, Debug)]
+pub struct KrylovParams {
+    /// Ritz pairs to return (wanted + guard band).
+    pub nev: usize,
+    /// Block width for a random (cold) start.
+    pub block: usize,
+    /// Largest basis size before a restart.
+    pub max_basis: usize,
+    /// Ritz vectors kept on restart (>= nev).
+    pub keep: usize,
+    /// Restart budget.
+    pub max_restarts: usize,
+    /// Seed for random start/replacement vectors.
+    pub seed: u64,
+}
+
+/// What the callback says about the current Ritz pairs.
+pub enum Verdict {
+    /// Accept: stop and return these pairs.
+    Converged,
+    /// Keep iterating.
+    Continue,
+}
+
+/// Output of a run.
+pub struct KrylovOutput {
+    /// Largest Ritz values, descending, length nev.
+    pub theta: Vec<f64>,
+    /// Orthonormal Ritz vectors, n x nev.
+    pub vectors: Mat<f64>,
+    /// Restarts (Rayleigh–Ritz passes) done.
+    pub iterations: usize,
+    /// Columns passed through the operator.
+    pub applications: usize,
+    /// Whether the callback accepted the result.
+    pub converged: bool,
+}
+
+/// Matrix–matrix product into `dst` (no allocation).
+#[inline]
+fn gemm(dst: MatMut<'_, f64>, accum: Accum, a: MatRef<'_, f64>, b: MatRef<'_, f64>, alpha: f64) {
+    matmul(dst, accum, a, b, alpha, faer::get_global_parallelism());
+}
+
+fn col_norm(x: MatRef<'_, f64>, j: usize) -> f64 {
+    let c = x.col(j);
+    let mut s = 0.0;
+    for i in 0..c.nrows() {
+        s += c[i] * c[i];
+    }
+    s.sqrt()
+}
+
+/// Orthonormalise the columns of `w` (n x b) against `v` (n x c, orthonormal) and among
+/// themselves. Returns the number of columns replaced by random vectors (rank deficiency:
+/// an invariant subspace was found, e.g. the constants of a component). `coef` gets
+/// `V^T W` (c x b, accumulated over both passes); `r` (b x b) gets the in-block factor.
+#[allow(clippy::too_many_arguments)]
+fn orthonormalise(
+    v: MatRef<'_, f64>,
+    mut w: MatMut<'_, f64>,
+    mut coef: MatMut<'_, f64>,
+    mut tmp: MatMut<'_, f64>,
+    mut r: MatMut<'_, f64>,
+    rng: &mut ChaCha8Rng,
+) -> usize {
+    let c = v.ncols();
+    let b = w.ncols();
+    let n = w.nrows();
+    if c > 0 {
+        // CGS2: two block passes keep orthogonality at machine precision.
+        gemm(coef.rb_mut(), Accum::Replace, v.transpose(), w.rb(), 1.0);
+        gemm(w.rb_mut(), Accum::Add, v, coef.rb(), -1.0);
+        gemm(tmp.rb_mut(), Accum::Replace, v.transpose(), w.rb(), 1.0);
+        gemm(w.rb_mut(), Accum::Add, v, tmp.rb(), -1.0);
+        for j in 0..b {
+            for i in 0..c {
+                coef[(i, j)] += tmp[(i, j)];
+            }
+        }
+    } else {
+        coef.fill(0.0);
+    }
+    r.fill(0.0);
+    let mut replaced = 0;
+    for j in 0..b {
+        let before = col_norm(w.rb(), j);
+        // twice against the earlier columns of this block
+        for _pass in 0..2 {
+            for i in 0..j {
+                let mut d = 0.0;
+                for t in 0..n {
+                    d += w[(t, i)] * w[(t, j)];
+                }
+                r[(i, j)] += d;
+                for t in 0..n {
+                    let wi = w[(t, i)];
+                    w[(t, j)] -= d * wi;
+                }
+            }
+        }
+        let mut nrm = col_norm(w.rb(), j);
+        if !(nrm > 1e-10 * before.max(f64::MIN_POSITIVE)) || !nrm.is_finite() {
+            // Rank deficiency: the Krylov space is invariant in this direction. Continue
+            // with a random direction orthogonal to everything (its coupling is zero).
+            replaced += 1;
+            for i in 0..j {
+                r[(i, j)] = 0.0;
+            }
+            for t in 0..n {
+                w[(t, j)] = rng.gen_range(-1.0..1.0);
+            }
+            for _pass in 0..2 {
+                if c > 0 {
+                    let mut cj = tmp.rb_mut().subcols_mut(0, 1);
+                    gemm(
+                        cj.rb_mut(),
+                        Accum::Replace,
+                        v.transpose(),
+                        w.rb().subcols(j, 1),
+                        1.0,
+                    );
+                    gemm(w.rb_mut().subcols_mut(j, 1), Accum::Add, v, cj.rb(), -1.0);
+                }
+                for i in 0..j {
+                    let mut d = 0.0;
+                    for t in 0..n {
+                        d += w[(t, i)] * w[(t, j)];
+                    }
+                    for t in 0..n {
+                        let wi = w[(t, i)];
+                        w[(t, j)] -= d * wi;
+                    }
+                }
+            }
+            nrm = col_norm(w.rb(), j);
+            r[(j, j)] = 0.0;
+        } else {
+            r[(j, j)] = nrm;
+        }
+        let inv = 1.0 / nrm;
+        for t in 0..n {
+            w[(t, j)] *= inv;
+        }
+    }
+    replaced
+}
+
+/// Run block Krylov–Schur on `apply` (in place: `x <- T x`), starting from `start`
+/// (n x p, any rank; random if `None`). `check` is called after every Rayleigh–Ritz with
+/// the leading `nev` Ritz values (descending) and orthonormal Ritz vectors.
+pub fn krylov_schur(
+    n: usize,
+    apply: &mut dyn FnMut(MatMut<'_, f64>),
+    start: Option<MatRef<'_, f64>>,
+    params: &KrylovParams,
+    check: &mut dyn FnMut(&[f64], MatRef<'_, f64>) -> Verdict,
+) -> KrylovOutput {
+    let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
+    let nev = params.nev.min(n);
+    let m = params.max_basis.min(n).max(nev + 1);
+    // block width: the warm block's width, else the cold block
+    let bw = match start {
+        Some(s) => s.ncols().max(1),
+        None => params.block.max(1),
+    }
+    .min(m.saturating_sub(nev).max(1))
+    .min(n);
+    let keep = params.keep.clamp(nev, m.saturating_sub(bw).max(nev));
+
+    let mut v = Mat::<f64>::zeros(n, m);
+    let mut w = Mat::<f64>::zeros(n, bw);
+    let mut h = Mat::<f64>::zeros(m, m);
+    let mut coef = Mat::<f64>::zeros(m, bw);
+    let mut tmp = Mat::<f64>::zeros(m, bw);
+    let mut r = Mat::<f64>::zeros(bw, bw);
+    let mut ybuf = Mat::<f64>::zeros(n, keep);
+    let mut s_sel = Mat::<f64>::zeros(m, keep);
+
+    // Start block.
+    match start {
+        Some(s) => {
+            let p = s.ncols().min(bw);
+            for j in 0..bw {
+                for i in 0..n {
+                    w[(i, j)] = if j < p {
+                        s[(i, j)]
+                    } else {
+                        rng.gen_range(-1.0..1.0)
+                    };
+                }
+            }
+        }
+        None => {
+            for j in 0..bw {
+                for i in 0..n {
+                    w[(i, j)] = rng.gen_range(-1.0..1.0);
+                }
+            }
+        }
+    }
+    orthonormalise(
+        v.as_ref().subcols(0, 0),
+        w.as_mut(),
+        coef.as_mut().subrows_mut(0, 0),
+        tmp.as_mut().subrows_mut(0, 0),
+        r.as_mut(),
+        &mut rng,
+    );
+    v.as_mut().subcols_mut(0, bw).copy_from(w.as_ref());
+    let mut cur = bw; // columns in V
+    let mut last = 0; // first column of the newest (not yet expanded) block
+    let mut applications = 0;
+    let mut iterations = 0;
+    let mut theta = vec![0.0; nev];
+    let mut rows_done = vec![0usize; m];
+    loop {
+        // Expand until the basis is full; the last W stays pending.
+        loop {
+            w.as_mut().copy_from(v.as_ref().subcols(last, bw));
+            apply(w.as_mut());
+            applications += bw;
+            orthonormalise(
+                v.as_ref().subcols(0, cur),
+                w.as_mut(),
+                coef.as_mut().subrows_mut(0, cur),
+                tmp.as_mut().subrows_mut(0, cur),
+                r.as_mut(),
+                &mut rng,
+            );
+            // Column block `last` of H: rows 0..cur are V^T T Q_last.
+            for j in 0..bw {
+                for i in 0..cur {
+                    h[(i, last + j)] = coef[(i, j)];
+                }
+                rows_done[last + j] = cur;
+            }
+            if cur + bw > m {
+                break;
+            }
+            v.as_mut().subcols_mut(cur, bw).copy_from(w.as_ref());
+            last = cur;
+            cur += bw;
+        }
+        // Symmetric projected matrix. Column j of H holds V^T T v_j for rows computed when
+        // its block was expanded (rows_done[j]); entries below that are zero in exact
+        // arithmetic, except the coupling to the next block, which appears as the
+        // transposed entry of the later column. Where both triangles were computed,
+        // average them.
+        let mut hs = Mat::<f64>::zeros(cur, cur);
+        for j in 0..cur {
+            hs[(j, j)] = h[(j, j)];
+            for i in (j + 1)..cur {
+                let val = if i < rows_done[j] {
+                    0.5 * (h[(i, j)] + h[(j, i)])
+                } else {
+                    h[(j, i)]
+                };
+                hs[(i, j)] = val;
+                hs[(j, i)] = val;
+            }
+        }
+        let evd = match hs.as_ref().self_adjoint_eigen(faer::Side::Lower) {
+            Ok(e) => e,
+            Err(_) => {
+                return KrylovOutput {
+                    theta,
+                    vectors: Mat::zeros(n, nev),
+                    iterations,
+                    applications,
+                    converged: false,
+                }
+            }
+        };
+        let s = evd.S().column_vector();
+        let u = evd.U();
+        let kk = keep.min(cur);
+        // descending theta
+        for (t, idx) in (0..kk).map(|t| (t, cur - 1 - t)) {
+            for i in 0..cur {
+                s_sel[(i, t)] = u[(i, idx)];
+            }
+        }
+        for (t, th) in theta.iter_mut().enumerate().take(nev) {
+            *th = s[cur - 1 - t];
+        }
+        gemm(
+            ybuf.as_mut().subcols_mut(0, kk),
+            Accum::Replace,
+            v.as_ref().subcols(0, cur),
+            s_sel.as_ref().subrows(0, cur).subcols(0, kk),
+            1.0,
+        );
+        iterations += 1;
+        let verdict = check(&theta, ybuf.as_ref().subcols(0, nev));
+        if matches!(verdict, Verdict::Converged) || iterations >= params.max_restarts {
+            let conv = matches!(verdict, Verdict::Converged);
+            let mut vectors = Mat::<f64>::zeros(n, nev);
+            vectors.copy_from(ybuf.as_ref().subcols(0, nev));
+            return KrylovOutput {
+                theta,
+                vectors,
+                iterations,
+                applications,
+                converged: conv,
+            };
+        }
+        // Thick restart: V <- [Y_keep, W_pending]; H <- diag(theta_keep).
+        v.as_mut()
+            .subcols_mut(0, kk)
+            .copy_from(ybuf.as_ref().subcols(0, kk));
+        h.fill(0.0);
+        for t in 0..kk {
+            h[(t, t)] = s[cur - 1 - t];
+            rows_done[t] = kk;
+        }
+        // W is orthogonal to the old V, hence to its Ritz vectors.
+        v.as_mut().subcols_mut(kk, bw).copy_from(w.as_ref());
+        last = kk;
+        cur = kk + bw;
+    }
+}

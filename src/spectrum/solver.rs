@@ -1,0 +1,485 @@
+//! The solve pipeline: operators -> shifted Cholesky (cached symbolic) -> Krylov–Schur
+//! -> verification -> retry / fallback. [`solve_pencil`] runs it on given matrices (used by
+//! the benchmark on exported Matrix Market files and by tests).
+
+use super::krylov::{krylov_schur, KrylovParams, Verdict};
+use super::verify::{self, Residuals};
+use super::{EigenParams, SolveReport, Spectrum, SpectrumError, WarmStart};
+use crate::mesh::Mesh;
+use crate::operators;
+use faer::linalg::solvers::Solve;
+use faer::prelude::*;
+use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::sparse::{SparseColMat, Triplet};
+use faer::{Mat, MatMut, MatRef, Side};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+/// Guard-band size for k wanted pairs: enough to complete a degenerate cluster that
+/// straddles k (sphere multiplicities 2l+1 ~ 2 sqrt(k)) and to see the next gap.
+pub fn guard_band(k: usize) -> usize {
+    (k / 10).max(2 * ((k as f64).sqrt() as usize)).max(6)
+}
+
+/// Tunables of the block method (defaults chosen by measurement, see the benchmark).
+#[derive(Clone, Debug)]
+pub struct SolverTuning {
+    /// Cold block width.
+    pub block: usize,
+    /// Basis size as a multiple of nev.
+    pub basis_factor: f64,
+    /// Restart budget (cold).
+    pub max_restarts: usize,
+    /// Restart budget of a warm attempt before falling back to cold.
+    pub warm_restarts: usize,
+}
+
+impl Default for SolverTuning {
+    fn default() -> Self {
+        Self {
+            block: 16,
+            basis_factor: 2.0,
+            max_restarts: 60,
+            warm_restarts: 4,
+        }
+    }
+}
+
+/// The shift-inverted, mass-symmetrised operator `x <- M^{1/2} (L + sM)^{-1} M^{1/2} x`.
+pub struct ShiftInvert {
+    llt: Llt<usize, f64>,
+    sqrt_m: Vec<f64>,
+    /// The shift s.
+    pub shift: f64,
+}
+
+impl ShiftInvert {
+    /// Apply in place to every column of `x`.
+    pub fn apply(&self, mut x: MatMut<'_, f64>) {
+        scale_rows(x.rb_mut(), &self.sqrt_m);
+        self.llt.solve_in_place(x.rb_mut());
+        scale_rows(x.rb_mut(), &self.sqrt_m);
+    }
+}
+
+/// Multiply row i of `x` by `d[i]`.
+pub fn scale_rows(mut x: MatMut<'_, f64>, d: &[f64]) {
+    for j in 0..x.ncols() {
+        let c = x
+            .rb_mut()
+            .col_mut(j)
+            .try_as_col_major_mut()
+            .expect("contiguous column");
+        for (v, s) in c.as_slice_mut().iter_mut().zip(d) {
+            *v *= s;
+        }
+    }
+}
+
+struct CachedSymbolic {
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    symbolic: SymbolicLlt<usize>,
+}
+
+/// One cached symbolic analysis: the tracker solves frame after frame, often with the
+/// same connectivity; the fill-reducing ordering and elimination tree do not change.
+static SYMBOLIC_CACHE: Mutex<Option<Arc<CachedSymbolic>>> = Mutex::new(None);
+
+/// Factorise `C = L + s M`, reusing the cached symbolic analysis when the pattern matches.
+/// Returns the operator, symbolic ms, numeric ms, reused flag.
+pub fn factorise(
+    l: &SparseColMat<usize, f64>,
+    mass: &[f64],
+    shift: f64,
+) -> Result<(ShiftInvert, f64, f64, bool), SpectrumError> {
+    let n = l.nrows();
+    // C with an explicit diagonal for every vertex (L may lack one for isolated vertices).
+    let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(l.val().len() + n);
+    let rows = l.symbolic().row_idx();
+    let vals = l.val();
+    for j in 0..n {
+        for p in l.as_ref().col_range(j) {
+            if rows[p] >= j {
+                trip.push(Triplet::new(rows[p], j, vals[p]));
+            }
+        }
+        trip.push(Triplet::new(j, j, shift * mass[j]));
+    }
+    let c = SparseColMat::try_new_from_triplets(n, n, &trip)
+        .map_err(|e| SpectrumError::Factorisation(format!("{e:?}")))?;
+    let t = Instant::now();
+    let cached = SYMBOLIC_CACHE.lock().map(|g| g.clone()).unwrap_or(None);
+    let (symbolic, reused) = match cached {
+        Some(cs)
+            if cs.col_ptr.as_slice() == c.symbolic().col_ptr()
+                && cs.row_idx.as_slice() == c.symbolic().row_idx() =>
+        {
+            (cs.symbolic.clone(), true)
+        }
+        _ => {
+            let s = SymbolicLlt::try_new(c.symbolic(), Side::Lower)
+                .map_err(|e| SpectrumError::Factorisation(format!("symbolic: {e:?}")))?;
+            if let Ok(mut g) = SYMBOLIC_CACHE.lock() {
+                *g = Some(Arc::new(CachedSymbolic {
+                    col_ptr: c.symbolic().col_ptr().to_vec(),
+                    row_idx: c.symbolic().row_idx().to_vec(),
+                    symbolic: s.clone(),
+                }));
+            }
+            (s, false)
+        }
+    };
+    let symbolic_ms = ms(t);
+    let t = Instant::now();
+    let llt = Llt::try_new_with_symbolic(symbolic, c.as_ref(), Side::Lower)
+        .map_err(|e| SpectrumError::Factorisation(format!("{e:?}")))?;
+    let numeric_ms = ms(t);
+    let sqrt_m = mass.iter().map(|m| m.sqrt()).collect();
+    Ok((
+        ShiftInvert { llt, sqrt_m, shift },
+        symbolic_ms,
+        numeric_ms,
+        reused,
+    ))
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// A shift well below the first non-zero eigenvalue but large enough to keep `L + sM`
+/// well conditioned: `1e-3 * trace(L) / (n * trace(M))`, about `3e-3 / area` on a
+/// regular mesh, while `lambda_1` of any reasonable shape is `O(10 / area)`.
+pub fn default_shift(l: &SparseColMat<usize, f64>, mass: &[f64]) -> f64 {
+    let n = l.nrows();
+    let rows = l.symbolic().row_idx();
+    let mut tr = 0.0;
+    for j in 0..n {
+        for p in l.as_ref().col_range(j) {
+            if rows[p] == j {
+                tr += l.val()[p];
+            }
+        }
+    }
+    let tm: f64 = mass.iter().sum();
+    let s = 1e-3 * tr / (n as f64 * tm);
+    if s.is_finite() && s > 0.0 {
+        s
+    } else {
+        1e-8
+    }
+}
+
+/// Solve the pencil for a mesh (see [`super::solve`]).
+pub fn solve(
+    mesh: &Mesh,
+    params: &EigenParams,
+    warm: Option<WarmStart<'_>>,
+) -> Result<(Spectrum, SolveReport), SpectrumError> {
+    let n = mesh.vertex_count();
+    if params.k == 0 {
+        return Err(SpectrumError::InvalidInput("k must be at least 1".into()));
+    }
+    if params.k > n {
+        return Err(SpectrumError::TooSmall {
+            vertices: n,
+            k: params.k,
+        });
+    }
+    if let Some(i) = mesh
+        .positions
+        .iter()
+        .position(|p| p.iter().any(|c| !c.is_finite()))
+    {
+        return Err(SpectrumError::InvalidInput(format!(
+            "vertex {} (file index {}) has a non-finite coordinate",
+            i,
+            mesh.source_index.get(i).copied().unwrap_or(i as u32)
+        )));
+    }
+    let t = Instant::now();
+    let ops = operators::build(mesh, params.operator, params.mass);
+    let operator_ms = ms(t);
+    if let Some(i) = ops.mass.iter().position(|m| !(*m > 0.0)) {
+        return Err(SpectrumError::InvalidInput(format!(
+            "vertex {} (file index {}) has zero area (no non-degenerate face); clean the mesh first",
+            i,
+            mesh.source_index.get(i).copied().unwrap_or(i as u32)
+        )));
+    }
+    // Warm start block: previous eigenvectors on this mesh's vertices.
+    let mut transfer_ms = 0.0;
+    let mut same_connectivity = false;
+    let start = warm.map(|w| {
+        let t = Instant::now();
+        same_connectivity = w.mesh.faces == mesh.faces && w.mesh.vertex_count() == n;
+        let block = if same_connectivity {
+            w.spectrum.eigenvectors.clone()
+        } else {
+            super::warm::transfer_nearest(w.mesh, &w.spectrum.eigenvectors, mesh)
+        };
+        transfer_ms = ms(t);
+        block
+    });
+    let (spec, mut report) = solve_pencil(
+        &ops.stiffness,
+        &ops.mass,
+        params,
+        start.as_ref().map(|s| s.as_ref()),
+        &SolverTuning::default(),
+    )?;
+    report.operator_ms = operator_ms;
+    report.transfer_ms = transfer_ms;
+    report.same_connectivity = same_connectivity;
+    Ok((spec, report))
+}
+
+/// Outcome of one strategy.
+struct Attempt {
+    theta: Vec<f64>,
+    vectors: Mat<f64>,
+    iterations: usize,
+    applications: usize,
+    converged: bool,
+    last: Option<Residuals>,
+}
+
+/// Lowest `params.k` eigenpairs of `L phi = lambda M phi` for given matrices.
+/// `start` (n x p) is a warm block in the original (not M^{1/2}-scaled) coordinates.
+pub fn solve_pencil(
+    l: &SparseColMat<usize, f64>,
+    mass: &[f64],
+    params: &EigenParams,
+    start: Option<MatRef<'_, f64>>,
+    tuning: &SolverTuning,
+) -> Result<(Spectrum, SolveReport), SpectrumError> {
+    let n = l.nrows();
+    let k = params.k;
+    if k == 0 || k > n {
+        return Err(SpectrumError::TooSmall { vertices: n, k });
+    }
+    let mut report = SolveReport::default();
+    let guard = guard_band(k).min(n - k);
+    let nev = k + guard;
+    report.guard = guard;
+    let shift = default_shift(l, mass);
+    report.shift = shift;
+
+    // Tiny problems (or k close to n): the dense solve is both exact and cheaper.
+    if n <= 400 || 3 * nev >= n {
+        let t = Instant::now();
+        let (vals, vecs) = verify::dense_pencil(l, mass, nev)?;
+        let res = verify::residuals(l, mass, &vals, vecs.as_ref(), k, params.tol);
+        report.solve_ms = ms(t);
+        return finish(vals, vecs, res, mass, params, report, "dense");
+    }
+
+    let t = Instant::now();
+    let (op, symbolic_ms, factor_ms, reused) = factorise(l, mass, shift)?;
+    report.symbolic_ms = symbolic_ms;
+    report.factor_ms = factor_ms + symbolic_ms;
+    report.symbolic_reused = reused;
+    let _ = t;
+
+    let sqrt_m: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
+    let inv_sqrt_m: Vec<f64> = sqrt_m.iter().map(|s| 1.0 / s).collect();
+    let t_solve = Instant::now();
+
+    let run = |start_block: Option<MatRef<'_, f64>>,
+               kp: &KrylovParams,
+               tol: f64,
+               solves: &mut usize|
+     -> Attempt {
+        let mut phi = Mat::<f64>::zeros(n, kp.nev);
+        let mut work = Mat::<f64>::zeros(n, kp.nev);
+        let mut last: Option<Residuals> = None;
+        let mut check = |theta: &[f64], y: MatRef<'_, f64>| -> Verdict {
+            phi.copy_from(y);
+            scale_rows(phi.as_mut(), &inv_sqrt_m);
+            let lam: Vec<f64> = theta.iter().map(|t| 1.0 / t - shift).collect();
+            let r = verify::residuals_into(l, mass, &lam, phi.as_ref(), work.as_mut(), k, tol);
+            let ok = r.ok;
+            last = Some(r);
+            if ok {
+                Verdict::Converged
+            } else {
+                Verdict::Continue
+            }
+        };
+        let mut apply = |x: MatMut<'_, f64>| op.apply(x);
+        let out = krylov_schur(n, &mut apply, start_block, kp, &mut check);
+        *solves += out.applications;
+        Attempt {
+            theta: out.theta,
+            vectors: out.vectors,
+            iterations: out.iterations,
+            applications: out.applications,
+            converged: out.converged,
+            last,
+        }
+    };
+
+    let cold_params = |factor: f64, seed: u64| -> KrylovParams {
+        let block = tuning.block.min(nev);
+        let m = ((nev as f64 * factor) as usize).max(nev + 2 * block).min(n);
+        KrylovParams {
+            nev,
+            block,
+            max_basis: m,
+            keep: nev + (m - nev) / 3,
+            max_restarts: tuning.max_restarts,
+            seed,
+        }
+    };
+
+    let mut solves = 0;
+    let mut attempt: Option<(Attempt, &'static str)> = None;
+
+    if let Some(s) = start {
+        let tw = Instant::now();
+        let mut sb = Mat::<f64>::zeros(n, s.ncols().min(nev));
+        sb.copy_from(s.subcols(0, s.ncols().min(nev)));
+        scale_rows(sb.as_mut(), &sqrt_m);
+        let p = sb.ncols();
+        let m = (nev + p).max(2 * nev).min(n);
+        let kp = KrylovParams {
+            nev,
+            block: p,
+            max_basis: m,
+            keep: nev,
+            max_restarts: tuning.warm_restarts,
+            seed: params.seed ^ 0x77a7,
+        };
+        let a = run(Some(sb.as_ref()), &kp, params.tol, &mut solves);
+        report.warm_iterations = a.iterations;
+        report.warm_solve_ms = ms(tw);
+        if a.converged {
+            report.warm = true;
+            attempt = Some((a, "krylov-schur-warm"));
+        } else {
+            report.fallback_to_cold = true;
+            report
+                .rejected
+                .push(format!("warm start: {}", describe(&a)));
+        }
+    }
+    if attempt.is_none() {
+        let a = run(
+            None,
+            &cold_params(tuning.basis_factor, params.seed),
+            params.tol,
+            &mut solves,
+        );
+        if a.converged {
+            attempt = Some((a, "krylov-schur"));
+        } else {
+            report
+                .rejected
+                .push(format!("krylov-schur: {}", describe(&a)));
+            let a2 = run(
+                None,
+                &cold_params(
+                    tuning.basis_factor * 2.0,
+                    params.seed.wrapping_add(0x9e37_79b9),
+                ),
+                params.tol,
+                &mut solves,
+            );
+            if a2.converged {
+                attempt = Some((a2, "krylov-schur-retry"));
+            } else {
+                report
+                    .rejected
+                    .push(format!("krylov-schur-retry: {}", describe(&a2)));
+            }
+        }
+    }
+    report.solves = solves;
+    match attempt {
+        Some((a, name)) => {
+            report.iterations = a.iterations;
+            let lam: Vec<f64> = a.theta.iter().map(|t| 1.0 / t - shift).collect();
+            let mut phi = a.vectors;
+            scale_rows(phi.as_mut(), &inv_sqrt_m);
+            let res = a.last.expect("a converged attempt was checked");
+            report.solve_ms = ms(t_solve);
+            let _ = a.applications;
+            finish(lam, phi, res, mass, params, report, name)
+        }
+        None => {
+            if n <= 3000 {
+                let t = Instant::now();
+                let (vals, vecs) = verify::dense_pencil(l, mass, nev)?;
+                let res = verify::residuals(l, mass, &vals, vecs.as_ref(), k, params.tol);
+                report.solve_ms = ms(t_solve) + ms(t);
+                finish(vals, vecs, res, mass, params, report, "dense-fallback")
+            } else {
+                Err(SpectrumError::NotConverged(report.rejected.join("; ")))
+            }
+        }
+    }
+}
+
+fn describe(a: &Attempt) -> String {
+    match &a.last {
+        Some(r) => format!(
+            "after {} restarts / {} solves, max rel residual {:.2e} (guard {:.2e})",
+            a.iterations, a.applications, r.max_rel_residual, r.guard_max_rel_residual
+        ),
+        None => format!("after {} restarts, no Ritz pairs", a.iterations),
+    }
+}
+
+/// Final checks on the chosen pairs; cut to k; fill the report.
+fn finish(
+    lam: Vec<f64>,
+    phi: Mat<f64>,
+    res: Residuals,
+    mass: &[f64],
+    params: &EigenParams,
+    mut report: SolveReport,
+    strategy: &str,
+) -> Result<(Spectrum, SolveReport), SpectrumError> {
+    let k = params.k;
+    let n = phi.nrows();
+    report.strategy = strategy.to_string();
+    report.max_rel_residual = res.max_rel_residual;
+    report.guard_max_rel_residual = res.guard_max_rel_residual;
+    let mut vecs = Mat::<f64>::zeros(n, k);
+    vecs.copy_from(phi.as_ref().subcols(0, k));
+    let ortho = verify::m_orthogonality_error(vecs.as_ref(), mass);
+    report.orthogonality_error = ortho;
+    let eigenvalues: Vec<f64> = lam[..k].to_vec();
+    let ascending = eigenvalues
+        .windows(2)
+        .all(|w| w[0] <= w[1] + 1e-12 * w[1].abs().max(1e-300));
+    let top = lam.last().copied().unwrap_or(0.0).abs();
+    report.zero_eigenvalues = eigenvalues
+        .iter()
+        .filter(|l| l.abs() <= 1e-8 * top.max(f64::MIN_POSITIVE))
+        .count();
+    if !res.ok || !(ortho <= 1e-8) || !ascending {
+        return Err(SpectrumError::NotConverged(format!(
+            "{strategy}: max rel residual {:.2e} (tol {:.1e}), guard {:.2e}, M-orthonormality error {:.2e}, ascending {}{}",
+            res.max_rel_residual,
+            params.tol,
+            res.guard_max_rel_residual,
+            ortho,
+            ascending,
+            if report.rejected.is_empty() {
+                String::new()
+            } else {
+                format!("; earlier: {}", report.rejected.join("; "))
+            }
+        )));
+    }
+    Ok((
+        Spectrum {
+            eigenvalues,
+            eigenvectors: vecs,
+            mass: mass.to_vec(),
+        },
+        report,
+    ))
+}

@@ -1,0 +1,158 @@
+//! Self-checks of a computed spectrum (residuals, M-orthonormality) and the dense
+//! reference solve used for small problems and as the last fallback.
+
+use super::SpectrumError;
+use faer::linalg::matmul::matmul;
+use faer::prelude::*;
+use faer::sparse::linalg::matmul::sparse_dense_matmul;
+use faer::sparse::SparseColMat;
+use faer::{Accum, Mat, MatMut, MatRef, Side};
+
+/// Residual summary of a set of pairs.
+#[derive(Clone, Debug)]
+pub struct Residuals {
+    /// Max relative residual over the first k pairs.
+    pub max_rel_residual: f64,
+    /// Max relative residual over the guard band (pairs k..).
+    pub guard_max_rel_residual: f64,
+    /// Relative residual per pair.
+    pub per_pair: Vec<f64>,
+    /// First k within `tol`, guard within `max(sqrt(tol), tol)`, all finite.
+    pub ok: bool,
+}
+
+/// The guard band's tolerance: it only needs to locate the eigenvalues beyond k.
+pub fn guard_tol(tol: f64) -> f64 {
+    tol.sqrt().max(tol)
+}
+
+/// Relative residuals `||L phi - lambda M phi|| / (max(|lambda|, floor) ||M phi||)` with
+/// `floor = 1e-3 * |lambda_last|` (see the module docs of [`super`]). `work` (n x nev) is
+/// scratch.
+pub fn residuals_into(
+    l: &SparseColMat<usize, f64>,
+    mass: &[f64],
+    lam: &[f64],
+    phi: MatRef<'_, f64>,
+    mut work: MatMut<'_, f64>,
+    k: usize,
+    tol: f64,
+) -> Residuals {
+    let nev = phi.ncols();
+    let n = phi.nrows();
+    sparse_dense_matmul(
+        work.rb_mut(),
+        Accum::Replace,
+        l.as_ref(),
+        phi,
+        1.0,
+        faer::get_global_parallelism(),
+    );
+    let floor = 1e-3 * lam.get(nev.wrapping_sub(1)).copied().unwrap_or(0.0).abs();
+    let mut per_pair = Vec::with_capacity(nev);
+    for j in 0..nev {
+        let lj = lam[j];
+        let mut rr = 0.0;
+        let mut mm = 0.0;
+        for i in 0..n {
+            let mp = mass[i] * phi[(i, j)];
+            let r = work[(i, j)] - lj * mp;
+            rr += r * r;
+            mm += mp * mp;
+        }
+        let denom = lj.abs().max(floor).max(f64::MIN_POSITIVE) * mm.sqrt();
+        let rel = rr.sqrt() / denom;
+        per_pair.push(if rel.is_finite() { rel } else { f64::INFINITY });
+    }
+    let kk = k.min(nev);
+    let max_rel_residual = per_pair[..kk].iter().cloned().fold(0.0, f64::max);
+    let guard_max_rel_residual = per_pair[kk..].iter().cloned().fold(0.0, f64::max);
+    let ok = max_rel_residual <= tol && guard_max_rel_residual <= guard_tol(tol);
+    Residuals {
+        max_rel_residual,
+        guard_max_rel_residual,
+        per_pair,
+        ok,
+    }
+}
+
+/// [`residuals_into`] with its own scratch.
+pub fn residuals(
+    l: &SparseColMat<usize, f64>,
+    mass: &[f64],
+    lam: &[f64],
+    phi: MatRef<'_, f64>,
+    k: usize,
+    tol: f64,
+) -> Residuals {
+    let mut work = Mat::<f64>::zeros(phi.nrows(), phi.ncols());
+    residuals_into(l, mass, lam, phi, work.as_mut(), k, tol)
+}
+
+/// `max |Phi^T M Phi - I|`.
+pub fn m_orthogonality_error(phi: MatRef<'_, f64>, mass: &[f64]) -> f64 {
+    let n = phi.nrows();
+    let k = phi.ncols();
+    let mut mphi = Mat::<f64>::zeros(n, k);
+    for j in 0..k {
+        for i in 0..n {
+            mphi[(i, j)] = mass[i] * phi[(i, j)];
+        }
+    }
+    let mut g = Mat::<f64>::zeros(k, k);
+    matmul(
+        g.as_mut(),
+        Accum::Replace,
+        phi.transpose(),
+        mphi.as_ref(),
+        1.0,
+        faer::get_global_parallelism(),
+    );
+    let mut err: f64 = 0.0;
+    for j in 0..k {
+        for i in 0..k {
+            let target = if i == j { 1.0 } else { 0.0 };
+            let e = (g[(i, j)] - target).abs();
+            err = if e.is_nan() {
+                f64::INFINITY
+            } else {
+                err.max(e)
+            };
+        }
+    }
+    err
+}
+
+/// All eigenpairs of the pencil by a dense self-adjoint EVD of `M^{-1/2} L M^{-1/2}`;
+/// returns the lowest `nev` (ascending) with M-orthonormal vectors. O(n^3): small n only.
+pub fn dense_pencil(
+    l: &SparseColMat<usize, f64>,
+    mass: &[f64],
+    nev: usize,
+) -> Result<(Vec<f64>, Mat<f64>), SpectrumError> {
+    let n = l.nrows();
+    let isq: Vec<f64> = mass.iter().map(|m| 1.0 / m.sqrt()).collect();
+    let mut a = Mat::<f64>::zeros(n, n);
+    let rows = l.symbolic().row_idx();
+    for j in 0..n {
+        for p in l.as_ref().col_range(j) {
+            let i = rows[p];
+            a[(i, j)] += l.val()[p] * isq[i] * isq[j];
+        }
+    }
+    let evd = a
+        .as_ref()
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|e| SpectrumError::NotConverged(format!("dense EVD: {e:?}")))?;
+    let s = evd.S().column_vector();
+    let u = evd.U();
+    let nev = nev.min(n);
+    let vals: Vec<f64> = (0..nev).map(|i| s[i]).collect();
+    let mut vecs = Mat::<f64>::zeros(n, nev);
+    for j in 0..nev {
+        for i in 0..n {
+            vecs[(i, j)] = u[(i, j)] * isq[i];
+        }
+    }
+    Ok((vals, vecs))
+}
