@@ -12,7 +12,10 @@
 //! assert!((sphere.total_area() - 4.0 * std::f64::consts::PI).abs() < 0.2);
 //! ```
 
+pub mod clean;
+pub mod io;
 pub mod shapes;
+pub mod topology;
 
 /// An indexed triangle mesh.
 #[derive(Clone, Debug, Default, PartialEq)]

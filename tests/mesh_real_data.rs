@@ -1,0 +1,128 @@
+//! Real-data suite for mesh loading: every mesh in `../shared/data` (the folder next to
+//! the repository, or `$HKT_SHARED_DATA`) loads, with the counts its README states.
+//! The tests are `#[ignore]`d because the data is not part of the repository; run them
+//! with `cargo test --release --test mesh_real_data -- --ignored`. A missing data folder
+//! is a failure, not a skip.
+
+use hkt_track::mesh::io::{load, LoadedMesh};
+use hkt_track::mesh::topology;
+use std::path::PathBuf;
+
+fn data_dir() -> PathBuf {
+    if let Ok(d) = std::env::var("HKT_SHARED_DATA") {
+        return PathBuf::from(d);
+    }
+    let here = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let candidates = [
+        here.join("../shared/data"),
+        PathBuf::from("/work/shared/data"),
+    ];
+    candidates
+        .iter()
+        .find(|p| p.is_dir())
+        .cloned()
+        .unwrap_or_else(|| {
+            panic!("real-data suite: no data folder (tried {candidates:?}; set HKT_SHARED_DATA)")
+        })
+}
+
+fn get(rel: &str) -> LoadedMesh {
+    let p = data_dir().join(rel);
+    match load(&p) {
+        Ok(m) => m,
+        Err(e) => panic!("{rel}: {e}"),
+    }
+}
+
+/// The source map is a valid injection into the file's vertex numbering.
+fn check_source_map(m: &LoadedMesh) {
+    let mut seen = vec![false; m.file_vertices];
+    for &s in &m.mesh.source_index {
+        assert!((s as usize) < m.file_vertices);
+        assert!(!seen[s as usize], "source index {s} used twice");
+        seen[s as usize] = true;
+    }
+    assert_eq!(m.mesh.source_index.len(), m.mesh.vertex_count());
+}
+
+#[test]
+#[ignore = "real-data suite: needs ../shared/data"]
+fn cgal_off_files_load_with_readme_counts() {
+    // (file, vertices, faces, closed?)
+    let table: &[(&str, usize, Option<usize>, bool)] = &[
+        ("cgal/man.off", 17495, Some(34986), true),
+        ("cgal/hand.off", 1197, Some(2390), true),
+        ("cgal/armadillo.off", 26002, Some(52000), true),
+        ("cgal/elephant.off", 2775, None, false),
+        ("cgal/elephant-with-holes.off", 2798, None, false),
+        ("cgal/lion.off", 7529, Some(14859), false),
+        ("cgal/homer.off", 4930, None, true),
+        ("cgal/dino.off", 3916, None, true),
+        ("cgal/diplodocus.off", 23982, None, true),
+        ("cgal/bull.off", 6200, None, true),
+        ("cgal/cow.off", 2904, None, true),
+    ];
+    for &(rel, v, f, closed) in table {
+        let m = get(rel);
+        eprintln!("{rel}: {}", serde_json::to_string(&m.report).unwrap());
+        assert_eq!(m.file_vertices, v, "{rel}");
+        if let Some(f) = f {
+            assert_eq!(m.file_faces, f, "{rel}");
+        }
+        check_source_map(&m);
+        if closed {
+            assert_eq!(m.report.boundary_edges, 0, "{rel} should be closed");
+        }
+    }
+    let holes = get("cgal/elephant-with-holes.off");
+    assert!(holes.report.boundary_loops > 0);
+}
+
+#[test]
+#[ignore = "real-data suite: needs ../shared/data"]
+fn makehuman_quads_are_triangulated() {
+    let m = get("makehuman/notoes.obj");
+    assert_eq!(m.file_vertices, 12272);
+    assert_eq!(m.file_faces, 12290);
+    assert_eq!(m.report.polygons_triangulated, 12250);
+    assert_eq!(m.report.input_faces, 2 * 12250 + 40);
+    assert_eq!(m.report.boundary_edges, 0, "README: closed");
+    // Closed genus 0: Euler characteristic 2.
+    let e = topology::edges(&m.mesh).edges.len() as i64;
+    let chi = m.mesh.vertex_count() as i64 - e + m.mesh.face_count() as i64;
+    assert_eq!(chi, 2, "{}", serde_json::to_string(&m.report).unwrap());
+    check_source_map(&m);
+    let legacy = get("makehuman/legacy_default.obj");
+    assert_eq!(legacy.file_vertices, 19158);
+}
+
+#[test]
+#[ignore = "real-data suite: needs ../shared/data"]
+fn dog_stl_soup_welds_to_readme_count() {
+    let m = get("dog/SKINbody.stl");
+    eprintln!("{}", serde_json::to_string(&m.report).unwrap());
+    assert_eq!(m.file_faces, 33900);
+    assert_eq!(m.file_vertices, 3 * 33900);
+    assert_eq!(m.report.input_vertices, 16952);
+    assert_eq!(m.report.welded_vertices, 3 * 33900 - 16952);
+    assert_eq!(m.report.boundary_edges, 0, "README: closed");
+    check_source_map(&m);
+}
+
+#[test]
+#[ignore = "real-data suite: needs ../shared/data"]
+fn james_scan_is_handled() {
+    let m = get("scans/james.obj");
+    eprintln!("{}", serde_json::to_string(&m.report).unwrap());
+    assert_eq!(m.file_vertices, 6393);
+    assert_eq!(m.file_faces, 12228);
+    assert_eq!(m.report.components, 6);
+    assert_eq!(m.report.boundary_edges, 552);
+    assert_eq!(m.report.boundary_loops, 8);
+    assert_eq!(m.report.non_manifold_vertices, 5);
+    check_source_map(&m);
+    let nm = topology::non_manifold_vertices(&m.mesh);
+    assert_eq!(nm.len(), 5);
+    let loops = topology::boundary_loops(&m.mesh);
+    assert_eq!(loops.iter().map(|l| l.len()).sum::<usize>(), 552);
+}
