@@ -1,1 +1,1238 @@
 //! The long-running shell around the library: watch a folder, run the per-frame pipeline.
+//!
+//! [`run`] processes the frames of a capture folder in natural order (`frame_2` before
+//! `frame_10`), in one of two [`Mode`]s: `Batch` takes the frames present and returns;
+//! `Watch` then keeps taking frames as they land until the [`StopToken`] is set
+//! (SIGINT/SIGTERM in the CLI).
+//!
+//! ## Pipeline
+//!
+//! ```text
+//! feeder --jobs--> loader --loaded--> analyser --analysed--> committer (this thread)
+//! (scan, events,   (read, clean,      (spectrum warm-started    (match prev + ref, tracks,
+//!  settle)          checks)            from the last good        Eq. 8, export, state
+//!                                      frame, features)          commit, log)
+//! ```
+//!
+//! Each arrow is a bounded crossbeam channel of `pipeline.queue_depth` items: loading
+//! frame i+2 and solving frame i+1 overlap matching and exporting frame i, and a slow
+//! stage stalls the one before it instead of piling frames up in memory.
+//!
+//! ## Reliability
+//!
+//! * After every frame the state is committed atomically (see [`state`]); a restart
+//!   after `kill -9` at any moment resumes where the last commit left off and its
+//!   outputs equal those of an uninterrupted run (timings aside).
+//! * On stop, the frame being committed is finished, frames still in the queues are
+//!   abandoned (they were not committed, so the next run takes them), `summary.json` is
+//!   written and [`run`] returns `Ok`.
+//! * A bad frame (unreadable, truncated, empty, NaN, zero area, over the size limits,
+//!   failed eigensolve) goes to `OUT/failed/<stem>.error.json`, a WARN line is logged and
+//!   the run goes on; the next good frame matches against the last good one.
+//! * The input folder is only ever read.
+//!
+//! ## Known problems (file watching)
+//!
+//! File-system notification is an optimisation here, never the only source of truth:
+//!
+//! * inotify drops events when its queue overflows (many files at once) and has
+//!   per-user watch limits; notify then asks for a rescan, and in any case the folder is
+//!   rescanned every `frames.rescan_ms`.
+//! * Network file systems (NFS, SMB) and some container mounts deliver no events for
+//!   writes made on other machines: frames are then found by the periodic rescan and
+//!   judged complete by the settle time (`frames.settle_ms` of unchanged size and mtime).
+//!   A writer that pauses longer than the settle time in the middle of a file defeats
+//!   this; such writers should write to a temporary name and rename.
+//! * Editors and some capture tools save by writing `name.tmp`/`.name.swp` and renaming,
+//!   or by truncating and rewriting in place (two close events). Temporary and hidden
+//!   names are ignored; a close event only counts after `frames.close_grace_ms` without
+//!   further change; a rename into the folder counts at once.
+//! * A frame is processed once. If it is rewritten after it was processed, the new
+//!   content is ignored (and a failed frame is not retried); remove `OUT` to reprocess.
+//! * Outputs are named by file stem: `a.ply` and `a.obj` in one folder would write the
+//!   same `OUT/frames/a.tracks.json`.
+//! * Two trackers must not share one `OUT`.
+
+pub mod frames;
+pub mod processor;
+pub mod state;
+
+use std::collections::{BTreeMap, HashSet};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use crossbeam_channel::{bounded, Receiver, Sender};
+
+use crate::config::Config;
+use crate::export::{
+    self, CsvTracks, EigenRecord, ExportError, ExportFrame, FailedEntry, FailedFrames,
+    FailedRecord, FeatureRecord, FrameRecord, FrameStatsRecord, JsonFrames, PlyFrames, Sink,
+    StageStats, Summary, Timings,
+};
+use crate::hkt::Match;
+use crate::mesh::Mesh;
+use crate::tracks::quality::{eq8_error, Geodesics};
+use crate::tracks::{FrameInput, TrackParams, TrackState};
+
+use frames::{natural_cmp, FrameFilter, SettleParams, Settler, Stamp};
+use processor::{AnalyseReport, FrameError, FrameProcessor, LoadedFrame, Stage};
+use state::{ShapeRef, State, StateError, StateStore, STATE_SCHEMA};
+
+/// Batch or watch.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Process the frames present, then return.
+    Batch,
+    /// Keep processing new frames until stopped.
+    Watch,
+}
+
+/// What to run on.
+#[derive(Clone, Debug)]
+pub struct DaemonOptions {
+    /// The capture folder (read only).
+    pub input: PathBuf,
+    /// The output folder.
+    pub out: PathBuf,
+    /// Configuration (already validated).
+    pub config: Config,
+    /// An explicit reference mesh; otherwise the first good frame.
+    pub reference: Option<PathBuf>,
+    /// Batch or watch.
+    pub mode: Mode,
+    /// Print one line per frame and the summary on stdout.
+    pub print: bool,
+}
+
+/// Shared stop flag (set from a signal handler).
+#[derive(Clone, Debug, Default)]
+pub struct StopToken(Arc<AtomicBool>);
+
+impl StopToken {
+    /// Not stopped.
+    pub fn new() -> Self {
+        Self::default()
+    }
+    /// Ask the daemon to stop.
+    pub fn stop(&self) {
+        self.0.store(true, Ordering::SeqCst);
+    }
+    /// Has a stop been asked for?
+    pub fn is_stopped(&self) -> bool {
+        self.0.load(Ordering::SeqCst)
+    }
+}
+
+/// Why the daemon could not start or had to give up.
+#[derive(Debug, thiserror::Error)]
+pub enum DaemonError {
+    /// The input folder is unusable.
+    #[error("input folder {path}: {message}")]
+    Input {
+        /// The folder.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// The state of `OUT` cannot be used.
+    #[error(transparent)]
+    State(#[from] StateError),
+    /// An output could not be written (disk full, permissions): not a frame's fault.
+    #[error(transparent)]
+    Export(#[from] ExportError),
+    /// The reference mesh is unusable.
+    #[error("reference {path}: {error}")]
+    Reference {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        error: FrameError,
+    },
+    /// A saved shape could not be restored.
+    #[error("restoring {what} from the tracker state: {error}")]
+    Restore {
+        /// Which shape.
+        what: &'static str,
+        /// Why.
+        error: FrameError,
+    },
+}
+
+/// One unit of work travelling down the pipeline.
+#[derive(Debug)]
+struct Job {
+    index: u64,
+    name: String,
+    path: PathBuf,
+    started: Instant,
+}
+
+struct Loaded {
+    job: Job,
+    result: Result<LoadedFrame, FrameError>,
+    load_ms: f64,
+}
+
+struct Analysed<S> {
+    job: Job,
+    load_ms: f64,
+    file_vertices: usize,
+    result: Result<(Arc<S>, AnalyseReport), FrameError>,
+}
+
+/// File stem used for output names.
+pub fn stem_of(name: &str) -> String {
+    match name.rfind('.') {
+        Some(i) if i > 0 => name[..i].to_string(),
+        _ => name.to_string(),
+    }
+}
+
+/// Checks a loaded mesh must pass before analysis.
+pub fn check_mesh(mesh: &Mesh, path: &Path, max_vertices: usize) -> Result<(), FrameError> {
+    let p = path.display();
+    if mesh.vertex_count() == 0 || mesh.face_count() == 0 {
+        return Err(FrameError::new(
+            Stage::Check,
+            format!(
+                "{p}: empty mesh ({} vertices, {} faces)",
+                mesh.vertex_count(),
+                mesh.face_count()
+            ),
+        ));
+    }
+    if mesh.vertex_count() > max_vertices {
+        return Err(FrameError::new(
+            Stage::Check,
+            format!(
+                "{p}: {} vertices exceed frames.max_vertices = {max_vertices}",
+                mesh.vertex_count()
+            ),
+        ));
+    }
+    if let Some(v) = mesh
+        .positions
+        .iter()
+        .position(|q| q.iter().any(|c| !c.is_finite()))
+    {
+        return Err(FrameError::new(
+            Stage::Check,
+            format!(
+                "{p}: vertex {} has a non-finite coordinate",
+                mesh.source_index[v]
+            ),
+        ));
+    }
+    let area = mesh.total_area();
+    if !(area > 0.0 && area.is_finite()) {
+        return Err(FrameError::new(
+            Stage::Check,
+            format!("{p}: total surface area is {area} (degenerate mesh)"),
+        ));
+    }
+    Ok(())
+}
+
+fn load_job<P: FrameProcessor>(
+    proc: &P,
+    cfg: &Config,
+    path: &Path,
+) -> Result<LoadedFrame, FrameError> {
+    let size = std::fs::metadata(path)
+        .map_err(|e| FrameError::new(Stage::Load, format!("{}: {e}", path.display())))?
+        .len();
+    if size > cfg.frames.max_file_bytes {
+        return Err(FrameError::new(
+            Stage::Check,
+            format!(
+                "{}: {size} bytes exceed frames.max_file_bytes = {}",
+                path.display(),
+                cfg.frames.max_file_bytes
+            ),
+        ));
+    }
+    let frame = proc.load(path, cfg.frames.max_vertices)?;
+    check_mesh(&frame.mesh, path, cfg.frames.max_vertices)?;
+    Ok(frame)
+}
+
+/// List the frame names in `dir` (natural order).
+pub fn list_frames(dir: &Path, filter: &FrameFilter) -> std::io::Result<Vec<String>> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)?
+        .flatten()
+        .filter(|e| {
+            e.file_type()
+                .map(|t| t.is_file() || t.is_symlink())
+                .unwrap_or(false)
+        })
+        .filter_map(|e| e.file_name().to_str().map(str::to_string))
+        .filter(|n| filter.accepts(n))
+        .collect();
+    names.sort_by(|a, b| natural_cmp(a, b));
+    Ok(names)
+}
+
+/// Send, giving up when stopped or when the receiver is gone. True when sent.
+fn send_or_stop<T>(tx: &Sender<T>, mut item: T, stop: &StopToken) -> bool {
+    loop {
+        match tx.send_timeout(item, Duration::from_millis(50)) {
+            Ok(()) => return true,
+            Err(crossbeam_channel::SendTimeoutError::Timeout(back)) => {
+                if stop.is_stopped() {
+                    return false;
+                }
+                item = back;
+            }
+            Err(crossbeam_channel::SendTimeoutError::Disconnected(_)) => return false,
+        }
+    }
+}
+
+struct Feeder {
+    dir: PathBuf,
+    filter: FrameFilter,
+    done: HashSet<String>,
+    next_index: u64,
+    tx: Sender<Job>,
+    stop: StopToken,
+}
+
+impl Feeder {
+    fn send(&mut self, name: String) -> bool {
+        if !self.done.insert(name.clone()) {
+            return true;
+        }
+        let job = Job {
+            index: self.next_index,
+            path: self.dir.join(&name),
+            name,
+            started: Instant::now(),
+        };
+        self.next_index += 1;
+        send_or_stop(&self.tx, job, &self.stop)
+    }
+
+    fn batch(mut self) {
+        match list_frames(&self.dir, &self.filter) {
+            Ok(names) => {
+                for n in names {
+                    if self.stop.is_stopped() || !self.send(n) {
+                        return;
+                    }
+                }
+            }
+            Err(e) => {
+                tracing::error!(dir = %self.dir.display(), "cannot list the input folder: {e}")
+            }
+        }
+    }
+
+    fn watch(mut self, cfg: &Config) {
+        use notify::event::{AccessKind, AccessMode, EventKind, ModifyKind, RenameMode};
+        use notify::Watcher;
+        let (etx, erx) = crossbeam_channel::unbounded::<notify::Result<notify::Event>>();
+        let watcher = notify::recommended_watcher(move |ev| {
+            let _ = etx.send(ev);
+        })
+        .and_then(|mut w| {
+            w.watch(&self.dir, notify::RecursiveMode::NonRecursive)
+                .map(|_| w)
+        });
+        let _watcher = match watcher {
+            Ok(w) => Some(w),
+            Err(e) => {
+                tracing::warn!(dir = %self.dir.display(), "file events unavailable ({e}); relying on rescans every {} ms", cfg.frames.rescan_ms);
+                None
+            }
+        };
+        let mut settler = Settler::new(SettleParams {
+            settle: Duration::from_millis(cfg.frames.settle_ms),
+            close_grace: Duration::from_millis(cfg.frames.close_grace_ms),
+        });
+        let rescan_every = Duration::from_millis(cfg.frames.rescan_ms);
+        let poll_every = Duration::from_millis((cfg.frames.settle_ms / 4).clamp(10, 250));
+        let mut last_rescan: Option<Instant> = None;
+        let mut last_poll = Instant::now();
+        let mut first = true;
+        while !self.stop.is_stopped() {
+            let now = Instant::now();
+            if last_rescan.is_none_or(|t| now - t >= rescan_every) {
+                self.rescan(&mut settler, first);
+                first = false;
+                last_rescan = Some(now);
+            }
+            // Events: wait a little for the next one, then drain what has arrived.
+            let mut rescan_now = false;
+            if let Ok(ev) = erx.recv_timeout(Duration::from_millis(25)) {
+                for ev in std::iter::once(ev).chain(erx.try_iter()) {
+                    let ev = match ev {
+                        Ok(ev) => ev,
+                        Err(e) => {
+                            tracing::warn!("file event error ({e}); rescanning");
+                            rescan_now = true;
+                            continue;
+                        }
+                    };
+                    if ev.need_rescan() {
+                        rescan_now = true;
+                    }
+                    let now = Instant::now();
+                    let to_index = match ev.kind {
+                        EventKind::Modify(ModifyKind::Name(RenameMode::Both)) => 1,
+                        _ => 0,
+                    };
+                    for (i, path) in ev.paths.iter().enumerate() {
+                        let Some(name) = self.candidate(path) else {
+                            continue;
+                        };
+                        let stamp = Stamp::of(path);
+                        match (ev.kind, stamp) {
+                            (EventKind::Remove(_), _) | (_, None) => settler.forget(&name),
+                            (EventKind::Modify(ModifyKind::Name(RenameMode::From)), _) => {
+                                settler.forget(&name)
+                            }
+                            (EventKind::Modify(ModifyKind::Name(RenameMode::Both)), Some(_))
+                                if i != to_index =>
+                            {
+                                settler.forget(&name)
+                            }
+                            (EventKind::Modify(ModifyKind::Name(_)), Some(s)) => {
+                                settler.renamed(&name, s, now)
+                            }
+                            (EventKind::Access(AccessKind::Close(AccessMode::Write)), Some(s)) => {
+                                settler.closed(&name, s, now)
+                            }
+                            (EventKind::Access(_), _) => {}
+                            (_, Some(s)) => settler.observe(&name, s, now),
+                        }
+                    }
+                }
+            }
+            if rescan_now {
+                self.rescan(&mut settler, false);
+                last_rescan = Some(Instant::now());
+            }
+            let now = Instant::now();
+            if now - last_poll >= poll_every {
+                last_poll = now;
+                let names: Vec<String> = settler_names(&settler);
+                for name in names {
+                    match Stamp::of(&self.dir.join(&name)) {
+                        Some(s) => settler.observe(&name, s, now),
+                        None => settler.forget(&name),
+                    }
+                }
+            }
+            for name in settler.take_ready(Instant::now()) {
+                if !self.send(name) {
+                    return;
+                }
+            }
+        }
+    }
+
+    /// The file name of `path` when it is a frame in our folder not yet taken.
+    fn candidate(&self, path: &Path) -> Option<String> {
+        if path.parent()? != self.dir {
+            return None;
+        }
+        let name = path.file_name()?.to_str()?.to_string();
+        (self.filter.accepts(&name) && !self.done.contains(&name)).then_some(name)
+    }
+
+    fn rescan(&self, settler: &mut Settler, startup: bool) {
+        let names = match list_frames(&self.dir, &self.filter) {
+            Ok(n) => n,
+            Err(e) => {
+                tracing::warn!(dir = %self.dir.display(), "rescan failed: {e}");
+                return;
+            }
+        };
+        let now = Instant::now();
+        for name in names {
+            if self.done.contains(&name) {
+                continue;
+            }
+            let Some(stamp) = Stamp::of(&self.dir.join(&name)) else {
+                continue;
+            };
+            if startup {
+                settler.observe_old(&name, stamp, now);
+            } else {
+                settler.observe(&name, stamp, now);
+            }
+        }
+    }
+}
+
+fn settler_names(s: &Settler) -> Vec<String> {
+    s.names()
+}
+
+/// Per-stage timing samples of this process (bounded: the newest 10 000 frames).
+#[derive(Default)]
+struct TimingLog {
+    rows: std::collections::VecDeque<Timings>,
+}
+
+impl TimingLog {
+    const CAP: usize = 10_000;
+    fn push(&mut self, t: Timings) {
+        if self.rows.len() == Self::CAP {
+            self.rows.pop_front();
+        }
+        self.rows.push_back(t);
+    }
+    fn stats(&self) -> BTreeMap<String, StageStats> {
+        let mut out = BTreeMap::new();
+        let fields: [(&str, fn(&Timings) -> f64); 9] = [
+            ("load", |t| t.load),
+            ("operator", |t| t.operator),
+            ("eigen", |t| t.eigen),
+            ("features", |t| t.features),
+            ("match_prev", |t| t.match_prev),
+            ("match_ref", |t| t.match_ref),
+            ("tracks", |t| t.tracks),
+            ("export", |t| t.export),
+            ("total", |t| t.total),
+        ];
+        if self.rows.is_empty() {
+            return out;
+        }
+        for (name, get) in fields {
+            let mut v: Vec<f64> = self.rows.iter().map(get).collect();
+            v.sort_by(f64::total_cmp);
+            let n = v.len();
+            out.insert(
+                name.to_string(),
+                StageStats {
+                    median: if n % 2 == 1 {
+                        v[n / 2]
+                    } else {
+                        0.5 * (v[n / 2 - 1] + v[n / 2])
+                    },
+                    mean: v.iter().sum::<f64>() / n as f64,
+                    p95: v[((n as f64 * 0.95).ceil() as usize).clamp(1, n) - 1],
+                    max: v[n - 1],
+                },
+            );
+        }
+        out
+    }
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+fn restore_shape<P: FrameProcessor>(
+    proc: &P,
+    store: &StateStore,
+    r: &ShapeRef,
+    what: &'static str,
+) -> Result<Arc<P::Shape>, DaemonError> {
+    let bytes = store.read_blob(&r.blob)?;
+    let mut rd: &[u8] = &bytes;
+    proc.restore(&mut rd)
+        .map(Arc::new)
+        .map_err(|error| DaemonError::Restore { what, error })
+}
+
+fn save_shape<P: FrameProcessor>(proc: &P, shape: &P::Shape) -> Result<Vec<u8>, std::io::Error> {
+    let mut buf = Vec::new();
+    proc.save(shape, &mut buf)?;
+    Ok(buf)
+}
+
+/// Run the tracker until the frames are done (batch) or a stop is asked (watch).
+pub fn run<P: FrameProcessor>(
+    opts: &DaemonOptions,
+    proc: Arc<P>,
+    stop: StopToken,
+) -> Result<Summary, DaemonError> {
+    let cfg = &opts.config;
+    let input = opts.input.canonicalize().map_err(|e| DaemonError::Input {
+        path: opts.input.clone(),
+        message: e.to_string(),
+    })?;
+    if !input.is_dir() {
+        return Err(DaemonError::Input {
+            path: opts.input.clone(),
+            message: "not a folder".into(),
+        });
+    }
+    std::fs::create_dir_all(&opts.out).map_err(|e| DaemonError::Input {
+        path: opts.out.clone(),
+        message: format!("cannot create the output folder: {e}"),
+    })?;
+    let out = opts.out.canonicalize().map_err(|e| DaemonError::Input {
+        path: opts.out.clone(),
+        message: e.to_string(),
+    })?;
+    if out == input {
+        return Err(DaemonError::Input {
+            path: opts.out.clone(),
+            message: "the output folder must not be the input folder (DIR is never written)".into(),
+        });
+    }
+    let run_start = Instant::now();
+
+    let (mut store, saved, processed) = StateStore::open(&out)?;
+    let fingerprint = cfg.output_fingerprint();
+    let mut st = match saved {
+        Some(s) => {
+            if s.config_fingerprint != fingerprint {
+                return Err(StateError::Corrupt {
+                    path: out.join("state/state.json"),
+                    message: format!(
+                        "this output folder was made with a different configuration \
+                         (fingerprint {} vs {fingerprint}); use another --out or remove it",
+                        s.config_fingerprint
+                    ),
+                }
+                .into());
+            }
+            tracing::info!(
+                frames = s.next_frame,
+                good = s.good_frames,
+                "resuming from the saved tracker state"
+            );
+            s
+        }
+        None => State {
+            schema: STATE_SCHEMA.into(),
+            config_fingerprint: fingerprint,
+            next_frame: 0,
+            good_frames: 0,
+            csv_len: 0,
+            processed_len: 0,
+            tracks: TrackState::new(TrackParams {
+                max_gap: cfg.tracks.max_gap,
+                min_confidence: cfg.tracks.min_confidence,
+            }),
+            reference: None,
+            previous: None,
+            failed: Vec::new(),
+            quality_prev: (0.0, 0),
+            quality_ref: (0.0, 0),
+        },
+    };
+
+    let mut csv = CsvTracks::open(&out, st.csv_len)?;
+    let mut json = JsonFrames::new(&out)?;
+    let mut failed_sink = FailedFrames::new(&out);
+    let mut ply = if cfg.export.ply {
+        Some(PlyFrames::new(&out)?)
+    } else {
+        None
+    };
+
+    // Shapes carried over a restart.
+    let mut reference: Option<Arc<P::Shape>> = match &st.reference {
+        Some(r) => Some(restore_shape(&*proc, &store, r, "the reference")?),
+        None => None,
+    };
+    let mut previous: Option<Arc<P::Shape>> = match &st.previous {
+        Some(r) => Some(restore_shape(&*proc, &store, r, "the previous frame")?),
+        None => None,
+    };
+    if let (Some(path), None) = (&opts.reference, &reference) {
+        let t = Instant::now();
+        let loaded = load_job(&*proc, cfg, path).map_err(|error| DaemonError::Reference {
+            path: path.clone(),
+            error,
+        })?;
+        let (shape, _) =
+            proc.analyse(loaded.mesh, None)
+                .map_err(|error| DaemonError::Reference {
+                    path: path.clone(),
+                    error,
+                })?;
+        let bytes = save_shape(&*proc, &shape).map_err(|e| ExportError {
+            path: store.blob_path("reference.bin"),
+            source: e,
+        })?;
+        store.write_blob("reference.bin", &bytes)?;
+        st.reference = Some(ShapeRef {
+            blob: "reference.bin".into(),
+            source: path.display().to_string(),
+        });
+        reference = Some(Arc::new(shape));
+        tracing::info!(reference = %path.display(), ms = ms(t), "reference analysed");
+    } else if let (Some(path), Some(r)) = (&opts.reference, &st.reference) {
+        if Path::new(&r.source) != path.as_path() {
+            tracing::warn!(
+                given = %path.display(),
+                saved = %r.source,
+                "--reference differs from the one this output folder was started with; keeping the saved one"
+            );
+        }
+    }
+
+    let depth = cfg.pipeline.queue_depth;
+    let (job_tx, job_rx) = bounded::<Job>(depth);
+    let (load_tx, load_rx) = bounded::<Loaded>(depth);
+    let (ana_tx, ana_rx) = bounded::<Analysed<P::Shape>>(depth);
+
+    let feeder = Feeder {
+        dir: input.clone(),
+        filter: FrameFilter::new(&cfg.frames.patterns),
+        done: processed,
+        next_index: st.next_frame,
+        tx: job_tx,
+        stop: stop.clone(),
+    };
+    let mode = opts.mode;
+    let cfg_feed = cfg.clone();
+    let feeder_h = std::thread::Builder::new()
+        .name("hkt-feeder".into())
+        .spawn(move || match mode {
+            Mode::Batch => feeder.batch(),
+            Mode::Watch => feeder.watch(&cfg_feed),
+        })
+        .expect("spawn feeder thread");
+
+    let (p_load, cfg_load, stop_load) = (proc.clone(), cfg.clone(), stop.clone());
+    let loader_h = std::thread::Builder::new()
+        .name("hkt-loader".into())
+        .spawn(move || loader(&*p_load, &cfg_load, job_rx, load_tx, &stop_load))
+        .expect("spawn loader thread");
+
+    let (p_ana, stop_ana, warm0) = (proc.clone(), stop.clone(), previous.clone());
+    let analyser_h = std::thread::Builder::new()
+        .name("hkt-analyser".into())
+        .spawn(move || analyser(&*p_ana, load_rx, ana_tx, warm0, &stop_ana))
+        .expect("spawn analyser thread");
+
+    // ---- committer ----
+    let mut timings = TimingLog::default();
+    let mut prev_geo: Option<Geodesics> = previous.as_ref().map(|p| Geodesics::new(proc.mesh(p)));
+    let mut ref_geo: Option<Geodesics> = reference.as_ref().map(|r| Geodesics::new(proc.mesh(r)));
+    let mut outcome: Result<(), DaemonError> = Ok(());
+    let mut good_this_run = 0u64;
+    for item in ana_rx.iter() {
+        if stop.is_stopped() {
+            break; // abandon: not committed, the next run takes it
+        }
+        let Analysed {
+            job,
+            load_ms,
+            file_vertices,
+            result,
+        } = item;
+        let stem = stem_of(&job.name);
+        let source = job.path.display().to_string();
+        let step = match result {
+            Err(error) => commit_failed(
+                &mut st,
+                &mut store,
+                &mut failed_sink,
+                &job,
+                &stem,
+                &source,
+                &error,
+                opts.print,
+            ),
+            Ok((shape, report)) => {
+                good_this_run += 1;
+                let r = commit_good(
+                    &*proc,
+                    GoodFrame {
+                        job: &job,
+                        stem: &stem,
+                        source: &source,
+                        load_ms,
+                        file_vertices,
+                        report: &report,
+                    },
+                    &shape,
+                    &mut Ctx {
+                        st: &mut st,
+                        store: &mut store,
+                        csv: &mut csv,
+                        json: &mut json,
+                        ply: ply.as_mut(),
+                        reference: &mut reference,
+                        previous: &previous,
+                        prev_geo: &mut prev_geo,
+                        ref_geo: &mut ref_geo,
+                        timings: &mut timings,
+                        print: opts.print,
+                    },
+                );
+                if r.is_ok() {
+                    previous = Some(shape);
+                }
+                r
+            }
+        };
+        if let Err(e) = step {
+            outcome = Err(e);
+            stop.stop();
+            break;
+        }
+    }
+    drop(ana_rx);
+    let _ = feeder_h.join();
+    let _ = loader_h.join();
+    let _ = analyser_h.join();
+    outcome?;
+
+    let wall = run_start.elapsed().as_secs_f64();
+    let summary = Summary {
+        schema: export::SUMMARY_SCHEMA.into(),
+        frames: st.next_frame,
+        good_frames: st.good_frames,
+        failed: st.failed.clone(),
+        reference: st.reference.as_ref().map(|r| r.source.clone()),
+        tracks_created: st.tracks.totals.created,
+        tracks_ended: st.tracks.totals.ended,
+        tracks_live: st.tracks.live() as u64,
+        longest_track: st.tracks.totals.longest,
+        disagreement_rate: if st.tracks.totals.both_proposed > 0 {
+            st.tracks.totals.disagreements as f64 / st.tracks.totals.both_proposed as f64
+        } else {
+            0.0
+        },
+        mean_quality_prev: (st.quality_prev.1 > 0)
+            .then(|| st.quality_prev.0 / st.quality_prev.1 as f64),
+        mean_quality_ref: (st.quality_ref.1 > 0)
+            .then(|| st.quality_ref.0 / st.quality_ref.1 as f64),
+        timings_ms: timings.stats(),
+        throughput_fps: if wall > 0.0 {
+            good_this_run as f64 / wall
+        } else {
+            0.0
+        },
+    };
+    export::write_json_atomic(&out.join("summary.json"), &summary)?;
+    if opts.print {
+        print_summary(&summary);
+    }
+    tracing::info!(
+        frames = summary.frames,
+        good = summary.good_frames,
+        failed = summary.failed.len(),
+        tracks = summary.tracks_created,
+        live = summary.tracks_live,
+        disagreement_rate = summary.disagreement_rate,
+        throughput_fps = summary.throughput_fps,
+        "run finished"
+    );
+    Ok(summary)
+}
+
+fn print_summary(s: &Summary) {
+    let med = |k: &str| s.timings_ms.get(k).map_or(f64::NAN, |x| x.median);
+    println!(
+        "summary: {} frames ({} good, {} failed), {} tracks ({} live, longest {} frames), \
+         disagreement {:.1}%, Eq.8 prev {} ref {}, median total {:.0} ms (load {:.0}, operator {:.0}, \
+         eigen {:.0}, features {:.0}, match prev {:.0}, match ref {:.0}, export {:.0}), {:.2} frames/s",
+        s.frames,
+        s.good_frames,
+        s.failed.len(),
+        s.tracks_created,
+        s.tracks_live,
+        s.longest_track,
+        100.0 * s.disagreement_rate,
+        fmt_opt(s.mean_quality_prev),
+        fmt_opt(s.mean_quality_ref),
+        med("total"),
+        med("load"),
+        med("operator"),
+        med("eigen"),
+        med("features"),
+        med("match_prev"),
+        med("match_ref"),
+        med("export"),
+        s.throughput_fps
+    );
+}
+
+fn fmt_opt(x: Option<f64>) -> String {
+    x.map_or("-".into(), |v| format!("{v:.2}"))
+}
+
+fn loader<P: FrameProcessor>(
+    proc: &P,
+    cfg: &Config,
+    rx: Receiver<Job>,
+    tx: Sender<Loaded>,
+    stop: &StopToken,
+) {
+    for mut job in rx.iter() {
+        if stop.is_stopped() {
+            return;
+        }
+        job.started = Instant::now();
+        let t = Instant::now();
+        let result = load_job(proc, cfg, &job.path);
+        let item = Loaded {
+            job,
+            result,
+            load_ms: ms(t),
+        };
+        if !send_or_stop(&tx, item, stop) {
+            return;
+        }
+    }
+}
+
+fn analyser<P: FrameProcessor>(
+    proc: &P,
+    rx: Receiver<Loaded>,
+    tx: Sender<Analysed<P::Shape>>,
+    mut warm: Option<Arc<P::Shape>>,
+    stop: &StopToken,
+) {
+    for Loaded {
+        job,
+        result,
+        load_ms,
+    } in rx.iter()
+    {
+        if stop.is_stopped() {
+            return;
+        }
+        let (file_vertices, result) = match result {
+            Err(e) => (0, Err(e)),
+            Ok(frame) => {
+                let fv = frame.file_vertices;
+                let r = proc
+                    .analyse(frame.mesh, warm.as_deref())
+                    .map(|(s, rep)| (Arc::new(s), rep));
+                if let Ok((s, _)) = &r {
+                    warm = Some(s.clone());
+                }
+                (fv, r)
+            }
+        };
+        let item = Analysed {
+            job,
+            load_ms,
+            file_vertices,
+            result,
+        };
+        if !send_or_stop(&tx, item, stop) {
+            return;
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn commit_failed(
+    st: &mut State,
+    store: &mut StateStore,
+    sink: &mut FailedFrames,
+    job: &Job,
+    stem: &str,
+    source: &str,
+    error: &FrameError,
+    print: bool,
+) -> Result<(), DaemonError> {
+    let record = FailedRecord {
+        schema: export::FAILED_SCHEMA.into(),
+        frame: job.index,
+        source: source.to_string(),
+        stage: error.stage.name().into(),
+        reason: error.reason.clone(),
+    };
+    sink.failed(&record, stem)?;
+    tracing::warn!(frame = job.index, file = %job.name, stage = error.stage.name(), reason = %error.reason, "frame failed; going on");
+    st.failed.push(FailedEntry {
+        frame: job.index,
+        source: source.to_string(),
+        reason: format!("{error}"),
+    });
+    st.next_frame = job.index + 1;
+    store.commit(st, &job.name)?;
+    if print {
+        println!("frame {:>5} {}: FAILED ({error})", job.index, job.name);
+    }
+    Ok(())
+}
+
+struct GoodFrame<'a> {
+    job: &'a Job,
+    stem: &'a str,
+    source: &'a str,
+    load_ms: f64,
+    file_vertices: usize,
+    report: &'a AnalyseReport,
+}
+
+struct Ctx<'a, S> {
+    st: &'a mut State,
+    store: &'a mut StateStore,
+    csv: &'a mut CsvTracks,
+    json: &'a mut JsonFrames,
+    ply: Option<&'a mut PlyFrames>,
+    reference: &'a mut Option<Arc<S>>,
+    previous: &'a Option<Arc<S>>,
+    prev_geo: &'a mut Option<Geodesics>,
+    ref_geo: &'a mut Option<Geodesics>,
+    timings: &'a mut TimingLog,
+    print: bool,
+}
+
+fn commit_good<P: FrameProcessor>(
+    proc: &P,
+    g: GoodFrame<'_>,
+    shape: &Arc<P::Shape>,
+    c: &mut Ctx<'_, P::Shape>,
+) -> Result<(), DaemonError> {
+    let job = g.job;
+    let mesh = proc.mesh(shape);
+    let feats = proc.features(shape);
+    let is_reference = c.reference.is_none();
+    let mut match_errors = Vec::new();
+
+    // Matching: previous good frame, then reference.
+    let t = Instant::now();
+    let prev_matches: Vec<Match> = match c.previous {
+        Some(p) => proc.match_to(shape, p).unwrap_or_else(|e| {
+            tracing::warn!(frame = job.index, "match to previous frame failed: {e}");
+            match_errors.push(format!("previous: {e}"));
+            Vec::new()
+        }),
+        None => Vec::new(),
+    };
+    let match_prev_ms = ms(t);
+    let t = Instant::now();
+    let ref_matches: Vec<Match> = match (&*c.reference, is_reference) {
+        (Some(r), false) => proc.match_to(shape, r).unwrap_or_else(|e| {
+            tracing::warn!(frame = job.index, "match to reference failed: {e}");
+            match_errors.push(format!("reference: {e}"));
+            Vec::new()
+        }),
+        _ => Vec::new(),
+    };
+    let match_ref_ms = ms(t);
+
+    // Tracks and quality.
+    let t = Instant::now();
+    if is_reference {
+        let bytes = save_shape(proc, shape).map_err(|e| ExportError {
+            path: c.store.blob_path("reference.bin"),
+            source: e,
+        })?;
+        c.store.write_blob("reference.bin", &bytes)?;
+        c.st.reference = Some(ShapeRef {
+            blob: "reference.bin".into(),
+            source: g.source.to_string(),
+        });
+        *c.reference = Some(shape.clone());
+        *c.ref_geo = Some(Geodesics::new(mesh));
+    }
+    let input = if is_reference {
+        FrameInput::reference(job.index, feats)
+    } else {
+        FrameInput {
+            frame: job.index,
+            features: feats,
+            ref_matches: &ref_matches,
+            prev_matches: &prev_matches,
+            is_reference: false,
+        }
+    };
+    let out = c.st.tracks.update(&input);
+    let mut geo = Geodesics::new(mesh);
+    let pairs = |ms: &[Match]| -> Vec<(usize, usize)> { ms.iter().map(|m| (m.a, m.b)).collect() };
+    let quality_prev = c
+        .prev_geo
+        .as_mut()
+        .and_then(|pg| eq8_error(&mut geo, pg, &pairs(&prev_matches)))
+        .map(|q| q.mean);
+    let quality_ref = if is_reference {
+        None
+    } else {
+        c.ref_geo
+            .as_mut()
+            .and_then(|rg| eq8_error(&mut geo, rg, &pairs(&ref_matches)))
+            .map(|q| q.mean)
+    };
+    let tracks_ms = ms(t);
+
+    // Records in file numbering.
+    let ref_mesh = c.reference.as_ref().map(|r| proc.mesh(r));
+    let prev_mesh = c.previous.as_ref().map(|p| proc.mesh(p));
+    let features: Vec<FeatureRecord> = out
+        .assignments
+        .iter()
+        .map(|a| FeatureRecord {
+            track: a.track,
+            vertex: mesh.source_index[a.vertex],
+            position: mesh.positions[a.vertex],
+            confidence: a.confidence,
+            source: a.source,
+            ref_vertex: a
+                .ref_vertex
+                .and_then(|v| ref_mesh.and_then(|m| m.source_index.get(v).copied())),
+            prev_vertex: a
+                .prev_vertex
+                .and_then(|v| prev_mesh.and_then(|m| m.source_index.get(v).copied())),
+        })
+        .collect();
+    let s = out.stats;
+    let mut record = FrameRecord {
+        schema: export::FRAME_SCHEMA.into(),
+        frame: job.index,
+        source: g.source.to_string(),
+        vertex_count: g.file_vertices,
+        mesh_vertex_count: mesh.vertex_count(),
+        reference: c
+            .st
+            .reference
+            .as_ref()
+            .map(|r| r.source.clone())
+            .unwrap_or_default(),
+        previous: c.st.previous.as_ref().map(|p| p.source.clone()),
+        eigen: EigenRecord {
+            warm: g.report.warm,
+            iterations: g.report.iterations,
+            max_rel_residual: g.report.max_rel_residual,
+        },
+        stats: FrameStatsRecord {
+            features: feats.len(),
+            matches_ref: ref_matches.len(),
+            matches_prev: prev_matches.len(),
+            continued: s.continued,
+            new_tracks: s.new_tracks,
+            ended_tracks: s.ended_tracks,
+            live_tracks: s.live_tracks,
+            disagreement_rate: s.disagreement_rate,
+            quality_prev,
+            quality_ref,
+            match_errors,
+        },
+        features,
+        timings_ms: Timings {
+            load: g.load_ms,
+            operator: g.report.operator_ms,
+            eigen: g.report.eigen_ms,
+            features: g.report.features_ms,
+            match_prev: match_prev_ms,
+            match_ref: match_ref_ms,
+            tracks: tracks_ms,
+            export: 0.0,
+            total: 0.0,
+        },
+    };
+
+    // Export: PLY and CSV rows, then the JSON file (which carries the export time).
+    let t = Instant::now();
+    let feat_tracks: Vec<(usize, u64)> = out
+        .assignments
+        .iter()
+        .map(|a| (a.vertex, a.track))
+        .collect();
+    {
+        let ef = ExportFrame {
+            record: &record,
+            mesh,
+            features: &feat_tracks,
+            stem: g.stem,
+        };
+        if let Some(p) = c.ply.as_deref_mut() {
+            p.frame(&ef)?;
+        }
+        c.csv.frame(&ef)?;
+    }
+    record.timings_ms.export = ms(t);
+    record.timings_ms.total = job.started.elapsed().as_secs_f64() * 1e3;
+    c.json.frame(&ExportFrame {
+        record: &record,
+        mesh,
+        features: &feat_tracks,
+        stem: g.stem,
+    })?;
+
+    // Commit: blob of this frame, then the state.
+    let blob = format!("prev-{}.bin", job.index);
+    let bytes = save_shape(proc, shape).map_err(|e| ExportError {
+        path: c.store.blob_path(&blob),
+        source: e,
+    })?;
+    c.store.write_blob(&blob, &bytes)?;
+    c.st.previous = Some(ShapeRef {
+        blob,
+        source: g.source.to_string(),
+    });
+    c.st.next_frame = job.index + 1;
+    c.st.good_frames += 1;
+    c.st.csv_len = c.csv.len();
+    if let Some(q) = quality_prev {
+        c.st.quality_prev.0 += q;
+        c.st.quality_prev.1 += 1;
+    }
+    if let Some(q) = quality_ref {
+        c.st.quality_ref.0 += q;
+        c.st.quality_ref.1 += 1;
+    }
+    c.store.commit(c.st, &job.name)?;
+    *c.prev_geo = Some(geo);
+    let tm = record.timings_ms;
+    c.timings.push(tm);
+
+    tracing::info!(
+        frame = job.index,
+        file = %job.name,
+        vertices = mesh.vertex_count(),
+        features = feats.len(),
+        matches_ref = ref_matches.len(),
+        matches_prev = prev_matches.len(),
+        live_tracks = s.live_tracks,
+        new_tracks = s.new_tracks,
+        ended_tracks = s.ended_tracks,
+        disagreement_rate = s.disagreement_rate,
+        quality_prev = quality_prev.unwrap_or(f64::NAN),
+        quality_ref = quality_ref.unwrap_or(f64::NAN),
+        eigen_warm = g.report.warm,
+        eigen_iterations = g.report.iterations,
+        load_ms = tm.load,
+        operator_ms = tm.operator,
+        eigen_ms = tm.eigen,
+        features_ms = tm.features,
+        match_prev_ms = tm.match_prev,
+        match_ref_ms = tm.match_ref,
+        tracks_ms = tm.tracks,
+        export_ms = tm.export,
+        total_ms = tm.total,
+        "frame done"
+    );
+    if c.print {
+        println!(
+            "frame {:>5} {}: {} v, {} features, {} ref / {} prev matches, {} live tracks (+{} -{}), \
+             disagree {:.0}%, Eq.8 prev {} ref {}, eigen {} {} it, {:.0} ms (load {:.0}, op {:.0}, eig {:.0}, \
+             feat {:.0}, match {:.0}+{:.0}, export {:.0})",
+            job.index,
+            job.name,
+            mesh.vertex_count(),
+            feats.len(),
+            ref_matches.len(),
+            prev_matches.len(),
+            s.live_tracks,
+            s.new_tracks,
+            s.ended_tracks,
+            100.0 * s.disagreement_rate,
+            fmt_opt(quality_prev),
+            fmt_opt(quality_ref),
+            if g.report.warm { "warm" } else { "cold" },
+            g.report.iterations,
+            tm.total,
+            tm.load,
+            tm.operator,
+            tm.eigen,
+            tm.features,
+            tm.match_prev,
+            tm.match_ref,
+            tm.export
+        );
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,396 @@
+//! Plumbing tests of the daemon with the cheap [`IndexProcessor`] double: ordering,
+//! state and restart equivalence, bad frames, watching, stopping.
+
+use std::fs;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use super::processor::IndexProcessor;
+use super::*;
+use crate::mesh::io::save_ply;
+use crate::mesh::shapes;
+
+fn frame_mesh(i: usize) -> Mesh {
+    let mut m = shapes::icosphere(1);
+    // A gentle deformation that differs per frame.
+    for p in &mut m.positions {
+        p[0] *= 1.0 + 0.02 * i as f64;
+    }
+    m
+}
+
+fn write_frame(dir: &Path, name: &str, i: usize) {
+    save_ply(&dir.join(name), &frame_mesh(i), None).unwrap();
+}
+
+fn opts(input: &Path, out: &Path, mode: Mode) -> DaemonOptions {
+    let mut config = Config::default();
+    config.frames.settle_ms = 200;
+    config.frames.rescan_ms = 100;
+    config.tracks.max_gap = 2;
+    DaemonOptions {
+        input: input.to_path_buf(),
+        out: out.to_path_buf(),
+        config,
+        reference: None,
+        mode,
+        print: false,
+    }
+}
+
+fn proc(delay_ms: u64) -> Arc<IndexProcessor> {
+    Arc::new(IndexProcessor {
+        stride: 5,
+        delay_ms,
+    })
+}
+
+/// Everything in OUT that must be equal between runs: frame files without their
+/// timings, failed records, the CSV bytes.
+fn outputs(out: &Path) -> Vec<(String, String)> {
+    let mut v = Vec::new();
+    for sub in ["frames", "failed"] {
+        let d = out.join(sub);
+        if !d.exists() {
+            continue;
+        }
+        let mut names: Vec<_> = fs::read_dir(&d)
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .collect();
+        names.sort();
+        for p in names {
+            let mut j: serde_json::Value =
+                serde_json::from_str(&fs::read_to_string(&p).unwrap()).unwrap();
+            if let Some(o) = j.as_object_mut() {
+                o.remove("timings_ms");
+            }
+            v.push((
+                p.file_name().unwrap().to_string_lossy().into_owned(),
+                j.to_string(),
+            ));
+        }
+    }
+    v.push((
+        "tracks.csv".into(),
+        fs::read_to_string(out.join("tracks.csv")).unwrap(),
+    ));
+    v
+}
+
+#[test]
+fn batch_processes_frames_in_natural_order_with_all_outputs() {
+    let input = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    for (i, n) in ["f_10.ply", "f_2.ply", "f_1.ply"].iter().enumerate() {
+        write_frame(input.path(), n, i);
+    }
+    fs::write(input.path().join(".hidden.ply"), "junk").unwrap();
+    fs::write(input.path().join("f_3.ply.part"), "junk").unwrap();
+    let before: Vec<_> = list_frames(input.path(), &FrameFilter::new(&["*".into()])).unwrap();
+    let s = run(
+        &opts(input.path(), out.path(), Mode::Batch),
+        proc(0),
+        StopToken::new(),
+    )
+    .unwrap();
+    assert_eq!((s.frames, s.good_frames), (3, 3));
+    assert!(s.failed.is_empty());
+    let rec = |stem: &str| -> FrameRecord {
+        serde_json::from_str(
+            &fs::read_to_string(out.path().join(format!("frames/{stem}.tracks.json"))).unwrap(),
+        )
+        .unwrap()
+    };
+    assert_eq!(rec("f_1").frame, 0);
+    assert_eq!(rec("f_2").frame, 1);
+    assert_eq!(rec("f_10").frame, 2);
+    let r = rec("f_10");
+    assert!(r.previous.as_deref().unwrap().ends_with("f_2.ply"));
+    assert!(r.reference.ends_with("f_1.ply"));
+    // Same numbering in every frame: every feature continues its reference track.
+    let first = rec("f_1");
+    let ids = |r: &FrameRecord| {
+        r.features
+            .iter()
+            .map(|f| (f.vertex, f.track))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(ids(&first), ids(&r));
+    assert!(r
+        .features
+        .iter()
+        .all(|f| f.source == crate::tracks::Source::Both));
+    assert_eq!(r.stats.quality_prev, Some(r.stats.quality_prev.unwrap()));
+    // CSV: header + one row per feature per frame.
+    let csv = fs::read_to_string(out.path().join("tracks.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 3 * first.features.len());
+    assert!(out.path().join("summary.json").exists());
+    // The input folder is untouched.
+    let after: Vec<_> = list_frames(input.path(), &FrameFilter::new(&["*".into()])).unwrap();
+    assert_eq!(before, after);
+    assert!(!input.path().join("frames").exists());
+}
+
+#[test]
+fn restart_after_interrupted_commit_equals_uninterrupted_run() {
+    let input = tempfile::tempdir().unwrap();
+    for i in 0..6 {
+        write_frame(input.path(), &format!("frame_{i}.ply"), i);
+    }
+    // Uninterrupted.
+    let full = tempfile::tempdir().unwrap();
+    run(
+        &opts(input.path(), full.path(), Mode::Batch),
+        proc(0),
+        StopToken::new(),
+    )
+    .unwrap();
+    let expected = outputs(full.path());
+
+    // Interrupted: a run that saw only frames 0..3, whose state we keep, then a full
+    // run whose state we throw away (as if killed after writing outputs of frames 3..6
+    // but before committing them), then a restart from the kept state.
+    let part_in = tempfile::tempdir().unwrap();
+    for i in 0..3 {
+        write_frame(part_in.path(), &format!("frame_{i}.ply"), i);
+    }
+    let out = tempfile::tempdir().unwrap();
+    run(
+        &opts(part_in.path(), out.path(), Mode::Batch),
+        proc(0),
+        StopToken::new(),
+    )
+    .unwrap();
+    let saved = tempfile::tempdir().unwrap();
+    copy_dir(&out.path().join("state"), saved.path());
+    for i in 3..6 {
+        write_frame(part_in.path(), &format!("frame_{i}.ply"), i);
+    }
+    run(
+        &opts(part_in.path(), out.path(), Mode::Batch),
+        proc(0),
+        StopToken::new(),
+    )
+    .unwrap();
+    fs::remove_dir_all(out.path().join("state")).unwrap();
+    copy_dir(saved.path(), &out.path().join("state"));
+    let s = run(
+        &opts(part_in.path(), out.path(), Mode::Batch),
+        proc(0),
+        StopToken::new(),
+    )
+    .unwrap();
+    assert_eq!(s.frames, 6);
+    let got = outputs(out.path());
+    // Paths differ between the two input folders; compare with them normalised.
+    let norm = |v: Vec<(String, String)>, dir: &Path| -> Vec<(String, String)> {
+        let d = dir.canonicalize().unwrap().display().to_string();
+        v.into_iter()
+            .map(|(n, t)| (n, t.replace(&d, "IN")))
+            .collect()
+    };
+    assert_eq!(norm(got, part_in.path()), norm(expected, input.path()));
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    fs::create_dir_all(to).unwrap();
+    for e in fs::read_dir(from).unwrap().flatten() {
+        fs::copy(e.path(), to.join(e.file_name())).unwrap();
+    }
+}
+
+#[test]
+fn bad_frames_are_recorded_and_the_next_good_frame_matches_the_last_good_one() {
+    let input = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    write_frame(input.path(), "f_1.ply", 0);
+    fs::write(
+        input.path().join("f_2.ply"),
+        b"ply\nformat ascii 1.0\nelement vertex 3\n",
+    )
+    .unwrap(); // truncated
+    fs::write(input.path().join("f_3.obj"), b"").unwrap(); // empty
+    fs::write(
+        input.path().join("f_4.obj"),
+        b"v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n",
+    )
+    .unwrap(); // zero area
+    fs::write(
+        input.path().join("f_5.obj"),
+        b"v 0 0 nan\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    )
+    .unwrap(); // NaN
+    write_frame(input.path(), "f_6.ply", 1);
+    let mut o = opts(input.path(), out.path(), Mode::Batch);
+    o.config.frames.max_file_bytes = 1 << 20;
+    let s = run(&o, proc(0), StopToken::new()).unwrap();
+    assert_eq!((s.frames, s.good_frames), (6, 2));
+    for stem in ["f_2", "f_3", "f_4", "f_5"] {
+        let p = out.path().join(format!("failed/{stem}.error.json"));
+        let r: FailedRecord = serde_json::from_str(&fs::read_to_string(&p).unwrap()).unwrap();
+        assert!(
+            r.reason.contains(stem),
+            "reason names the file: {}",
+            r.reason
+        );
+    }
+    let r: FrameRecord = serde_json::from_str(
+        &fs::read_to_string(out.path().join("frames/f_6.tracks.json")).unwrap(),
+    )
+    .unwrap();
+    assert!(r.previous.unwrap().ends_with("f_1.ply"));
+    assert_eq!(r.frame, 5);
+    assert!(r.stats.matches_prev > 0);
+    // Too large: a limit below the frame's size.
+    let out2 = tempfile::tempdir().unwrap();
+    let mut o = opts(input.path(), out2.path(), Mode::Batch);
+    o.config.frames.max_file_bytes = 100;
+    let s = run(&o, proc(0), StopToken::new()).unwrap();
+    assert_eq!(s.good_frames, 0);
+    let r = fs::read_to_string(out2.path().join("failed/f_1.error.json")).unwrap();
+    assert!(r.contains("max_file_bytes"), "{r}");
+}
+
+#[test]
+fn restart_with_another_config_is_refused() {
+    let input = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    write_frame(input.path(), "a.ply", 0);
+    run(
+        &opts(input.path(), out.path(), Mode::Batch),
+        proc(0),
+        StopToken::new(),
+    )
+    .unwrap();
+    let mut o = opts(input.path(), out.path(), Mode::Batch);
+    o.config.tracks.max_gap = 9;
+    let e = run(&o, proc(0), StopToken::new()).unwrap_err();
+    assert!(e.to_string().contains("different configuration"), "{e}");
+    // Output folder equal to the input folder is refused too.
+    let e = run(
+        &opts(input.path(), input.path(), Mode::Batch),
+        proc(0),
+        StopToken::new(),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("must not be the input"), "{e}");
+}
+
+fn wait_for(what: &str, timeout: Duration, mut f: impl FnMut() -> bool) {
+    let t = Instant::now();
+    while !f() {
+        assert!(t.elapsed() < timeout, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn watch_takes_frames_written_in_place_and_by_rename_then_stops() {
+    let input = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    write_frame(input.path(), "f_0.ply", 0); // present at start
+    let stop = StopToken::new();
+    let o = opts(input.path(), out.path(), Mode::Watch);
+    let stop2 = stop.clone();
+    let h = std::thread::spawn(move || run(&o, proc(0), stop2));
+    let frames = out.path().join("frames");
+    wait_for("f_0", Duration::from_secs(20), || {
+        frames.join("f_0.tracks.json").exists()
+    });
+    // Rename writer.
+    write_frame(input.path(), ".f_1.ply.tmp", 1);
+    fs::rename(
+        input.path().join(".f_1.ply.tmp"),
+        input.path().join("f_1.ply"),
+    )
+    .unwrap();
+    wait_for("f_1", Duration::from_secs(20), || {
+        frames.join("f_1.tracks.json").exists()
+    });
+    // In-place writer, slow: first half, pause, second half.
+    let tmp = tempfile::tempdir().unwrap();
+    write_frame(tmp.path(), "x.ply", 2);
+    let bytes = fs::read(tmp.path().join("x.ply")).unwrap();
+    {
+        use std::io::Write;
+        let mut f = fs::File::create(input.path().join("f_2.ply")).unwrap();
+        f.write_all(&bytes[..bytes.len() / 2]).unwrap();
+        f.flush().unwrap();
+        std::thread::sleep(Duration::from_millis(100)); // shorter than settle, no close yet
+        f.write_all(&bytes[bytes.len() / 2..]).unwrap();
+    }
+    wait_for("f_2", Duration::from_secs(20), || {
+        frames.join("f_2.tracks.json").exists()
+    });
+    assert!(
+        !out.path().join("failed").exists(),
+        "half-written frame read too early"
+    );
+    stop.stop();
+    let s = h.join().unwrap().unwrap();
+    assert_eq!(s.good_frames, 3);
+    assert!(out.path().join("summary.json").exists());
+}
+
+#[test]
+fn stop_abandons_queued_frames_quickly_and_a_restart_finishes_them() {
+    let input = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    for i in 0..12 {
+        write_frame(input.path(), &format!("f{i}.ply"), i);
+    }
+    let stop = StopToken::new();
+    let o = opts(input.path(), out.path(), Mode::Batch);
+    let stop2 = stop.clone();
+    let h = std::thread::spawn(move || run(&o, proc(150), stop2));
+    std::thread::sleep(Duration::from_millis(500));
+    let t = Instant::now();
+    stop.stop();
+    let s = h.join().unwrap().unwrap();
+    assert!(
+        t.elapsed() < Duration::from_secs(3),
+        "stop took {:?}",
+        t.elapsed()
+    );
+    assert!(s.frames < 12, "stopped early, {} frames done", s.frames);
+    let s = run(
+        &opts(input.path(), out.path(), Mode::Batch),
+        proc(0),
+        StopToken::new(),
+    )
+    .unwrap();
+    assert_eq!(s.frames, 12);
+    let csv = fs::read_to_string(out.path().join("tracks.csv")).unwrap();
+    let rec: FrameRecord = serde_json::from_str(
+        &fs::read_to_string(out.path().join("frames/f0.tracks.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(
+        csv.lines().count(),
+        1 + 12 * rec.features.len(),
+        "no frame lost or doubled"
+    );
+}
+
+#[test]
+fn external_reference_anchors_tracks() {
+    let input = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let refdir = tempfile::tempdir().unwrap();
+    write_frame(refdir.path(), "ref.ply", 0);
+    write_frame(input.path(), "a.ply", 1);
+    let mut o = opts(input.path(), out.path(), Mode::Batch);
+    o.reference = Some(refdir.path().join("ref.ply"));
+    run(&o, proc(0), StopToken::new()).unwrap();
+    let r: FrameRecord =
+        serde_json::from_str(&fs::read_to_string(out.path().join("frames/a.tracks.json")).unwrap())
+            .unwrap();
+    assert!(r.reference.ends_with("ref.ply"));
+    assert!(r
+        .features
+        .iter()
+        .all(|f| f.source == crate::tracks::Source::Reference && f.ref_vertex == Some(f.vertex)));
+}
