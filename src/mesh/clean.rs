@@ -207,6 +207,23 @@ pub fn clean_with_source(
             positions[c as usize],
         );
         let (e0, e1, e2) = (super::sub(pb, pa), super::sub(pc, pa), super::sub(pc, pb));
+        // Scale the edges to at most 1 so that the test is the same for a mesh in
+        // metres or in light years and the squares below neither overflow nor underflow.
+        let s = e0
+            .iter()
+            .chain(&e1)
+            .chain(&e2)
+            .fold(0.0f64, |m, x| m.max(x.abs()));
+        if !(s > 0.0 && s.is_finite()) {
+            r.zero_area_faces_dropped += 1;
+            continue;
+        }
+        let inv = 1.0 / s;
+        let (e0, e1, e2) = (
+            super::scale(e0, inv),
+            super::scale(e1, inv),
+            super::scale(e2, inv),
+        );
         let cr = super::cross(e0, e1);
         let lmax2 = super::dot(e0, e0)
             .max(super::dot(e1, e1))
