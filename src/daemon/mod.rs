@@ -487,7 +487,7 @@ impl TimingLog {
     }
     fn stats(&self) -> BTreeMap<String, StageStats> {
         let mut out = BTreeMap::new();
-        let fields: [(&str, fn(&Timings) -> f64); 9] = [
+        let fields: [(&str, fn(&Timings) -> f64); 10] = [
             ("load", |t| t.load),
             ("operator", |t| t.operator),
             ("eigen", |t| t.eigen),
@@ -497,6 +497,7 @@ impl TimingLog {
             ("tracks", |t| t.tracks),
             ("export", |t| t.export),
             ("total", |t| t.total),
+            ("latency", |t| t.latency),
         ];
         if self.rows.is_empty() {
             return out;
@@ -1118,6 +1119,7 @@ fn commit_good<P: FrameProcessor>(
             tracks: tracks_ms,
             export: 0.0,
             total: 0.0,
+            latency: 0.0,
         },
     };
 
@@ -1141,7 +1143,16 @@ fn commit_good<P: FrameProcessor>(
         c.csv.frame(&ef)?;
     }
     record.timings_ms.export = ms(t);
-    record.timings_ms.total = job.started.elapsed().as_secs_f64() * 1e3;
+    let t = &mut record.timings_ms;
+    t.total = t.load
+        + t.operator
+        + t.eigen
+        + t.features
+        + t.match_prev
+        + t.match_ref
+        + t.tracks
+        + t.export;
+    t.latency = job.started.elapsed().as_secs_f64() * 1e3;
     c.json.frame(&ExportFrame {
         record: &record,
         mesh,
@@ -1200,6 +1211,7 @@ fn commit_good<P: FrameProcessor>(
         tracks_ms = tm.tracks,
         export_ms = tm.export,
         total_ms = tm.total,
+        latency_ms = tm.latency,
         "frame done"
     );
     if c.print {

@@ -132,9 +132,11 @@ pub struct Timings {
     pub tracks: f64,
     /// Writing the PLY and CSV rows (the JSON file is written after this is measured).
     pub export: f64,
-    /// Time in the pipeline from the start of loading to the end of export, including
-    /// waits in queues.
+    /// Work on this frame: the sum of the stages above (what a frame costs).
     pub total: f64,
+    /// Wall-clock time from the start of loading to the end of export, including waits
+    /// in queues between stages (grows when frames arrive faster than they are done).
+    pub latency: f64,
 }
 
 /// `OUT/frames/<stem>.tracks.json`.

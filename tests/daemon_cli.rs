@@ -1,0 +1,358 @@
+//! Integration tests of the streaming tracker: the real `hkt-track` binary with the real
+//! pipeline (loader, eigensolver, HKT matcher) on a temp folder of simulated frames.
+//!
+//! * frames copied into a watched folder while it runs, by rename and in place, with a
+//!   corrupt frame among them; SIGTERM (exit 0, summary written) and restart; the
+//!   outputs equal an uninterrupted `hkt-track run` over the same folder;
+//! * `kill -9` at many moments and restart until done: outputs equal an uninterrupted
+//!   run (nothing lost, nothing doubled);
+//! * bad configuration is refused at start-up naming the key.
+//!
+//! Kept small (about 1500-vertex frames, k = 24) so the file runs in well under a
+//! minute on two cores.
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_hkt-track");
+
+const CONFIG: &str = "\
+[eigen]
+k = 24
+tol = 1e-6
+[frames]
+settle_ms = 300
+close_grace_ms = 50
+rescan_ms = 200
+[tracks]
+max_gap = 3
+";
+
+fn simulate(dir: &Path, frames: usize) {
+    let st = Command::new(BIN)
+        .args(["simulate", "--fast", "--resolution", "128", "--frames"])
+        .arg(frames.to_string())
+        .arg("--out")
+        .arg(dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(st.success(), "simulate failed");
+}
+
+fn sim_frames(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ply"))
+        .collect();
+    v.sort();
+    v
+}
+
+fn write_config(dir: &Path, extra: &str) -> PathBuf {
+    let p = dir.join("hkt-track.toml");
+    fs::write(&p, format!("{CONFIG}{extra}")).unwrap();
+    p
+}
+
+fn spawn(args: &[&str], dir: &Path, out: &Path, config: &Path, log: &Path) -> Child {
+    Command::new(BIN)
+        .args(args)
+        .arg(dir)
+        .arg("--out")
+        .arg(out)
+        .arg("--config")
+        .arg(config)
+        .arg("--quiet")
+        .stdout(Stdio::null())
+        .stderr(fs::File::create(log).unwrap())
+        .spawn()
+        .unwrap()
+}
+
+fn run_to_end(dir: &Path, out: &Path, config: &Path) {
+    let log = out.with_extension("log");
+    let st = spawn(&["run"], dir, out, config, &log).wait().unwrap();
+    assert!(
+        st.success(),
+        "run failed: {}",
+        fs::read_to_string(&log).unwrap_or_default()
+    );
+}
+
+/// The outputs that must agree between runs: frame files without timings, failed
+/// records, tracks.csv, and the summary without its timing fields. Input paths are
+/// replaced by `IN` so that runs over different folders compare.
+fn outputs(out: &Path, input: &Path) -> Vec<(String, String)> {
+    let inp = input.canonicalize().unwrap().display().to_string();
+    let mut v = Vec::new();
+    for sub in ["frames", "failed"] {
+        let d = out.join(sub);
+        if !d.exists() {
+            continue;
+        }
+        let mut names: Vec<PathBuf> = fs::read_dir(&d)
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .collect();
+        names.sort();
+        for p in names {
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            assert!(
+                !name.starts_with('.'),
+                "temporary file left in {}: {name}",
+                d.display()
+            );
+            let mut j: serde_json::Value =
+                serde_json::from_str(&fs::read_to_string(&p).unwrap()).unwrap();
+            j.as_object_mut().unwrap().remove("timings_ms");
+            v.push((format!("{sub}/{name}"), j.to_string().replace(&inp, "IN")));
+        }
+    }
+    v.push((
+        "tracks.csv".into(),
+        fs::read_to_string(out.join("tracks.csv")).unwrap(),
+    ));
+    let mut s: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let o = s.as_object_mut().unwrap();
+    o.remove("timings_ms");
+    o.remove("throughput_fps");
+    v.push(("summary.json".into(), s.to_string().replace(&inp, "IN")));
+    v
+}
+
+fn wait_until(what: &str, timeout: Duration, mut f: impl FnMut() -> bool) {
+    let t = Instant::now();
+    while !f() {
+        assert!(
+            t.elapsed() < timeout,
+            "timed out after {timeout:?} waiting for {what}"
+        );
+        std::thread::sleep(Duration::from_millis(25));
+    }
+}
+
+fn sigterm(child: &mut Child) -> std::process::ExitStatus {
+    let st = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let t = Instant::now();
+    loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            return st;
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(15),
+            "no exit within 15 s of SIGTERM"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn done_count(out: &Path) -> usize {
+    ["frames", "failed"]
+        .iter()
+        .map(|s| fs::read_dir(out.join(s)).map(|d| d.count()).unwrap_or(0))
+        .sum()
+}
+
+const CORRUPT: &[u8] = b"ply\nformat binary_little_endian 1.0\nelement vertex 100\nproperty float x\n\
+property float y\nproperty float z\nelement face 50\nproperty list uchar int vertex_indices\nend_header\n\x01\x02";
+
+#[test]
+fn watch_takes_frames_as_they_land_survives_sigterm_and_matches_a_batch_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let src = tmp.path().join("src");
+    let dir = tmp.path().join("capture");
+    let out = tmp.path().join("out");
+    fs::create_dir_all(&dir).unwrap();
+    simulate(&src, 8);
+    let frames = sim_frames(&src);
+    assert_eq!(frames.len(), 8);
+    let cfg = write_config(tmp.path(), "[export]\nply = true\n");
+    let log = tmp.path().join("watch1.log");
+    let mut child = spawn(&["watch"], &dir, &out, &cfg, &log);
+
+    // Frames arrive one by one, in natural order; each waits for the previous to be
+    // done so that the processing order is the batch order.
+    let mut expected = 0usize;
+    let mut deliver = |i: usize, name: &str, bytes: &[u8], how: &str| {
+        match how {
+            "rename" => {
+                let tmpname = dir.join(format!(".{name}.part"));
+                fs::write(&tmpname, bytes).unwrap();
+                fs::rename(&tmpname, dir.join(name)).unwrap();
+            }
+            _ => {
+                // In place, in two writes with a pause shorter than the settle time.
+                let mut f = fs::File::create(dir.join(name)).unwrap();
+                f.write_all(&bytes[..bytes.len() / 2]).unwrap();
+                f.flush().unwrap();
+                std::thread::sleep(Duration::from_millis(120));
+                f.write_all(&bytes[bytes.len() / 2..]).unwrap();
+            }
+        }
+        expected += 1;
+        let want = expected;
+        wait_until(
+            &format!("frame {i} ({name})"),
+            Duration::from_secs(60),
+            || done_count(&out) >= want,
+        );
+    };
+    for (i, f) in frames.iter().take(4).enumerate() {
+        let name = f.file_name().unwrap().to_str().unwrap().to_string();
+        deliver(
+            i,
+            &name,
+            &fs::read(f).unwrap(),
+            if i % 2 == 0 { "rename" } else { "in-place" },
+        );
+        if i == 1 {
+            deliver(99, "frame_0001x.ply", CORRUPT, "rename");
+        }
+    }
+    assert!(!out.join("failed/frame_0000.error.json").exists());
+    let st = sigterm(&mut child);
+    assert!(
+        st.success(),
+        "watch exit status after SIGTERM: {st:?}\n{}",
+        fs::read_to_string(&log).unwrap()
+    );
+    assert!(
+        out.join("summary.json").exists(),
+        "summary written on SIGTERM"
+    );
+    let failed = fs::read_to_string(out.join("failed/frame_0001x.error.json")).unwrap();
+    assert!(failed.contains("frame_0001x.ply"), "{failed}");
+    let logtext = fs::read_to_string(&log).unwrap();
+    assert!(
+        logtext.contains("WARN") && logtext.contains("frame failed"),
+        "WARN line for the corrupt frame"
+    );
+
+    // Restart; the rest of the frames land while it runs.
+    let log2 = tmp.path().join("watch2.log");
+    let mut child = spawn(&["watch"], &dir, &out, &cfg, &log2);
+    for (i, f) in frames.iter().enumerate().skip(4) {
+        let name = f.file_name().unwrap().to_str().unwrap().to_string();
+        deliver(
+            i,
+            &name,
+            &fs::read(f).unwrap(),
+            if i % 2 == 0 { "in-place" } else { "rename" },
+        );
+    }
+    let st = sigterm(&mut child);
+    assert!(st.success(), "{}", fs::read_to_string(&log2).unwrap());
+    assert_eq!(
+        fs::read_dir(out.join("ply")).unwrap().count(),
+        8,
+        "coloured PLY per good frame"
+    );
+
+    // Uninterrupted batch run over the final folder gives the same outputs.
+    let out2 = tmp.path().join("out2");
+    run_to_end(&dir, &out2, &cfg);
+    assert_eq!(outputs(&out, &dir), outputs(&out2, &dir));
+    let summary: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["frames"], 9);
+    assert_eq!(summary["good_frames"], 8);
+    // The capture folder holds exactly what we put there.
+    assert_eq!(fs::read_dir(&dir).unwrap().count(), 9);
+}
+
+#[test]
+fn kill_9_at_any_moment_then_restart_equals_an_uninterrupted_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("capture");
+    simulate(&dir, 10);
+    fs::write(dir.join("frame_0004b.ply"), CORRUPT).unwrap();
+    let cfg = write_config(tmp.path(), "");
+    let reference = tmp.path().join("reference");
+    run_to_end(&dir, &reference, &cfg);
+    let expected = outputs(&reference, &dir);
+    let total = done_count(&reference);
+    assert_eq!(total, 11);
+
+    let out = tmp.path().join("out");
+    // Kill after a range of delays (ms), so that kills land in loading, solving,
+    // writing outputs and committing; restart each time.
+    let delays = [
+        60u64, 250, 130, 420, 90, 330, 170, 510, 40, 280, 200, 610, 150,
+    ];
+    let mut kills_mid_run = 0;
+    let mut finished = false;
+    for (n, &d) in delays.iter().cycle().take(60).enumerate() {
+        let log = tmp.path().join(format!("kill{n}.log"));
+        let mut child = spawn(&["run"], &dir, &out, &cfg, &log);
+        std::thread::sleep(Duration::from_millis(d));
+        if let Some(st) = child.try_wait().unwrap() {
+            assert!(st.success(), "{}", fs::read_to_string(&log).unwrap());
+            finished = true;
+            break;
+        }
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+        let done = done_count(&out);
+        if done > 0 && done < total {
+            kills_mid_run += 1;
+        }
+    }
+    if !finished {
+        run_to_end(&dir, &out, &cfg);
+    }
+    assert!(
+        kills_mid_run >= 2,
+        "only {kills_mid_run} kills landed mid-run"
+    );
+    assert_eq!(outputs(&out, &dir), expected);
+}
+
+#[test]
+fn bad_configuration_is_refused_naming_the_key() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("capture");
+    fs::create_dir_all(&dir).unwrap();
+    for (extra, key) in [
+        ("[tracks]\nmax_gapp = 2\n", "max_gapp"),
+        ("[pipeline]\nqueue_depth = 0\n", "pipeline.queue_depth"),
+    ] {
+        let cfg = tmp.path().join("bad.toml");
+        fs::write(&cfg, extra).unwrap();
+        let o = Command::new(BIN)
+            .arg("run")
+            .arg(&dir)
+            .arg("--out")
+            .arg(tmp.path().join("out"))
+            .arg("--config")
+            .arg(&cfg)
+            .output()
+            .unwrap();
+        assert!(!o.status.success());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(key), "stderr should name {key}: {err}");
+    }
+    // A flag that breaks a limit is refused the same way.
+    let o = Command::new(BIN)
+        .arg("run")
+        .arg(&dir)
+        .arg("--out")
+        .arg(tmp.path().join("out"))
+        .args(["--k", "1"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("eigen.k"));
+}
