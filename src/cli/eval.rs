@@ -1,10 +1,76 @@
-//! `hkt-track` subcommand: Evaluation.
+//! `hkt-track eval`: build pairs with ground truth from real meshes, run the matcher
+//! (HKT two-level, HKT one-level, HKS nearest neighbour) on each, print a table like the
+//! paper's Table 1 and optionally write every number as JSON.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+
+use crate::eval::pairs::{self, Library, PairParams};
+use crate::eval::runner::{self, EvalParams, MethodSpec};
+use crate::hkt::MatchParams;
+use crate::spectrum::EigenParams;
 
 /// Arguments.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Folder with the real meshes (makehuman/, cgal/, scans/).
+    #[arg(long, default_value = "../shared/data")]
+    pub data: PathBuf,
+    /// Comma-separated pair names (default: all but man-partial). Known: pose, partial,
+    /// partial-pose, partial-partial, noise, holes, scale-0.5, scale-2, shuffle, james,
+    /// man-partial.
+    #[arg(long, value_delimiter = ',')]
+    pub pairs: Option<Vec<String>>,
+    /// Write all numbers to this JSON file.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Eigenpairs per mesh.
+    #[arg(long, default_value_t = EigenParams::default().k)]
+    pub k: usize,
+    /// Seed for noise, holes, shuffles and the matcher's sampling.
+    #[arg(long, default_value_t = 0x5eed)]
+    pub seed: u64,
+}
 
 /// Run the subcommand.
-pub fn run(_args: &Args) -> anyhow::Result<()> {
-    anyhow::bail!("this subcommand is not built yet")
+pub fn run(args: &Args) -> anyhow::Result<()> {
+    let names: Vec<String> = match &args.pairs {
+        Some(v) => v.clone(),
+        None => pairs::DEFAULT_PAIRS.iter().map(|s| s.to_string()).collect(),
+    };
+    let mut lib = Library::new(&args.data);
+    let pparams = PairParams {
+        seed: args.seed,
+        ..PairParams::default()
+    };
+    let mut built = Vec::with_capacity(names.len());
+    for n in &names {
+        let p = pairs::build_pair(n, &mut lib, &pparams)
+            .with_context(|| format!("building pair {n} from {}", args.data.display()))?;
+        tracing::info!(
+            pair = n,
+            a = p.a.vertex_count(),
+            b = p.b.vertex_count(),
+            "pair built"
+        );
+        built.push(p);
+    }
+    let params = EvalParams {
+        eigen: EigenParams {
+            k: args.k,
+            ..EigenParams::default()
+        },
+        methods: MethodSpec::standard(&MatchParams {
+            seed: args.seed,
+            ..MatchParams::default()
+        }),
+    };
+    let report = runner::evaluate_all(&built, &params);
+    print!("{}", runner::format_table(&report));
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&report)?;
+        std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
 }

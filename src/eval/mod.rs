@@ -27,6 +27,7 @@ pub mod geodesic;
 pub mod metrics;
 pub mod pairs;
 pub mod perturb;
+pub mod runner;
 
 use crate::mesh::Mesh;
 

@@ -219,6 +219,9 @@ pub struct ViewParams {
     pub depth_tol_rel: f64,
     /// A vertex is seen when `-normal . direction > min_cos` (0 = any front-facing vertex).
     pub min_cos: f64,
+    /// Connected pieces of the visible part with fewer than this share of its vertices are
+    /// dropped (specks behind silhouettes; a scanner's clean-up does the same).
+    pub min_component_rel: f64,
 }
 
 impl Default for ViewParams {
@@ -228,6 +231,7 @@ impl Default for ViewParams {
             pixel_rel: 0.5,
             depth_tol_rel: 1.0,
             min_cos: 0.0,
+            min_component_rel: 0.01,
         }
     }
 }
@@ -342,6 +346,28 @@ pub fn visible_part(mesh: &Mesh, p: &ViewParams) -> (Mesh, Vec<u32>) {
         .faces
         .iter()
         .filter(|f| f.iter().all(|&v| vis[v as usize]))
+        .copied()
+        .collect();
+    let (part, old) = compact(mesh, &faces);
+    let min = (p.min_component_rel * part.vertex_count() as f64).ceil() as usize;
+    let (kept, old2) = keep_large_components(&part, min);
+    let composed = old2.iter().map(|&i| old[i as usize]).collect();
+    (kept, composed)
+}
+
+/// Drop connected components (through faces) with fewer than `min_vertices` vertices;
+/// returns the mesh and `new -> old`.
+pub fn keep_large_components(mesh: &Mesh, min_vertices: usize) -> (Mesh, Vec<u32>) {
+    let comp = super::geodesic::components(mesh.vertex_count(), &mesh.faces);
+    let ncomp = comp.iter().copied().max().map_or(0, |m| m + 1);
+    let mut size = vec![0usize; ncomp];
+    for &c in &comp {
+        size[c] += 1;
+    }
+    let faces: Vec<[u32; 3]> = mesh
+        .faces
+        .iter()
+        .filter(|f| size[comp[f[0] as usize]] >= min_vertices)
         .copied()
         .collect();
     compact(mesh, &faces)
