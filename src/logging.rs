@@ -1,5 +1,7 @@
 //! `tracing` set-up: text for people, JSON lines for machines.
 
+use std::io::IsTerminal;
+
 use tracing_subscriber::EnvFilter;
 
 /// Output format of log events.
@@ -23,7 +25,9 @@ pub fn init(verbosity: u8, format: LogFormat) {
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(level));
     let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
-        .with_writer(std::io::stderr);
+        .with_writer(std::io::stderr)
+        // Colour codes only for a person at a terminal, never into files or the journal.
+        .with_ansi(std::io::stderr().is_terminal());
     // A second init (tests calling `cli::run` twice) is harmless: ignore the error.
     let _ = match format {
         LogFormat::Text => builder.try_init(),
