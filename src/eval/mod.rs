@@ -28,6 +28,7 @@ pub mod metrics;
 pub mod pairs;
 pub mod perturb;
 pub mod runner;
+pub mod score;
 
 use crate::mesh::Mesh;
 

@@ -1,0 +1,534 @@
+//! Scoring feature tracks against ground truth on a template surface.
+//!
+//! Input: per frame, the features the tracker reported, each with its track id and the
+//! template point it truly lies on (from the simulator's truth), plus, when the tracker
+//! matched it to the reference frame, the true point of that reference vertex.
+//! Definitions (`r` = `radius_rel * sqrt(template area)`, distances geodesic on the rest
+//! template by the heat method):
+//!
+//! * a track's **reference point** is the true point of its first observation (for tracks
+//!   anchored at the reference frame, the reference feature's point);
+//! * in a frame, a feature **carries a correct track** when its track was born in an
+//!   earlier frame and the track's reference point lies within `r` of the feature's true
+//!   point. Features on tracks born in this frame are *new* and count as not correct (so
+//!   restarting every track every frame scores zero). The reference frame itself (every
+//!   feature new by construction) is left out of the accuracy figures;
+//! * **identity switches** (as in multi-object tracking): the *objects* are the reference
+//!   features' true points; in each later frame an object is covered by the feature
+//!   nearest to it within `r`; a switch is counted when the covering track id differs
+//!   from the last track that covered the object. The rate is switches per 100
+//!   object-frames of coverage;
+//! * **track length**: frames in which a track was observed;
+//! * **drift**: mean accuracy over the last tenth of the scored frames minus that over the
+//!   first tenth, in percentage points;
+//! * **reference-match accuracy**: share of features matched to the reference whose matched
+//!   reference vertex lies within `r` of their true point (the matcher alone, without
+//!   chaining).
+
+use std::collections::{BTreeMap, HashMap};
+
+use super::geodesic::GeodesicSolver;
+use super::metrics::median;
+use super::SurfacePoint;
+use crate::mesh::Mesh;
+
+/// One feature of one frame, with its truth.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ObservedFeature {
+    /// Track id the tracker gave it.
+    pub track: u64,
+    /// Template point the feature's vertex truly lies on.
+    pub truth: SurfacePoint,
+    /// Template point of the reference vertex it was matched to, if any.
+    pub ref_truth: Option<SurfacePoint>,
+}
+
+/// One frame of tracker output with truth.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObservedFrame {
+    /// Frame index (frames are scored in this order).
+    pub frame: u64,
+    /// This frame is the tracker's reference.
+    pub is_reference: bool,
+    /// Its features.
+    pub features: Vec<ObservedFeature>,
+}
+
+/// Knobs of the scoring.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ScoreParams {
+    /// Correctness radius as a share of sqrt(template area) (issue: 0.05).
+    pub radius_rel: f64,
+    /// Share of the sequence compared at each end for drift (0.1 = tenths).
+    pub drift_share: f64,
+}
+
+impl Default for ScoreParams {
+    fn default() -> Self {
+        Self {
+            radius_rel: 0.05,
+            drift_share: 0.1,
+        }
+    }
+}
+
+/// Scores of one frame.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct FrameScore {
+    /// Frame index.
+    pub frame: u64,
+    /// The tracker's reference frame (not in the accuracy figures).
+    pub is_reference: bool,
+    /// Features reported.
+    pub features: usize,
+    /// Features on tracks born in this frame.
+    pub new: usize,
+    /// Features carrying a correct track.
+    pub correct: usize,
+    /// `correct / features` (0 without features).
+    pub accuracy: f64,
+    /// Features matched to the reference.
+    pub ref_matched: usize,
+    /// Of those, matched to a reference vertex within the radius.
+    pub ref_correct: usize,
+    /// Identity switches counted in this frame.
+    pub switches: usize,
+    /// Distinct tracks seen in this frame.
+    pub live_tracks: usize,
+}
+
+/// Distribution of track lengths (frames observed).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct LengthStats {
+    /// Number of tracks.
+    pub tracks: usize,
+    /// Shortest.
+    pub min: usize,
+    /// Median.
+    pub median: f64,
+    /// Mean.
+    pub mean: f64,
+    /// Longest.
+    pub max: usize,
+    /// Counts in buckets `1`, `2-4`, `5-9`, `10-24`, `25-49`, `50-99`, `100+`.
+    pub histogram: Vec<(String, usize)>,
+}
+
+/// Accuracy at both ends of the sequence.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Drift {
+    /// Frames in each end window.
+    pub window: usize,
+    /// Mean accuracy over the first window.
+    pub first: f64,
+    /// Mean accuracy over the last window.
+    pub last: f64,
+    /// `100 * (last - first)` percentage points (negative = getting worse).
+    pub points: f64,
+}
+
+/// Everything [`score_tracks`] measured.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct TrackScore {
+    /// Parameters.
+    pub params: ScoreParams,
+    /// Correctness radius in template units.
+    pub radius: f64,
+    /// Per frame, in frame order.
+    pub frames: Vec<FrameScore>,
+    /// Frames scored (excluding the reference frame).
+    pub scored_frames: usize,
+    /// Mean per-frame accuracy over the scored frames.
+    pub mean_accuracy: f64,
+    /// Median per-frame accuracy.
+    pub median_accuracy: f64,
+    /// Share of scored frames with accuracy >= 0.8 (the issue's target asks >= 0.9).
+    pub frames_at_80: f64,
+    /// Share of reference matches within the radius, over all scored frames.
+    pub ref_match_accuracy: f64,
+    /// Identity switches in all.
+    pub identity_switches: usize,
+    /// Switches per 100 object-frames of coverage.
+    pub switches_per_100_frames: f64,
+    /// Reference objects (reference features) followed for switches.
+    pub objects: usize,
+    /// Track lengths.
+    pub track_length: LengthStats,
+    /// Drift.
+    pub drift: Drift,
+}
+
+/// Exact identity of a surface point for de-duplicating geodesic sources.
+fn key(p: &SurfacePoint) -> [u64; 6] {
+    [
+        p.verts[0] as u64,
+        p.verts[1] as u64,
+        p.verts[2] as u64,
+        p.bary[0].to_bits(),
+        p.bary[1].to_bits(),
+        p.bary[2].to_bits(),
+    ]
+}
+
+/// Geodesic distance queries grouped by source, answered in batches so that only a few
+/// distance fields are alive at a time.
+#[derive(Default)]
+struct Queries {
+    sources: Vec<SurfacePoint>,
+    index: HashMap<[u64; 6], usize>,
+    /// Per source: (query point, output slot).
+    asks: Vec<Vec<(SurfacePoint, usize)>>,
+    slots: usize,
+}
+
+impl Queries {
+    fn source(&mut self, p: SurfacePoint) -> usize {
+        let k = key(&p);
+        if let Some(&i) = self.index.get(&k) {
+            return i;
+        }
+        self.sources.push(p);
+        self.asks.push(Vec::new());
+        self.index.insert(k, self.sources.len() - 1);
+        self.sources.len() - 1
+    }
+
+    fn ask(&mut self, source: usize, at: SurfacePoint) -> usize {
+        self.asks[source].push((at, self.slots));
+        self.slots += 1;
+        self.slots - 1
+    }
+
+    fn answer(&self, solver: &GeodesicSolver) -> Vec<f64> {
+        let mut out = vec![f64::INFINITY; self.slots];
+        const BATCH: usize = 64;
+        for start in (0..self.sources.len()).step_by(BATCH) {
+            let end = (start + BATCH).min(self.sources.len());
+            let fields = solver.distances_from_points(&self.sources[start..end]);
+            for (s, field) in (start..end).zip(&fields) {
+                for (p, slot) in &self.asks[s] {
+                    out[*slot] = p.interpolate(|v| field[v]);
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Score tracker output against truth. `template` is the rest body the truth points are
+/// on and `solver` a geodesic solver built on it. Frames are sorted by `frame` first.
+pub fn score_tracks(
+    frames: &[ObservedFrame],
+    template: &Mesh,
+    solver: &GeodesicSolver,
+    params: &ScoreParams,
+) -> TrackScore {
+    let mut order: Vec<usize> = (0..frames.len()).collect();
+    order.sort_by_key(|&i| frames[i].frame);
+    let radius = params.radius_rel * template.total_area().sqrt();
+
+    // Births: the first observation of every track (frame position, point).
+    let mut birth: BTreeMap<u64, (usize, SurfacePoint)> = BTreeMap::new();
+    let mut length: BTreeMap<u64, usize> = BTreeMap::new();
+    for (pos, &fi) in order.iter().enumerate() {
+        let mut seen_here = std::collections::BTreeSet::new();
+        for f in &frames[fi].features {
+            birth.entry(f.track).or_insert((pos, f.truth));
+            if seen_here.insert(f.track) {
+                *length.entry(f.track).or_insert(0) += 1;
+            }
+        }
+    }
+
+    let mut q = Queries::default();
+    // Track correctness: distance from the track's birth point to each observation.
+    let mut track_slot: Vec<Vec<Option<usize>>> = Vec::with_capacity(order.len());
+    for (pos, &fi) in order.iter().enumerate() {
+        let mut row = Vec::with_capacity(frames[fi].features.len());
+        for f in &frames[fi].features {
+            let (bpos, bpt) = birth[&f.track];
+            if bpos < pos {
+                let s = q.source(bpt);
+                row.push(Some(q.ask(s, f.truth)));
+            } else {
+                row.push(None);
+            }
+        }
+        track_slot.push(row);
+    }
+    // Reference-match correctness.
+    let mut ref_slot: Vec<Vec<Option<usize>>> = Vec::with_capacity(order.len());
+    for &fi in &order {
+        let row = frames[fi]
+            .features
+            .iter()
+            .map(|f| {
+                f.ref_truth.map(|rt| {
+                    let s = q.source(rt);
+                    q.ask(s, f.truth)
+                })
+            })
+            .collect();
+        ref_slot.push(row);
+    }
+    // Objects for identity switches: the features of the reference frame (or, without
+    // one, of the first frame).
+    let obj_pos = order
+        .iter()
+        .position(|&i| frames[i].is_reference)
+        .unwrap_or(0);
+    let objects: Vec<SurfacePoint> = order
+        .get(obj_pos)
+        .map(|&i| frames[i].features.iter().map(|f| f.truth).collect())
+        .unwrap_or_default();
+    // cover_slot[o][pos][j] = slot of distance object o -> feature j of frame at pos.
+    let mut cover_slot: Vec<Vec<Vec<usize>>> = Vec::with_capacity(objects.len());
+    for o in &objects {
+        let s = q.source(*o);
+        let mut per_frame = Vec::with_capacity(order.len());
+        for (pos, &fi) in order.iter().enumerate() {
+            if pos <= obj_pos {
+                per_frame.push(Vec::new());
+                continue;
+            }
+            per_frame.push(
+                frames[fi]
+                    .features
+                    .iter()
+                    .map(|f| q.ask(s, f.truth))
+                    .collect(),
+            );
+        }
+        cover_slot.push(per_frame);
+    }
+
+    let d = q.answer(solver);
+
+    // Identity switches per frame.
+    let mut switches_at = vec![0usize; order.len()];
+    let mut coverage_frames = 0usize;
+    let mut total_switches = 0usize;
+    for slots in &cover_slot {
+        let mut last: Option<u64> = None;
+        let mut covered = 0usize;
+        for (pos, &fi) in order.iter().enumerate() {
+            if pos <= obj_pos {
+                continue;
+            }
+            let mut best: Option<(f64, u64)> = None;
+            for (j, &slot) in slots[pos].iter().enumerate() {
+                let dist = d[slot];
+                if dist <= radius && best.is_none_or(|(bd, _)| dist < bd) {
+                    best = Some((dist, frames[fi].features[j].track));
+                }
+            }
+            if let Some((_, t)) = best {
+                covered += 1;
+                if let Some(l) = last {
+                    if l != t {
+                        switches_at[pos] += 1;
+                        total_switches += 1;
+                    }
+                }
+                last = Some(t);
+            }
+        }
+        coverage_frames += covered.saturating_sub(1);
+    }
+
+    let mut out_frames = Vec::with_capacity(order.len());
+    let mut ref_m = 0usize;
+    let mut ref_c = 0usize;
+    for (pos, &fi) in order.iter().enumerate() {
+        let fr = &frames[fi];
+        let mut fs = FrameScore {
+            frame: fr.frame,
+            is_reference: fr.is_reference,
+            features: fr.features.len(),
+            switches: switches_at[pos],
+            ..FrameScore::default()
+        };
+        let mut live = std::collections::BTreeSet::new();
+        for (j, f) in fr.features.iter().enumerate() {
+            live.insert(f.track);
+            match track_slot[pos][j] {
+                Some(s) if d[s] <= radius => fs.correct += 1,
+                Some(_) => {}
+                None => fs.new += 1,
+            }
+            if let Some(s) = ref_slot[pos][j] {
+                fs.ref_matched += 1;
+                if d[s] <= radius {
+                    fs.ref_correct += 1;
+                }
+            }
+        }
+        fs.live_tracks = live.len();
+        fs.accuracy = if fs.features > 0 {
+            fs.correct as f64 / fs.features as f64
+        } else {
+            0.0
+        };
+        if !fr.is_reference {
+            ref_m += fs.ref_matched;
+            ref_c += fs.ref_correct;
+        }
+        out_frames.push(fs);
+    }
+
+    let scored: Vec<f64> = out_frames
+        .iter()
+        .filter(|f| !f.is_reference)
+        .map(|f| f.accuracy)
+        .collect();
+    let n = scored.len();
+    let mean = |v: &[f64]| {
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v.iter().sum::<f64>() / v.len() as f64
+        }
+    };
+    let window = if n == 0 {
+        0
+    } else {
+        ((params.drift_share * n as f64).round() as usize).clamp(1, n)
+    };
+    let first = mean(&scored[..window]);
+    let last = mean(&scored[n - window..]);
+
+    let lengths: Vec<usize> = length.values().copied().collect();
+    let buckets: [(&str, usize, usize); 7] = [
+        ("1", 1, 1),
+        ("2-4", 2, 4),
+        ("5-9", 5, 9),
+        ("10-24", 10, 24),
+        ("25-49", 25, 49),
+        ("50-99", 50, 99),
+        ("100+", 100, usize::MAX),
+    ];
+    let histogram = buckets
+        .iter()
+        .map(|&(name, lo, hi)| {
+            (
+                name.to_string(),
+                lengths.iter().filter(|&&l| l >= lo && l <= hi).count(),
+            )
+        })
+        .collect();
+    let lf: Vec<f64> = lengths.iter().map(|&l| l as f64).collect();
+    let track_length = LengthStats {
+        tracks: lengths.len(),
+        min: lengths.iter().copied().min().unwrap_or(0),
+        median: median(&lf),
+        mean: mean(&lf),
+        max: lengths.iter().copied().max().unwrap_or(0),
+        histogram,
+    };
+
+    TrackScore {
+        params: params.clone(),
+        radius,
+        scored_frames: n,
+        mean_accuracy: mean(&scored),
+        median_accuracy: median(&scored),
+        frames_at_80: if n > 0 {
+            scored.iter().filter(|&&a| a >= 0.8).count() as f64 / n as f64
+        } else {
+            f64::NAN
+        },
+        ref_match_accuracy: if ref_m > 0 {
+            ref_c as f64 / ref_m as f64
+        } else {
+            f64::NAN
+        },
+        identity_switches: total_switches,
+        switches_per_100_frames: if coverage_frames > 0 {
+            100.0 * total_switches as f64 / coverage_frames as f64
+        } else {
+            0.0
+        },
+        objects: objects.len(),
+        track_length,
+        drift: Drift {
+            window,
+            first,
+            last,
+            points: 100.0 * (last - first),
+        },
+        frames: out_frames,
+    }
+}
+
+/// Format a score as a per-frame table and a summary.
+pub fn format_score(s: &TrackScore) -> String {
+    use std::fmt::Write as _;
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        "{:>6} {:>4} {:>8} {:>5} {:>8} {:>9} {:>9} {:>6}",
+        "frame", "ref", "features", "new", "correct", "accuracy", "ref-match", "switch"
+    );
+    for f in &s.frames {
+        let _ = writeln!(
+            o,
+            "{:>6} {:>4} {:>8} {:>5} {:>8} {:>8.1}% {:>9} {:>6}",
+            f.frame,
+            if f.is_reference { "*" } else { "" },
+            f.features,
+            f.new,
+            f.correct,
+            100.0 * f.accuracy,
+            format!("{}/{}", f.ref_correct, f.ref_matched),
+            f.switches
+        );
+    }
+    let l = &s.track_length;
+    let _ = writeln!(
+        o,
+        "\nframes scored {} (reference left out); radius {:.4} = {} sqrt(area)",
+        s.scored_frames, s.radius, s.params.radius_rel
+    );
+    let _ = writeln!(
+        o,
+        "accuracy: mean {:.1}%, median {:.1}%; frames with >= 80% correct: {:.1}%",
+        100.0 * s.mean_accuracy,
+        100.0 * s.median_accuracy,
+        100.0 * s.frames_at_80
+    );
+    let _ = writeln!(
+        o,
+        "reference matches within radius: {:.1}%",
+        100.0 * s.ref_match_accuracy
+    );
+    let _ = writeln!(
+        o,
+        "identity switches: {} over {} reference objects ({:.2} per 100 object-frames)",
+        s.identity_switches, s.objects, s.switches_per_100_frames
+    );
+    let hist: Vec<String> = l
+        .histogram
+        .iter()
+        .map(|(k, v)| format!("{k}: {v}"))
+        .collect();
+    let _ = writeln!(
+        o,
+        "tracks: {} (length min {}, median {}, mean {:.1}, max {}; {})",
+        l.tracks,
+        l.min,
+        l.median,
+        l.mean,
+        l.max,
+        hist.join(", ")
+    );
+    let _ = writeln!(
+        o,
+        "drift: first {} frames {:.1}%, last {} frames {:.1}% ({:+.1} points)",
+        s.drift.window,
+        100.0 * s.drift.first,
+        s.drift.window,
+        100.0 * s.drift.last,
+        s.drift.points
+    );
+    o
+}

@@ -1,0 +1,128 @@
+//! Track scoring on hand-made sequences over a sphere template: a perfect tracker, one
+//! that restarts every track every frame, an identity swap, and slow degradation.
+
+use hkt_track::eval::geodesic::GeodesicSolver;
+use hkt_track::eval::score::{score_tracks, ObservedFeature, ObservedFrame, ScoreParams};
+use hkt_track::eval::SurfacePoint;
+use hkt_track::mesh::shapes;
+
+/// Well separated vertices of icosphere(3) (the 12 icosahedron corners).
+const OBJ: [u32; 6] = [0, 1, 2, 3, 4, 5];
+
+fn frame(i: u64, feats: &[(u64, u32)]) -> ObservedFrame {
+    ObservedFrame {
+        frame: i,
+        is_reference: i == 0,
+        features: feats
+            .iter()
+            .map(|&(track, v)| ObservedFeature {
+                track,
+                truth: SurfacePoint::vertex(v),
+                ref_truth: if i == 0 {
+                    None
+                } else {
+                    Some(SurfacePoint::vertex(v))
+                },
+            })
+            .collect(),
+    }
+}
+
+fn setup() -> (hkt_track::mesh::Mesh, GeodesicSolver) {
+    let m = shapes::icosphere(3);
+    let s = GeodesicSolver::new(&m).unwrap();
+    (m, s)
+}
+
+#[test]
+fn perfect_tracker_scores_full_marks() {
+    let (m, s) = setup();
+    let frames: Vec<ObservedFrame> = (0..20)
+        .map(|i| {
+            frame(
+                i,
+                &OBJ.iter().map(|&v| (v as u64 + 100, v)).collect::<Vec<_>>(),
+            )
+        })
+        .collect();
+    let sc = score_tracks(&frames, &m, &s, &ScoreParams::default());
+    assert_eq!(sc.scored_frames, 19);
+    assert_eq!(sc.mean_accuracy, 1.0);
+    assert_eq!(sc.frames_at_80, 1.0);
+    assert_eq!(sc.identity_switches, 0);
+    assert_eq!(sc.objects, 6);
+    assert_eq!(sc.track_length.tracks, 6);
+    assert_eq!(sc.track_length.min, 20);
+    assert_eq!(sc.drift.window, 2);
+    assert_eq!(sc.drift.points, 0.0);
+    assert_eq!(sc.ref_match_accuracy, 1.0);
+    assert!(sc.frames[0].is_reference && sc.frames[0].new == 6);
+}
+
+#[test]
+fn restarting_every_track_scores_zero() {
+    let (m, s) = setup();
+    let frames: Vec<ObservedFrame> = (0..10)
+        .map(|i| {
+            frame(
+                i,
+                &OBJ.iter()
+                    .map(|&v| (i * 1000 + v as u64, v))
+                    .collect::<Vec<_>>(),
+            )
+        })
+        .collect();
+    let sc = score_tracks(&frames, &m, &s, &ScoreParams::default());
+    assert_eq!(sc.mean_accuracy, 0.0);
+    assert_eq!(sc.track_length.max, 1);
+    assert_eq!(sc.track_length.histogram[0], ("1".to_string(), 60));
+    // Every object gets a new track id in every later frame.
+    assert_eq!(sc.identity_switches, 6 * 8);
+}
+
+#[test]
+fn identity_swap_is_counted_and_loses_accuracy() {
+    let (m, s) = setup();
+    // Tracks 1 and 2 follow vertices 0 and 1 until frame 5, then swap.
+    let frames: Vec<ObservedFrame> = (0..10)
+        .map(|i| {
+            if i < 5 {
+                frame(i, &[(1, 0), (2, 1), (3, 2)])
+            } else {
+                frame(i, &[(2, 0), (1, 1), (3, 2)])
+            }
+        })
+        .collect();
+    let sc = score_tracks(&frames, &m, &s, &ScoreParams::default());
+    assert_eq!(sc.identity_switches, 2);
+    assert_eq!(sc.frames[5].switches, 2);
+    assert!((sc.frames[4].accuracy - 1.0).abs() < 1e-12);
+    assert!((sc.frames[5].accuracy - 1.0 / 3.0).abs() < 1e-12);
+    // Reference matches are untouched by the chaining error.
+    assert_eq!(sc.ref_match_accuracy, 1.0);
+    assert!(sc.drift.points < -50.0);
+}
+
+#[test]
+fn small_offsets_stay_correct_large_ones_do_not() {
+    let (m, s) = setup();
+    // Track 7 moves to a neighbouring vertex (one edge, ~0.08 << 0.05 * sqrt(4 pi) = 0.18);
+    // track 8 moves to the antipode region.
+    let nb = m.faces.iter().find(|f| f.contains(&0)).unwrap();
+    let neighbour = *nb.iter().find(|&&v| v != 0).unwrap();
+    let far = (0..m.vertex_count() as u32)
+        .max_by(|&a, &b| {
+            let pa = m.positions[a as usize];
+            let pb = m.positions[b as usize];
+            let p1 = m.positions[1];
+            hkt_track::mesh::dist(pa, p1).total_cmp(&hkt_track::mesh::dist(pb, p1))
+        })
+        .unwrap();
+    let frames = vec![
+        frame(0, &[(7, 0), (8, 1)]),
+        frame(1, &[(7, neighbour), (8, far)]),
+    ];
+    let sc = score_tracks(&frames, &m, &s, &ScoreParams::default());
+    assert_eq!(sc.frames[1].correct, 1);
+    assert_eq!(sc.frames[1].ref_correct, 2);
+}
