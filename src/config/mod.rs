@@ -7,7 +7,8 @@
 //! silently fall back to a default on a capture machine.
 //!
 //! Other commands can reuse single sections: [`EigenSection::params`] gives the
-//! [`EigenParams`] of `[eigen]`, [`MatchSection::params`] the [`MatchParams`] of `[match]`.
+//! [`EigenParams`] of `[eigen]`, and `[match]` *is* the matcher's [`MatchParams`]
+//! (`Config::load(path)?.matching`).
 //!
 //! ```
 //! use hkt_track::config::Config;
@@ -23,7 +24,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::hkt::{MatchParams, Method};
+use crate::hkt::{MatchError, MatchParams};
 use crate::spectrum::{EigenParams, MassKind, OperatorKind};
 
 /// Why a configuration could not be used.
@@ -65,9 +66,10 @@ pub struct Config {
     pub frames: FramesSection,
     /// Eigensolver.
     pub eigen: EigenSection,
-    /// Matcher.
+    /// Matcher: the matcher's own [`MatchParams`] (it owns their meaning and defaults;
+    /// `[match.features]` is its feature detection).
     #[serde(rename = "match")]
-    pub matching: MatchSection,
+    pub matching: MatchParams,
     /// Track chaining.
     pub tracks: TracksSection,
     /// Threads and queues.
@@ -148,6 +150,8 @@ impl Default for EigenSection {
 impl EigenSection {
     /// The solver parameters of this section (fields the section does not know keep
     /// the solver's own defaults).
+    // The struct update keeps this compiling when the solver gains fields.
+    #[allow(clippy::needless_update)]
     pub fn params(&self) -> EigenParams {
         EigenParams {
             k: self.k,
@@ -157,40 +161,6 @@ impl EigenSection {
             mass: self.mass,
             seed: self.seed,
             ..EigenParams::default()
-        }
-    }
-}
-
-/// `[match]`: the HKT matcher.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct MatchSection {
-    /// "hkt" (the paper) or "hks-nn" (nearest neighbour in HKS space).
-    pub method: Method,
-    /// Skip the upper (cluster) level of the hierarchy.
-    pub one_level: bool,
-    /// Seed for triangle sampling.
-    pub seed: u64,
-}
-
-impl Default for MatchSection {
-    fn default() -> Self {
-        Self {
-            method: Method::Hkt,
-            one_level: false,
-            seed: 0x5eed,
-        }
-    }
-}
-
-impl MatchSection {
-    /// The matcher parameters of this section (unknown fields keep the matcher's defaults).
-    pub fn params(&self) -> MatchParams {
-        MatchParams {
-            method: self.method,
-            one_level: self.one_level,
-            seed: self.seed,
-            ..MatchParams::default()
         }
     }
 }
@@ -318,6 +288,9 @@ impl Config {
         if t.max_gap > 1_000_000 {
             return Err(bad("tracks.max_gap", format!("{} > 1000000", t.max_gap)));
         }
+        if let Some((key, message)) = match_param_error(&self.matching) {
+            return Err(bad(&format!("match.{key}"), message));
+        }
         if !(1..=64).contains(&self.pipeline.queue_depth) {
             return Err(bad(
                 "pipeline.queue_depth",
@@ -343,6 +316,27 @@ impl Config {
     }
 }
 
+/// The matcher checks its parameters when it prepares a shape; run that check once on
+/// a tiny shape so that a bad `[match]` value is refused at start-up, not per frame.
+/// (Only parameter errors count; anything else the tiny shape causes is ignored.)
+fn match_param_error(p: &MatchParams) -> Option<(String, String)> {
+    let mesh = crate::mesh::shapes::icosphere(0);
+    let n = mesh.vertex_count();
+    let spectrum = crate::spectrum::Spectrum {
+        eigenvalues: vec![0.0, 1.0],
+        eigenvectors: faer::Mat::from_fn(
+            n,
+            2,
+            |i, j| if j == 0 { 1.0 } else { i as f64 / n as f64 },
+        ),
+        mass: vec![1.0 / n as f64; n],
+    };
+    match crate::hkt::prepare_shape(mesh, spectrum, p) {
+        Err(MatchError::BadParam(key, message)) => Some((key.to_string(), message)),
+        _ => None,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -354,6 +348,15 @@ mod tests {
     #[test]
     fn shipped_file_documents_the_defaults() {
         let cfg = Config::load(&shipped()).expect("shipped config loads");
+        // When this fails after a stage changed its defaults, update
+        // config/hkt-track.toml to the new values (it documents them).
+        assert_eq!(cfg.frames, FramesSection::default());
+        assert_eq!(cfg.eigen, EigenSection::default());
+        assert_eq!(
+            cfg.matching,
+            MatchParams::default(),
+            "[match] in config/hkt-track.toml"
+        );
         assert_eq!(cfg, Config::default());
     }
 
@@ -361,14 +364,17 @@ mod tests {
     fn shipped_file_mentions_every_key() {
         // Every key of the default config, serialised, must appear in the shipped file
         // (uncommented), so that the file really documents every knob.
-        let text = std::fs::read_to_string(shipped()).unwrap();
-        let value = toml::Value::try_from(Config::default()).unwrap();
-        for (section, table) in value.as_table().unwrap() {
+        // Sub-tables (`[match.features]`) are checked the same way.
+        fn check(text: &str, section: &str, table: &toml::value::Table) {
             assert!(
                 text.contains(&format!("[{section}]")),
                 "section [{section}] missing"
             );
-            for key in table.as_table().unwrap().keys() {
+            for (key, v) in table {
+                if let Some(t) = v.as_table() {
+                    check(text, &format!("{section}.{key}"), t);
+                    continue;
+                }
                 let found = text
                     .lines()
                     .any(|l| l.trim_start().starts_with(&format!("{key} =")));
@@ -377,6 +383,11 @@ mod tests {
                     "key {section}.{key} not documented in the shipped file"
                 );
             }
+        }
+        let text = std::fs::read_to_string(shipped()).unwrap();
+        let value = toml::Value::try_from(Config::default()).unwrap();
+        for (section, table) in value.as_table().unwrap() {
+            check(&text, section, table.as_table().unwrap());
         }
     }
 
@@ -387,6 +398,7 @@ mod tests {
             ("[nope]\n", "nope"),
             ("[frames]\nsettle = 3\n", "settle"),
             ("[match]\nmethods = \"hkt\"\n", "methods"),
+            ("[match.features]\ntimez = 3\n", "timez"),
         ] {
             let err = Config::from_toml_str(text, "x.toml").unwrap_err();
             assert!(matches!(err, ConfigError::Parse { .. }), "{err}");
@@ -406,6 +418,7 @@ mod tests {
             ("[frames]\nmax_file_bytes = 0\n", "frames.max_file_bytes"),
             ("[tracks]\nmin_confidence = 1.5\n", "tracks.min_confidence"),
             ("[pipeline]\nqueue_depth = 0\n", "pipeline.queue_depth"),
+            ("[match]\ntau_one = -1.0\n", "match.tau_one"),
         ] {
             let err = Config::from_toml_str(text, "x.toml").unwrap_err();
             match &err {
@@ -430,9 +443,9 @@ mod tests {
         .unwrap();
         let e = cfg.eigen.params();
         assert_eq!((e.k, e.tol), (12, 1e-6));
-        let m = cfg.matching.params();
-        assert_eq!(m.method, Method::HksNn);
-        assert!(m.one_level);
+        assert_eq!(cfg.matching.method, crate::hkt::Method::HksNn);
+        assert!(cfg.matching.one_level);
+        assert_eq!(cfg.matching.candidates, MatchParams::default().candidates);
     }
 
     #[test]

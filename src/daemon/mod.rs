@@ -487,7 +487,8 @@ impl TimingLog {
     }
     fn stats(&self) -> BTreeMap<String, StageStats> {
         let mut out = BTreeMap::new();
-        let fields: [(&str, fn(&Timings) -> f64); 10] = [
+        type Field = (&'static str, fn(&Timings) -> f64);
+        let fields: [Field; 10] = [
             ("load", |t| t.load),
             ("operator", |t| t.operator),
             ("eigen", |t| t.eigen),

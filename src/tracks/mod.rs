@@ -243,7 +243,7 @@ impl TrackState {
             // Keep the best match per vertex (the matcher is one-to-one, but do not rely on it).
             let mut m: BTreeMap<usize, (usize, f64)> = BTreeMap::new();
             for x in ms {
-                if !(x.score >= min_conf) {
+                if x.score.is_nan() || x.score < min_conf {
                     continue;
                 }
                 let e = m.entry(x.a).or_insert((x.b, x.score));

@@ -166,7 +166,7 @@ pub fn eq8_error(a: &mut Geodesics, b: &mut Geodesics, pairs: &[(usize, usize)])
         }
     }
     let ebar = 0.5 * (a.mean_edge + b.mean_edge);
-    if !(ebar > 0.0) {
+    if ebar.is_nan() || ebar <= 0.0 {
         return None;
     }
     let mut sum = 0.0;
