@@ -68,19 +68,24 @@ pub struct FeatureParams {
     pub min_strength: f64,
     /// At most this many features (strongest first).
     pub max_features: usize,
+    /// HKS times added on each side of `[tau_min, tau_max]` (same log spacing), so the
+    /// matcher can compare descriptors of scans whose areas differ (a partial scan and a
+    /// full one) under a log-time shift of up to this many steps.
+    pub shift_steps: usize,
 }
 
 impl Default for FeatureParams {
     fn default() -> Self {
         Self {
             times: 12,
-            tau_min: 0.004,
-            tau_max: 0.25,
+            tau_min: 0.005,
+            tau_max: 0.2,
             radius: 1.0,
             min_separation: 0.035,
             boundary_margin: 1.5,
             min_strength: 0.002,
             max_features: 160,
+            shift_steps: 3,
         }
     }
 }
@@ -364,6 +369,87 @@ pub fn boundary_vertices(mesh: &Mesh) -> Vec<usize> {
     (0..on.len()).filter(|&v| on[v]).collect()
 }
 
+/// Boundary loops (connected sets of boundary edges) as `(vertices, perimeter)`.
+pub fn boundary_loops(mesh: &Mesh) -> Vec<(Vec<usize>, f64)> {
+    let mut edges: Vec<(u32, u32)> = Vec::with_capacity(mesh.face_count() * 3);
+    for f in &mesh.faces {
+        for e in 0..3 {
+            let (a, b) = (f[e], f[(e + 1) % 3]);
+            edges.push((a.min(b), a.max(b)));
+        }
+    }
+    edges.sort_unstable();
+    let mut bedges = Vec::new();
+    let mut i = 0;
+    while i < edges.len() {
+        let mut j = i + 1;
+        while j < edges.len() && edges[j] == edges[i] {
+            j += 1;
+        }
+        if j - i == 1 {
+            bedges.push(edges[i]);
+        }
+        i = j;
+    }
+    let n = mesh.vertex_count();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn find(p: &mut [usize], mut x: usize) -> usize {
+        while p[x] != x {
+            p[x] = p[p[x]];
+            x = p[x];
+        }
+        x
+    }
+    for &(a, b) in &bedges {
+        let (ra, rb) = (find(&mut parent, a as usize), find(&mut parent, b as usize));
+        if ra != rb {
+            parent[rb] = ra;
+        }
+    }
+    let mut by_root: std::collections::BTreeMap<usize, (Vec<usize>, f64)> = Default::default();
+    for &(a, b) in &bedges {
+        let r = find(&mut parent, a as usize);
+        let e = by_root.entry(r).or_default();
+        e.1 += dist(mesh.positions[a as usize], mesh.positions[b as usize]);
+        e.0.push(a as usize);
+        e.0.push(b as usize);
+    }
+    by_root
+        .into_values()
+        .map(|(mut v, l)| {
+            v.sort_unstable();
+            v.dedup();
+            (v, l)
+        })
+        .collect()
+}
+
+/// Geodesic (graph) distance of every vertex to the boundary loops whose perimeter is at
+/// least `min_perimeter` (mesh units); infinite where there are none. Small holes (a few
+/// missing faces) barely disturb the heat kernel at the scales used for features, so
+/// they need not push features away (`hks_boundary_distortion` in the real-data suite).
+pub fn boundary_distance_min_loop(mesh: &Mesh, g: &Graph, min_perimeter: f64) -> Vec<f64> {
+    let b: Vec<usize> = boundary_loops(mesh)
+        .into_iter()
+        .filter(|l| l.1 >= min_perimeter)
+        .flat_map(|l| l.0)
+        .collect();
+    distance_from(mesh, g, &b)
+}
+
+fn distance_from(mesh: &Mesh, g: &Graph, b: &[usize]) -> Vec<f64> {
+    let mut out = vec![f64::INFINITY; mesh.vertex_count()];
+    if b.is_empty() {
+        return out;
+    }
+    let mut dj = Dijkstra::new(mesh.vertex_count());
+    dj.run(g, b, f64::INFINITY, |v, d| {
+        out[v] = d;
+        true
+    });
+    out
+}
+
 /// Geodesic (graph) distance of every vertex to the boundary; infinite on closed meshes.
 pub fn boundary_distance(mesh: &Mesh, g: &Graph) -> Vec<f64> {
     let b = boundary_vertices(mesh);
@@ -390,13 +476,28 @@ pub struct Feature {
     pub strength: f64,
 }
 
+/// The extended HKS times of `p` (see [`FeatureParams::shift_steps`]) and the range of
+/// the core times `[tau_min, tau_max]` within them.
+pub fn extended_times(p: &FeatureParams) -> (Vec<f64>, std::ops::Range<usize>) {
+    let e = p.shift_steps;
+    if p.times < 2 {
+        return (log_times(p.tau_min, p.tau_max, 1), 0..1);
+    }
+    let step = (p.tau_max / p.tau_min).ln() / (p.times - 1) as f64;
+    let lo = p.tau_min * (-(e as f64) * step).exp();
+    let hi = p.tau_max * ((e as f64) * step).exp();
+    (log_times(lo, hi, p.times + 2 * e), e..e + p.times)
+}
+
 /// Multi-scale HKS maxima (see the module docs). `hks` is from [`hks`] at `taus`;
-/// `bdist` from [`boundary_distance`] in the mesh's own units.
+/// maxima are searched at the times in `core`. `bdist` from [`boundary_distance`] in
+/// the mesh's own units.
 pub fn detect(
     mesh: &Mesh,
     g: &Graph,
     hks: &[f64],
     taus: &[f64],
+    core: std::ops::Range<usize>,
     bdist: &[f64],
     p: &FeatureParams,
 ) -> Vec<Feature> {
@@ -405,7 +506,8 @@ pub fn detect(
     let len_unit = mesh.total_area().sqrt();
     let mut dj = Dijkstra::new(n);
     let mut cands: Vec<Feature> = Vec::new();
-    for (i, &tau) in taus.iter().enumerate() {
+    for i in core {
+        let tau = taus[i];
         let r = (p.radius * tau.sqrt() * len_unit).max(1e-300);
         let margin = p.boundary_margin * tau.sqrt() * len_unit;
         let val = |v: usize| hks[v * nt + i];
@@ -500,6 +602,13 @@ mod tests {
         assert_eq!(t.len(), 12);
         assert!((t[0] - 0.004).abs() < 1e-15 && (t[11] - 0.25).abs() < 1e-12);
         assert!(t.windows(2).all(|w| w[1] > w[0]));
+        let p = FeatureParams::default();
+        let (ext, core) = extended_times(&p);
+        assert_eq!(ext.len(), p.times + 2 * p.shift_steps);
+        assert!((ext[core.start] - p.tau_min).abs() < 1e-12);
+        assert!((ext[core.end - 1] - p.tau_max).abs() < 1e-12);
+        let r: Vec<f64> = ext.windows(2).map(|w| w[1] / w[0]).collect();
+        assert!(r.iter().all(|x| (x - r[0]).abs() < 1e-9));
     }
 
     #[test]

@@ -200,6 +200,8 @@ pub struct MatchStats {
     pub centres: [usize; 2],
     /// Whether the upper level was used.
     pub two_level: bool,
+    /// Estimated `ln(t_B / t_A)` between the scans' area-normalised times.
+    pub log_time_shift: f64,
     /// Candidate matches (tensor variables).
     pub variables: usize,
     /// Triangles sampled on A.
@@ -327,8 +329,8 @@ pub fn prepare_shape(
     let t0 = Instant::now();
     let ns = NormalSpectrum::new(&mesh, &spectrum);
     let fp = &params.features;
-    let taus = features::log_times(fp.tau_min, fp.tau_max, fp.times);
-    let trunc = ns.truncation(taus[0]);
+    let (taus, core) = features::extended_times(fp);
+    let trunc = ns.truncation(taus[core.start]);
     if trunc > 1e-2 {
         tracing::warn!(
             k,
@@ -343,17 +345,19 @@ pub fn prepare_shape(
     let t1 = Instant::now();
     let g = Graph::new(&mesh);
     let bdist = features::boundary_distance(&mesh, &g);
-    let info = features::detect(&mesh, &g, &hks, &taus, &bdist, fp);
+    let info = features::detect(&mesh, &g, &hks, &taus, core.clone(), &bdist, fp);
     let feats: Vec<usize> = info.iter().map(|f| f.vertex).collect();
     let features_ms = ms(t1);
 
     let t2 = Instant::now();
     let normals = mesh.vertex_normals();
     let nt = taus.len();
-    let tau = if params.one_level {
-        params.tau_one
-    } else {
-        params.tau_two
+    // Trust limits: HKS times whose diffusion length reaches the boundary are ignored.
+    let len_unit = area.sqrt();
+    let limit_of = |v: usize| {
+        taus.iter()
+            .take_while(|&&t| fp.boundary_margin * (t.sqrt() * len_unit) <= bdist[v])
+            .count()
     };
     let points = PointSet::new(
         &ns,
@@ -361,9 +365,9 @@ pub fn prepare_shape(
         &normals,
         &hks,
         nt,
+        core.clone(),
         &feats,
-        tau,
-        params.eps_h,
+        feats.iter().map(|&v| limit_of(v)).collect(),
     );
     let (centres, cluster) = if params.one_level || params.method == Method::HksNn {
         (PointSet::default(), Vec::new())
@@ -384,9 +388,9 @@ pub fn prepare_shape(
             &normals,
             &hks,
             nt,
+            core.clone(),
             &cv,
-            params.tau_upper,
-            params.eps_h,
+            vec![nt; cv.len()],
         );
         (cs, cl)
     };
@@ -423,7 +427,7 @@ fn tensor_params(p: &MatchParams) -> TensorParams {
 /// Match shape `a` to shape `b`.
 pub fn match_shapes(a: &Shape, b: &Shape, params: &MatchParams) -> Result<Matching, MatchError> {
     check_params(params)?;
-    if a.params.features != b.params.features || a.points.tau != b.points.tau || a.taus != b.taus {
+    if a.params.features != b.params.features || a.taus != b.taus {
         return Err(MatchError::ParamsMismatch);
     }
     let mut stats = MatchStats {
@@ -436,10 +440,27 @@ pub fn match_shapes(a: &Shape, b: &Shape, params: &MatchParams) -> Result<Matchi
             stats,
         });
     }
+    // Log-time shift between the scans (see `tensor::estimate_shift`): B's times are
+    // A's times times exp(shift).
+    let (half, _) = tensor::estimate_shift(&a.points, &b.points);
+    let step = if a.taus.len() > 1 {
+        (a.taus[1] / a.taus[0]).ln()
+    } else {
+        0.0
+    };
+    let shift = 0.5 * half as f64 * step;
+    stats.log_time_shift = shift;
     match params.method {
-        Method::HksNn => Ok(hks_nn(a, b, stats)),
+        Method::HksNn => Ok(hks_nn(a, b, half, stats)),
         Method::Hkt => {
             let t0 = Instant::now();
+            let tau = if params.one_level || a.cluster.is_empty() || b.cluster.is_empty() {
+                params.tau_one
+            } else {
+                params.tau_two
+            };
+            let pa = a.points.at_time(tau, params.eps_h);
+            let pb = b.points.at_time(tau * shift.exp(), params.eps_h);
             let tp = tensor_params(params);
             let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
             // Upper level: which clusters of B each cluster of A may map to.
@@ -451,24 +472,26 @@ pub fn match_shapes(a: &Shape, b: &Shape, params: &MatchParams) -> Result<Matchi
             {
                 stats.two_level = true;
                 stats.centres = [a.centres.len(), b.centres.len()];
-                Some(upper_level(&a.centres, &b.centres, &tp, params, &mut rng))
+                let ca = a.centres.at_time(params.tau_upper, params.eps_h);
+                let cb = b
+                    .centres
+                    .at_time(params.tau_upper * shift.exp(), params.eps_h);
+                Some(upper_level(&ca, &cb, &tp, params, &mut rng))
             } else {
                 None
             };
             stats.upper_ms = ms(t0);
 
             let t1 = Instant::now();
-            let lists =
-                tensor::nearest_candidates(&a.points, &b.points, params.candidates, |i, j| {
-                    allowed
-                        .as_ref()
-                        .is_none_or(|al| al[a.cluster[i]][b.cluster[j]])
-                });
+            let lists = tensor::nearest_candidates(&pa, &pb, params.candidates, half, |i, j| {
+                allowed
+                    .as_ref()
+                    .is_none_or(|al| al[a.cluster[i]][b.cluster[j]])
+            });
             let cand = Candidates::from_lists(&lists);
             let active: Vec<bool> = lists.iter().map(|l| !l.is_empty()).collect();
-            let tris =
-                tensor::sample_triangles(&a.points, &active, tp.triangles_per_point, &mut rng);
-            let t = tensor::build(&a.points, &b.points, &cand, &tris, &tp);
+            let tris = tensor::sample_triangles(&pa, &active, tp.triangles_per_point, &mut rng);
+            let t = tensor::build(&pa, &pb, &cand, &tris, &tp);
             stats.variables = cand.len();
             stats.triangles = tris.len();
             stats.nnz = t.idx.len();
@@ -483,7 +506,7 @@ pub fn match_shapes(a: &Shape, b: &Shape, params: &MatchParams) -> Result<Matchi
             let t3 = Instant::now();
             let disc = tensor::discretise(&v, &cand, params.min_assignment);
             stats.discretised = disc.len();
-            let ver = Verifier::new(&a.points, &b.points, t.sigma, params.orientation_weight);
+            let ver = Verifier::new(&pa, &pb, t.sigma, params.orientation_weight);
             let kept = ver.prune(&disc, params.min_support, params.min_support_triangles);
             stats.discretise_ms = ms(t3);
             let matches = kept
@@ -538,21 +561,31 @@ fn upper_level(
         .collect()
 }
 
-/// The baseline: every feature of A to its nearest feature of B in log-HKS space;
+/// The baseline: every feature of A to its nearest feature of B in log-HKS space
+/// (with the same log-time alignment as HKT, so the comparison is fair);
 /// score `exp(-d^2 / median(d^2))`.
-fn hks_nn(a: &Shape, b: &Shape, stats: MatchStats) -> Matching {
-    let lists = tensor::nearest_candidates(&a.points, &b.points, 1, |_, _| true);
+fn hks_nn(a: &Shape, b: &Shape, half: i32, stats: MatchStats) -> Matching {
+    let lists = tensor::nearest_candidates(&a.points, &b.points, 1, half, |_, _| true);
     let d2: Vec<f64> = lists
         .iter()
         .enumerate()
-        .map(|(i, l)| tensor::sqdist(a.points.descriptor(i), b.points.descriptor(l[0])))
+        .map(|(i, l)| {
+            l.first().map_or(f64::INFINITY, |&j| {
+                points::point_sqdist(&a.points, i, &b.points, j, half)
+            })
+        })
         .collect();
-    let mut sorted = d2.clone();
+    let mut sorted: Vec<f64> = d2.iter().copied().filter(|x| x.is_finite()).collect();
     sorted.sort_by(|x, y| x.total_cmp(y));
-    let med = sorted[sorted.len() / 2].max(1e-300);
+    let med = sorted
+        .get(sorted.len() / 2)
+        .copied()
+        .unwrap_or(1.0)
+        .max(1e-300);
     let matches = lists
         .iter()
         .enumerate()
+        .filter(|(_, l)| !l.is_empty())
         .map(|(i, l)| Match {
             a: a.points.vertices[i],
             b: b.points.vertices[l[0]],

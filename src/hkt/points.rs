@@ -16,10 +16,20 @@ use crate::mesh::{cross, dot, norm, sub};
 pub struct PointSet {
     /// Vertex of each point (internal index of the shape's mesh).
     pub vertices: Vec<usize>,
-    /// Row-major `len x nt`: `ln hks` at the shape's HKS times.
+    /// Row-major `len x nt`: `ln hks` at the shape's (extended) HKS times.
     pub desc: Vec<f64>,
-    /// Number of HKS times.
+    /// Number of HKS times per row.
     pub nt: usize,
+    /// The core times within a row (the rest are margins for log-time shifts).
+    pub core: std::ops::Range<usize>,
+    /// Per point: HKS times `0..limit` are far enough from the scan boundary to trust
+    /// (`boundary_margin * sqrt(t) <= distance to boundary`); later ones are ignored in
+    /// descriptor comparisons.
+    pub limit: Vec<usize>,
+    /// Row-major `len x k`: area-normalised eigenvector rows (for heat kernels).
+    pub phi: Vec<f64>,
+    /// Area-normalised eigenvalues.
+    pub lambda: Vec<f64>,
     /// Positions in units of `sqrt(A)` (only orientations are taken from them).
     pub pos: Vec<[f64; 3]>,
     /// Unit outward vertex normals.
@@ -31,17 +41,17 @@ pub struct PointSet {
 }
 
 impl PointSet {
-    /// Build for `vertices`; `hks` is the shape's `n x nt` HKS table.
-    #[allow(clippy::too_many_arguments)]
+    /// Build for `vertices`; `hks` is the shape's `n x nt` HKS table. Distances are
+    /// filled in by [`Self::set_time`].
     pub fn new(
         ns: &NormalSpectrum,
         positions: &[[f64; 3]],
         normals: &[[f64; 3]],
         hks: &[f64],
         nt: usize,
+        core: std::ops::Range<usize>,
         vertices: &[usize],
-        tau: f64,
-        eps_h: f64,
+        limit: Vec<usize>,
     ) -> Self {
         let m = vertices.len();
         let inv = 1.0 / ns.area.sqrt();
@@ -59,12 +69,43 @@ impl PointSet {
             })
             .collect();
         let normals = vertices.iter().map(|&v| normals[v]).collect();
-        let w = ns.weights(tau);
+        let mut phi = Vec::with_capacity(m * ns.k);
+        for &v in vertices {
+            phi.extend_from_slice(ns.row(v));
+        }
+        Self {
+            vertices: vertices.to_vec(),
+            desc,
+            nt,
+            core,
+            limit,
+            phi,
+            lambda: ns.lambda.clone(),
+            pos,
+            normals,
+            dist: Vec::new(),
+            tau: f64::NAN,
+        }
+    }
+
+    /// Pairwise diffusion distances at time `tau` (see the module docs); `eps_h` bounds
+    /// the normalised kernel from below.
+    pub fn set_time(&mut self, tau: f64, eps_h: f64) {
+        let m = self.vertices.len();
+        let k = self.lambda.len();
+        let w: Vec<f64> = self.lambda.iter().map(|&l| (-l * tau).exp()).collect();
+        let c = 4.0 * std::f64::consts::PI * tau;
         let mut dist = vec![f64::NAN; m * m];
         for i in 0..m {
             dist[i * m + i] = 0.0;
+            let x = &self.phi[i * k..(i + 1) * k];
             for j in i + 1..m {
-                let h = ns.kernel(&w, tau, ns.row(vertices[i]), ns.row(vertices[j]));
+                let y = &self.phi[j * k..(j + 1) * k];
+                let mut s = 0.0;
+                for l in 0..k {
+                    s += w[l] * x[l] * y[l];
+                }
+                let h = c * s;
                 let d = if h.is_finite() && h >= eps_h && h < 1.0 {
                     (-4.0 * tau * h.ln()).sqrt()
                 } else {
@@ -74,15 +115,15 @@ impl PointSet {
                 dist[j * m + i] = d;
             }
         }
-        Self {
-            vertices: vertices.to_vec(),
-            desc,
-            nt,
-            pos,
-            normals,
-            dist,
-            tau,
-        }
+        self.dist = dist;
+        self.tau = tau;
+    }
+
+    /// A copy with distances at `tau`.
+    pub fn at_time(&self, tau: f64, eps_h: f64) -> Self {
+        let mut s = self.clone();
+        s.set_time(tau, eps_h);
+        s
     }
 
     /// Number of points.
@@ -136,6 +177,58 @@ impl PointSet {
             0.0
         }
     }
+}
+
+/// Squared distance of the core of descriptor row `a` to row `b` shifted by `half`
+/// half-steps of log-time (B's time index `t + half / 2`, interpolated linearly in
+/// log-HKS for odd `half`). `|half| <= 2 * margin` keeps every index inside the row.
+/// Only times below both trust limits (`lim_a` on A's index, `lim_b` on B's) count; the
+/// sum is rescaled to the full core length, and fewer than 3 usable times give infinity.
+#[inline]
+pub fn shifted_sqdist(
+    a: &[f64],
+    b: &[f64],
+    core: &std::ops::Range<usize>,
+    half: i32,
+    lim_a: usize,
+    lim_b: usize,
+) -> f64 {
+    let mut s = 0.0;
+    let mut n = 0usize;
+    for t in core.clone() {
+        let p2 = 2 * t as i64 + half as i64;
+        let hi_b = ((p2 + 1) / 2) as usize;
+        if t >= lim_a || hi_b >= lim_b {
+            break;
+        }
+        let bv = if p2 % 2 == 0 {
+            b[(p2 / 2) as usize]
+        } else {
+            let lo = ((p2 - 1) / 2) as usize;
+            0.5 * (b[lo] + b[lo + 1])
+        };
+        let d = a[t] - bv;
+        s += d * d;
+        n += 1;
+    }
+    if n < 3 {
+        f64::INFINITY
+    } else {
+        s * core.len() as f64 / n as f64
+    }
+}
+
+/// [`shifted_sqdist`] between point `i` of `a` and point `j` of `b`.
+#[inline]
+pub fn point_sqdist(a: &PointSet, i: usize, b: &PointSet, j: usize, half: i32) -> f64 {
+    shifted_sqdist(
+        a.descriptor(i),
+        b.descriptor(j),
+        &a.core,
+        half,
+        a.limit[i],
+        b.limit[j],
+    )
 }
 
 /// Angles opposite sides `a`, `b`, `c` (law of cosines); `None` unless all sides are

@@ -22,7 +22,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use super::points::PointSet;
+use super::points::{point_sqdist, PointSet};
 
 /// Candidate lists in CSR form: variable `v` in `offsets[a]..offsets[a + 1]` is the match
 /// `(a, targets[v])`.
@@ -67,21 +67,25 @@ impl Candidates {
 }
 
 /// For every point of `a`, the `k` nearest points of `b` in descriptor space (squared
-/// Euclidean distance of log-HKS rows), each restricted by `allowed(a, b)`.
+/// Euclidean distance of log-HKS rows, B shifted by `half` half-steps of log-time, see
+/// [`shifted_sqdist`]), each restricted by `allowed(a, b)`.
 pub fn nearest_candidates(
     a: &PointSet,
     b: &PointSet,
     k: usize,
+    half: i32,
     allowed: impl Fn(usize, usize) -> bool,
 ) -> Vec<Vec<usize>> {
     let mut buf: Vec<(f64, usize)> = Vec::with_capacity(b.len());
     (0..a.len())
         .map(|i| {
             buf.clear();
-            let da = a.descriptor(i);
             for j in 0..b.len() {
                 if allowed(i, j) {
-                    buf.push((sqdist(da, b.descriptor(j)), j));
+                    let d = point_sqdist(a, i, b, j, half);
+                    if d.is_finite() {
+                        buf.push((d, j));
+                    }
                 }
             }
             buf.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
@@ -90,10 +94,30 @@ pub fn nearest_candidates(
         .collect()
 }
 
-/// Squared Euclidean distance.
-#[inline]
-pub fn sqdist(x: &[f64], y: &[f64]) -> f64 {
-    x.iter().zip(y).map(|(p, q)| (p - q) * (p - q)).sum()
+/// The log-time shift (in half-steps, within `+-2 * margin`) that best aligns the
+/// descriptors of `b` with those of `a`: the median over `a`'s points of the distance to
+/// the nearest point of `b` is smallest. It absorbs the difference in area between a
+/// partial scan and a fuller one (area normalisation puts their physical times apart by
+/// `ln(A1 / A2)`); ties go to the smaller shift.
+pub fn estimate_shift(a: &PointSet, b: &PointSet) -> (i32, f64) {
+    let margin = a.core.start.min(a.nt - a.core.end) as i32;
+    let mut best = (0i32, f64::INFINITY);
+    let mut mins = vec![0.0; a.len()];
+    let mut order: Vec<i32> = (-2 * margin..=2 * margin).collect();
+    order.sort_by_key(|h| (h.abs(), *h));
+    for h in order {
+        for (i, m) in mins.iter_mut().enumerate() {
+            *m = (0..b.len())
+                .map(|j| point_sqdist(a, i, b, j, h))
+                .fold(f64::INFINITY, f64::min);
+        }
+        mins.sort_by(|x, y| x.total_cmp(y));
+        let med = mins.get(mins.len() / 2).copied().unwrap_or(f64::INFINITY);
+        if med < best.1 * (1.0 - 1e-9) {
+            best = (h, med);
+        }
+    }
+    best
 }
 
 /// Parameters of one tensor matching.

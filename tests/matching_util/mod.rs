@@ -10,8 +10,63 @@ use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-/// Lowest `k` eigenpairs: the crate's solver; a dense solve (n <= 4000) if it is not built.
+/// Lowest `k` eigenpairs, cached under `$HKT_SPECTRUM_CACHE` when that is set (the
+/// real-data runs solve the same meshes again and again).
 pub fn spectrum_of(mesh: &Mesh, k: usize) -> Spectrum {
+    let Ok(dir) = std::env::var("HKT_SPECTRUM_CACHE") else {
+        return spectrum_uncached(mesh, k);
+    };
+    let mut h: u64 = 0xcbf29ce484222325;
+    let mut eat = |x: u64| {
+        h ^= x;
+        h = h.wrapping_mul(0x100000001b3);
+    };
+    eat(k as u64);
+    for p in &mesh.positions {
+        for c in p {
+            eat(c.to_bits());
+        }
+    }
+    for f in &mesh.faces {
+        for c in f {
+            eat(*c as u64);
+        }
+    }
+    let path = std::path::Path::new(&dir).join(format!("{h:016x}.bin"));
+    let n = mesh.vertex_count();
+    if let Ok(bytes) = std::fs::read(&path) {
+        let v: Vec<f64> = bytes
+            .chunks_exact(8)
+            .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        if v.len() == k + n * k + n {
+            return Spectrum {
+                eigenvalues: v[..k].to_vec(),
+                eigenvectors: faer::Mat::from_fn(n, k, |i, j| v[k + j * n + i]),
+                mass: v[k + n * k..].to_vec(),
+            };
+        }
+    }
+    let s = spectrum_uncached(mesh, k);
+    let mut out = Vec::with_capacity(8 * (k + n * k + n));
+    for &x in &s.eigenvalues {
+        out.extend_from_slice(&x.to_le_bytes());
+    }
+    for j in 0..k {
+        for i in 0..n {
+            out.extend_from_slice(&s.eigenvectors[(i, j)].to_le_bytes());
+        }
+    }
+    for &x in &s.mass {
+        out.extend_from_slice(&x.to_le_bytes());
+    }
+    let _ = std::fs::create_dir_all(&dir);
+    let _ = std::fs::write(&path, out);
+    s
+}
+
+/// Lowest `k` eigenpairs: the crate's solver; a dense solve (n <= 4000) if it is not built.
+pub fn spectrum_uncached(mesh: &Mesh, k: usize) -> Spectrum {
     let p = EigenParams {
         k,
         ..EigenParams::default()
@@ -127,10 +182,67 @@ pub fn largest_component(m: &Mesh) -> Mesh {
     }
 }
 
+/// A single-view scan of `m` seen along `view` (the evaluation's z-buffer depth camera,
+/// `hkt_track::eval::perturb::visible_part`), largest component; `source_index` refers to
+/// `m`'s numbering.
+pub fn single_view(m: &Mesh, view: [f64; 3]) -> Mesh {
+    let vp = hkt_track::eval::perturb::ViewParams {
+        direction: view,
+        ..Default::default()
+    };
+    let (part, old) = hkt_track::eval::perturb::visible_part(m, &vp);
+    let part = Mesh {
+        source_index: old.iter().map(|&o| m.source_index[o as usize]).collect(),
+        ..part
+    };
+    drop_small_components(&part, 0.02)
+}
+
+/// Drop connected components with fewer than `min_frac` of the vertices.
+pub fn drop_small_components(m: &Mesh, min_frac: f64) -> Mesh {
+    let n = m.vertex_count();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn find(p: &mut [usize], mut x: usize) -> usize {
+        while p[x] != x {
+            p[x] = p[p[x]];
+            x = p[x];
+        }
+        x
+    }
+    for f in &m.faces {
+        let a = find(&mut parent, f[0] as usize);
+        for c in 1..3 {
+            let b = find(&mut parent, f[c] as usize);
+            if a != b {
+                parent[b] = a;
+            }
+        }
+    }
+    let mut size = vec![0usize; n];
+    for v in 0..n {
+        let r = find(&mut parent, v);
+        size[r] += 1;
+    }
+    let keep: Vec<bool> = m
+        .faces
+        .iter()
+        .map(|f| size[find(&mut parent, f[0] as usize)] as f64 >= min_frac * n as f64)
+        .collect();
+    let s = submesh(m, &keep);
+    Mesh {
+        source_index: s
+            .source_index
+            .iter()
+            .map(|&x| m.source_index[x as usize])
+            .collect(),
+        ..s
+    }
+}
+
 /// A single-view scan of `m` seen along `view` (orthographic depth camera with a
 /// z-buffer of `res x res` pixels over the bounding square): the faces that face the
 /// camera and are not hidden. `source_index` refers to `m`'s numbering.
-pub fn single_view(m: &Mesh, view: [f64; 3], res: usize) -> Mesh {
+pub fn single_view_faces(m: &Mesh, view: [f64; 3], res: usize) -> Mesh {
     let vd = {
         let l = norm(view);
         [view[0] / l, view[1] / l, view[2] / l]
@@ -253,7 +365,7 @@ pub fn single_view(m: &Mesh, view: [f64; 3], res: usize) -> Mesh {
             .collect(),
         ..sub_m
     };
-    largest_component(&sub_m)
+    drop_small_components(&sub_m, 0.02)
 }
 
 /// Shuffle the vertex order (seeded), keeping `source_index` attached to its vertex.
