@@ -1,10 +1,183 @@
-//! `hkt-track` subcommand: Match two scans.
+//! `hkt-track match A B --out FILE.json`: sparse correspondences between two scans.
+//!
+//! Loads both meshes (any supported format, any vertex order, any scale), solves their
+//! spectra, detects features and matches them with the heat kernel tensor (or the HKS
+//! nearest-neighbour baseline), and writes one JSON object:
+//!
+//! ```text
+//! {"a": {"path", "vertices", "file_vertices", "area", "features": [file vertex, ...]},
+//!  "b": {...},
+//!  "matches": [{"a": i, "b": j, "score": s}, ...],   // i, j: vertex numbers of the files
+//!  "timings_ms": {"load_a", "load_b", "eigs_a", "eigs_b", "hks_a", "hks_b",
+//!                 "features_a", "features_b", "kernels_a", "kernels_b", "hkt", "total"},
+//!  "params": {"match": {...}, "eigen": {...}},
+//!  "stats": {...}, "solve": {"a": {...}, "b": {...}}}
+//! ```
+//!
+//! `score` is the match's confidence in [0, 1]. `--config FILE` reads the `[match]` and
+//! `[eigen]` tables of the configuration file (`config/hkt-track.toml`); flags override.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use serde_json::json;
+
+use crate::hkt::{self, MatchParams, Method, Shape};
+use crate::mesh::io::load;
+use crate::spectrum::{self, EigenParams};
 
 /// Arguments.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// First scan (PLY, OBJ, OFF, STL).
+    pub a: PathBuf,
+    /// Second scan.
+    pub b: PathBuf,
+    /// Output JSON file.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Configuration file ([match] and [eigen] tables).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Skip the upper (cluster) level of the matching hierarchy.
+    #[arg(long)]
+    pub one_level: bool,
+    /// Matching method.
+    #[arg(long, value_enum)]
+    pub method: Option<Method>,
+    /// Number of eigenpairs (default: the config's eigen.k, else 200).
+    #[arg(long)]
+    pub k: Option<usize>,
+    /// Seed of the triangle sampling.
+    #[arg(long)]
+    pub seed: Option<u64>,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// Eigenpairs used when neither `--k` nor a config says otherwise: enough to resolve the
+/// default smallest HKS time on partial body scans.
+pub const DEFAULT_K: usize = 200;
 
 /// Run the subcommand.
-pub fn run(_args: &Args) -> anyhow::Result<()> {
-    anyhow::bail!("this subcommand is not built yet")
+pub fn run(args: &Args) -> anyhow::Result<()> {
+    let t_total = Instant::now();
+    let (mut mp, mut ep) = match &args.config {
+        Some(path) => {
+            let cfg = crate::config::Config::load(path)?;
+            (cfg.matching.params(), cfg.eigen.params())
+        }
+        None => (
+            MatchParams::default(),
+            EigenParams {
+                k: DEFAULT_K,
+                ..EigenParams::default()
+            },
+        ),
+    };
+    if args.one_level {
+        mp.one_level = true;
+    }
+    if let Some(m) = args.method {
+        mp.method = m;
+    }
+    if let Some(s) = args.seed {
+        mp.seed = s;
+    }
+    if let Some(k) = args.k {
+        if k < 3 {
+            anyhow::bail!("--k must be at least 3, got {k}");
+        }
+        ep.k = k;
+    }
+
+    let mut timings = serde_json::Map::new();
+    let mut prep = |path: &Path, tag: &str| -> anyhow::Result<(Shape, serde_json::Value, usize)> {
+        let t = Instant::now();
+        let loaded = load(path).with_context(|| format!("loading {}", path.display()))?;
+        timings.insert(format!("load_{tag}"), json!(ms(t)));
+        let mesh = loaded.mesh;
+        let t = Instant::now();
+        let (spec, report) = spectrum::solve(&mesh, &ep, None)
+            .with_context(|| format!("eigensolve of {}", path.display()))?;
+        timings.insert(format!("eigs_{tag}"), json!(ms(t)));
+        let shape = hkt::prepare_shape(mesh, spec, &mp)
+            .with_context(|| format!("features of {}", path.display()))?;
+        timings.insert(format!("hks_{tag}"), json!(shape.timings.hks_ms));
+        timings.insert(format!("features_{tag}"), json!(shape.timings.features_ms));
+        timings.insert(format!("kernels_{tag}"), json!(shape.timings.kernels_ms));
+        Ok((shape, serde_json::to_value(&report)?, loaded.file_vertices))
+    };
+    let (sa, rep_a, fva) = prep(&args.a, "a")?;
+    let (sb, rep_b, fvb) = prep(&args.b, "b")?;
+    let t = Instant::now();
+    let m = hkt::match_shapes(&sa, &sb, &mp).context("matching")?;
+    timings.insert("hkt".into(), json!(ms(t)));
+    timings.insert("total".into(), json!(ms(t_total)));
+
+    let side = |s: &Shape, path: &Path, fv: usize| {
+        json!({
+            "path": path.display().to_string(),
+            "vertices": s.mesh.vertex_count(),
+            "file_vertices": fv,
+            "area": s.area,
+            "features": s.features.iter().map(|&v| s.mesh.source_index[v]).collect::<Vec<_>>(),
+        })
+    };
+    let matches: Vec<serde_json::Value> = m
+        .matches
+        .iter()
+        .map(|x| {
+            json!({
+                "a": sa.mesh.source_index[x.a],
+                "b": sb.mesh.source_index[x.b],
+                "score": x.score,
+            })
+        })
+        .collect();
+    let out = json!({
+        "a": side(&sa, &args.a, fva),
+        "b": side(&sb, &args.b, fvb),
+        "matches": matches,
+        "timings_ms": timings,
+        "params": {"match": mp, "eigen": ep},
+        "stats": m.stats,
+        "solve": {"a": rep_a, "b": rep_b},
+    });
+    write_atomic(&args.out, &serde_json::to_vec_pretty(&out)?)
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    eprintln!(
+        "{} matches between {} features of {} and {} of {} -> {}",
+        m.matches.len(),
+        sa.features.len(),
+        args.a.display(),
+        sb.features.len(),
+        args.b.display(),
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// Write through a temporary file in the same folder, then rename: readers never see a
+/// half-written result.
+fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out.json".into());
+    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)
 }
