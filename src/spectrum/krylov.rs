@@ -21,6 +21,7 @@ use faer::{Accum, Mat, MatMut, MatRef};
 use rand::Rng;
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use std::time::Instant;
 
 /// Parameters of one Krylov–Schur run.
 #[derive(Clone, Debug)]
@@ -59,6 +60,19 @@ pub struct KrylovOutput {
     pub applications: usize,
     /// Whether the callback accepted the result.
     pub converged: bool,
+    /// Milliseconds in the operator (solves), orthogonalisation, Rayleigh–Ritz and
+    /// restarts, and the callback.
+    pub apply_ms: f64,
+    /// See `apply_ms`.
+    pub orthogonalise_ms: f64,
+    /// See `apply_ms`.
+    pub rayleigh_ritz_ms: f64,
+    /// See `apply_ms`.
+    pub check_ms: f64,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
 }
 
 /// Matrix–matrix product into `dst` (no allocation).
@@ -83,6 +97,7 @@ fn col_norm(x: MatRef<'_, f64>, j: usize) -> f64 {
 #[allow(clippy::too_many_arguments)]
 fn orthonormalise(
     v: MatRef<'_, f64>,
+    local: &[(usize, usize)],
     mut w: MatMut<'_, f64>,
     mut coef: MatMut<'_, f64>,
     mut tmp: MatMut<'_, f64>,
@@ -92,19 +107,54 @@ fn orthonormalise(
     let c = v.ncols();
     let b = w.ncols();
     let n = w.nrows();
+    coef.fill(0.0);
     if c > 0 {
-        // CGS2: two block passes keep orthogonality at machine precision.
-        gemm(coef.rb_mut(), Accum::Replace, v.transpose(), w.rb(), 1.0);
-        gemm(w.rb_mut(), Accum::Add, v, coef.rb(), -1.0);
-        gemm(tmp.rb_mut(), Accum::Replace, v.transpose(), w.rb(), 1.0);
-        gemm(w.rb_mut(), Accum::Add, v, tmp.rb(), -1.0);
-        for j in 0..b {
-            for i in 0..c {
-                coef[(i, j)] += tmp[(i, j)];
+        // Pass 1 against the columns that carry T's large couplings (in exact arithmetic
+        // the only ones: the kept Ritz vectors and the last two blocks), or against all
+        // columns when no such set is given.
+        let full = [(0usize, c)];
+        let first: &[(usize, usize)] = if local.is_empty() { &full } else { local };
+        for &(s0, len) in first {
+            if len == 0 {
+                continue;
+            }
+            let vs = v.subcols(s0, len);
+            let mut t = tmp.rb_mut().subrows_mut(s0, len);
+            gemm(t.rb_mut(), Accum::Replace, vs.transpose(), w.rb(), 1.0);
+            gemm(w.rb_mut(), Accum::Add, vs, t.rb(), -1.0);
+            for j in 0..b {
+                for i in 0..len {
+                    coef[(s0 + i, j)] += t[(i, j)];
+                }
             }
         }
-    } else {
-        coef.fill(0.0);
+        // Pass 2 (and 3 if the norms dropped a lot: "twice is enough" only when the
+        // first full pass did not cancel most of the vector) against every column.
+        let mut passes = 0;
+        loop {
+            let before: f64 = (0..b)
+                .map(|j| col_norm(w.rb(), j))
+                .fold(f64::INFINITY, f64::min);
+            gemm(tmp.rb_mut(), Accum::Replace, v.transpose(), w.rb(), 1.0);
+            gemm(w.rb_mut(), Accum::Add, v, tmp.rb(), -1.0);
+            for j in 0..b {
+                for i in 0..c {
+                    coef[(i, j)] += tmp[(i, j)];
+                }
+            }
+            passes += 1;
+            let after: f64 = (0..b)
+                .map(|j| col_norm(w.rb(), j))
+                .fold(f64::INFINITY, f64::min);
+            let need_more = local.is_empty() && passes < 2 || after < 0.5 * before;
+            if !need_more || passes >= 3 {
+                break;
+            }
+        }
+    }
+    r.fill(0.0);
+    if cholqr2(w.rb_mut(), r.rb_mut()) {
+        return 0;
     }
     r.fill(0.0);
     let mut replaced = 0;
@@ -171,6 +221,45 @@ fn orthonormalise(
     replaced
 }
 
+/// One Cholesky-QR pass: `W <- W R^{-1}` with `R^T R = W^T W`. Fails (returns None)
+/// when the block is numerically rank deficient (then the caller falls back to
+/// Gram–Schmidt with replacement).
+fn cholqr(mut w: MatMut<'_, f64>) -> Option<Mat<f64>> {
+    let b = w.ncols();
+    let mut g = Mat::<f64>::zeros(b, b);
+    gemm(g.as_mut(), Accum::Replace, w.rb().transpose(), w.rb(), 1.0);
+    let llt = g.as_ref().llt(faer::Side::Lower).ok()?;
+    let l = llt.L();
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for i in 0..b {
+        lo = lo.min(l[(i, i)]);
+        hi = hi.max(l[(i, i)]);
+    }
+    // cond(W) ~ hi / lo; squaring in W^T W loses digits beyond 1e-6
+    if !(lo > 1e-6 * hi) || !hi.is_finite() {
+        return None;
+    }
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+        l,
+        w.rb_mut().transpose_mut(),
+        faer::get_global_parallelism(),
+    );
+    Some(l.transpose().to_owned())
+}
+
+/// CholQR2: two Cholesky-QR passes (the second repairs the first's loss of
+/// orthogonality); all BLAS-3. `r` gets the combined triangular factor.
+fn cholqr2(mut w: MatMut<'_, f64>, mut r: MatMut<'_, f64>) -> bool {
+    let Some(r1) = cholqr(w.rb_mut()) else {
+        return false;
+    };
+    let Some(r2) = cholqr(w.rb_mut()) else {
+        return false;
+    };
+    gemm(r.rb_mut(), Accum::Replace, r2.as_ref(), r1.as_ref(), 1.0);
+    true
+}
+
 /// Run block Krylov–Schur on `apply` (in place: `x <- T x`), starting from `start`
 /// (n x p, any rank; random if `None`). `check` is called after every Rayleigh–Ritz with
 /// the leading `nev` Ritz values (descending) and orthonormal Ritz vectors.
@@ -226,6 +315,7 @@ pub fn krylov_schur(
     }
     orthonormalise(
         v.as_ref().subcols(0, 0),
+        &[],
         w.as_mut(),
         coef.as_mut().subrows_mut(0, 0),
         tmp.as_mut().subrows_mut(0, 0),
@@ -239,20 +329,37 @@ pub fn krylov_schur(
     let mut iterations = 0;
     let mut theta = vec![0.0; nev];
     let mut rows_done = vec![0usize; m];
+    let (mut apply_ms, mut orthogonalise_ms, mut rayleigh_ritz_ms, mut check_ms) =
+        (0.0, 0.0, 0.0, 0.0);
+    let mut arrow = 0usize; // kept Ritz vectors after a restart
     loop {
         // Expand until the basis is full; the last W stays pending.
         loop {
             w.as_mut().copy_from(v.as_ref().subcols(last, bw));
+            let t = Instant::now();
             apply(w.as_mut());
+            apply_ms += ms(t);
+            let t = Instant::now();
             applications += bw;
+            // Where T's couplings are in exact arithmetic: the first block after a restart
+            // couples to the kept Ritz vectors [0, arrow) (Krylov–Schur's arrow); every
+            // later block only to itself and the previous block.
+            let local = if last == arrow {
+                [(0, cur), (0, 0)]
+            } else {
+                let recent = last.saturating_sub(bw).max(arrow);
+                [(recent, cur - recent), (0, 0)]
+            };
             orthonormalise(
                 v.as_ref().subcols(0, cur),
+                &local,
                 w.as_mut(),
                 coef.as_mut().subrows_mut(0, cur),
                 tmp.as_mut().subrows_mut(0, cur),
                 r.as_mut(),
                 &mut rng,
             );
+            orthogonalise_ms += ms(t);
             // Column block `last` of H: rows 0..cur are V^T T Q_last.
             for j in 0..bw {
                 for i in 0..cur {
@@ -272,6 +379,7 @@ pub fn krylov_schur(
         // arithmetic, except the coupling to the next block, which appears as the
         // transposed entry of the later column. Where both triangles were computed,
         // average them.
+        let t_rr = Instant::now();
         let mut hs = Mat::<f64>::zeros(cur, cur);
         for j in 0..cur {
             hs[(j, j)] = h[(j, j)];
@@ -294,6 +402,10 @@ pub fn krylov_schur(
                     iterations,
                     applications,
                     converged: false,
+                    apply_ms,
+                    orthogonalise_ms,
+                    rayleigh_ritz_ms,
+                    check_ms,
                 }
             }
         };
@@ -317,7 +429,10 @@ pub fn krylov_schur(
             1.0,
         );
         iterations += 1;
+        rayleigh_ritz_ms += ms(t_rr);
+        let t = Instant::now();
         let verdict = check(&theta, ybuf.as_ref().subcols(0, nev));
+        check_ms += ms(t);
         if matches!(verdict, Verdict::Converged) || iterations >= params.max_restarts {
             let conv = matches!(verdict, Verdict::Converged);
             let mut vectors = Mat::<f64>::zeros(n, nev);
@@ -328,6 +443,10 @@ pub fn krylov_schur(
                 iterations,
                 applications,
                 converged: conv,
+                apply_ms,
+                orthogonalise_ms,
+                rayleigh_ritz_ms,
+                check_ms,
             };
         }
         // Thick restart: V <- [Y_keep, W_pending]; H <- diag(theta_keep).
@@ -343,5 +462,6 @@ pub fn krylov_schur(
         v.as_mut().subcols_mut(kk, bw).copy_from(w.as_ref());
         last = kk;
         cur = kk + bw;
+        arrow = kk;
     }
 }

@@ -175,6 +175,14 @@ pub struct SolveReport {
     pub transfer_ms: f64,
     /// Warm start: the previous frame had the same faces (no transfer needed).
     pub same_connectivity: bool,
+    /// Milliseconds of the accepted attempt in sparse solves (shift-invert applications).
+    pub apply_ms: f64,
+    /// Milliseconds of the accepted attempt in block Gram–Schmidt / Cholesky-QR.
+    pub orthogonalise_ms: f64,
+    /// Milliseconds of the accepted attempt in Rayleigh–Ritz and restarts.
+    pub rayleigh_ritz_ms: f64,
+    /// Milliseconds of the accepted attempt in residual checks.
+    pub check_ms: f64,
     /// Strategies tried before the one that succeeded, with why each was rejected.
     pub rejected: Vec<String>,
 }

@@ -7,11 +7,17 @@ use super::verify::{self, Residuals};
 use super::{EigenParams, SolveReport, Spectrum, SpectrumError, WarmStart};
 use crate::mesh::Mesh;
 use crate::operators;
-use faer::linalg::solvers::Solve;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::prelude::*;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
+    SymmetricOrdering,
+};
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Mat, MatMut, MatRef, Side};
+use std::cell::RefCell;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
@@ -32,23 +38,56 @@ pub struct SolverTuning {
     pub max_restarts: usize,
     /// Restart budget of a warm attempt before falling back to cold.
     pub warm_restarts: usize,
+    /// Fraction of the basis beyond nev kept on restart (Krylov–Schur "thickness").
+    pub keep_fraction: f64,
+    /// Force the supernodal Cholesky (else faer picks by flop ratio).
+    pub supernodal: bool,
+}
+
+impl SolverTuning {
+    /// Defaults, overridden by `HKT_EIGS_TUNE="block,basis_factor,keep_fraction"` (a knob
+    /// for the benchmark's parameter sweeps).
+    pub fn from_env() -> Self {
+        let mut t = Self::default();
+        if let Ok(s) = std::env::var("HKT_EIGS_TUNE") {
+            let v: Vec<f64> = s.split(',').filter_map(|x| x.trim().parse().ok()).collect();
+            if let Some(b) = v.first() {
+                t.block = (*b as usize).max(1);
+            }
+            if let Some(f) = v.get(1) {
+                t.basis_factor = f.max(1.1);
+            }
+            if let Some(k) = v.get(2) {
+                t.keep_fraction = k.clamp(0.0, 0.9);
+            }
+            if let Some(s) = v.get(3) {
+                t.supernodal = *s != 0.0;
+            }
+        }
+        t
+    }
 }
 
 impl Default for SolverTuning {
     fn default() -> Self {
         Self {
-            block: 16,
+            block: 8,
             basis_factor: 2.0,
             max_restarts: 60,
             warm_restarts: 4,
+            keep_fraction: 1.0 / 3.0,
+            supernodal: false,
         }
     }
 }
 
 /// The shift-inverted, mass-symmetrised operator `x <- M^{1/2} (L + sM)^{-1} M^{1/2} x`.
 pub struct ShiftInvert {
-    llt: Llt<usize, f64>,
+    symbolic: Arc<SymbolicCholesky<usize>>,
+    values: Vec<f64>,
     sqrt_m: Vec<f64>,
+    /// Solve workspace, sized for the widest block seen so far.
+    scratch: RefCell<(usize, MemBuffer)>,
     /// The shift s.
     pub shift: f64,
 }
@@ -56,9 +95,25 @@ pub struct ShiftInvert {
 impl ShiftInvert {
     /// Apply in place to every column of `x`.
     pub fn apply(&self, mut x: MatMut<'_, f64>) {
+        let par = faer::get_global_parallelism();
         scale_rows(x.rb_mut(), &self.sqrt_m);
-        self.llt.solve_in_place(x.rb_mut());
+        let mut sc = self.scratch.borrow_mut();
+        if sc.0 < x.ncols() {
+            let req = self.symbolic.solve_in_place_scratch::<f64>(x.ncols(), par);
+            *sc = (x.ncols(), MemBuffer::new(req));
+        }
+        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
+            faer::Conj::No,
+            x.rb_mut(),
+            par,
+            MemStack::new(&mut sc.1),
+        );
         scale_rows(x.rb_mut(), &self.sqrt_m);
+    }
+
+    /// Non-zeros of the Cholesky factor (fill).
+    pub fn factor_nnz(&self) -> usize {
+        self.values.len()
     }
 }
 
@@ -79,7 +134,8 @@ pub fn scale_rows(mut x: MatMut<'_, f64>, d: &[f64]) {
 struct CachedSymbolic {
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
-    symbolic: SymbolicLlt<usize>,
+    supernodal: bool,
+    symbolic: Arc<SymbolicCholesky<usize>>,
 }
 
 /// One cached symbolic analysis: the tracker solves frame after frame, often with the
@@ -87,11 +143,13 @@ struct CachedSymbolic {
 static SYMBOLIC_CACHE: Mutex<Option<Arc<CachedSymbolic>>> = Mutex::new(None);
 
 /// Factorise `C = L + s M`, reusing the cached symbolic analysis when the pattern matches.
-/// Returns the operator, symbolic ms, numeric ms, reused flag.
+/// `supernodal` forces the supernodal (BLAS-3, faster multi-column solves) variant;
+/// `false` lets faer choose. Returns the operator, symbolic ms, numeric ms, reused flag.
 pub fn factorise(
     l: &SparseColMat<usize, f64>,
     mass: &[f64],
     shift: f64,
+    supernodal: bool,
 ) -> Result<(ShiftInvert, f64, f64, bool), SpectrumError> {
     let n = l.nrows();
     // C with an explicit diagonal for every vertex (L may lack one for isolated vertices).
@@ -112,18 +170,35 @@ pub fn factorise(
     let cached = SYMBOLIC_CACHE.lock().map(|g| g.clone()).unwrap_or(None);
     let (symbolic, reused) = match cached {
         Some(cs)
-            if cs.col_ptr.as_slice() == c.symbolic().col_ptr()
+            if cs.supernodal == supernodal
+                && cs.col_ptr.as_slice() == c.symbolic().col_ptr()
                 && cs.row_idx.as_slice() == c.symbolic().row_idx() =>
         {
             (cs.symbolic.clone(), true)
         }
         _ => {
-            let s = SymbolicLlt::try_new(c.symbolic(), Side::Lower)
-                .map_err(|e| SpectrumError::Factorisation(format!("symbolic: {e:?}")))?;
+            let params = CholeskySymbolicParams {
+                supernodal_flop_ratio_threshold: if supernodal {
+                    SupernodalThreshold::FORCE_SUPERNODAL
+                } else {
+                    SupernodalThreshold::AUTO
+                },
+                ..Default::default()
+            };
+            let s = Arc::new(
+                factorize_symbolic_cholesky(
+                    c.symbolic(),
+                    Side::Lower,
+                    SymmetricOrdering::Amd,
+                    params,
+                )
+                .map_err(|e| SpectrumError::Factorisation(format!("symbolic: {e:?}")))?,
+            );
             if let Ok(mut g) = SYMBOLIC_CACHE.lock() {
                 *g = Some(Arc::new(CachedSymbolic {
                     col_ptr: c.symbolic().col_ptr().to_vec(),
                     row_idx: c.symbolic().row_idx().to_vec(),
+                    supernodal,
                     symbolic: s.clone(),
                 }));
             }
@@ -132,12 +207,31 @@ pub fn factorise(
     };
     let symbolic_ms = ms(t);
     let t = Instant::now();
-    let llt = Llt::try_new_with_symbolic(symbolic, c.as_ref(), Side::Lower)
+    let par = faer::get_global_parallelism();
+    let mut values = vec![0.0; symbolic.len_val()];
+    let mut buf =
+        MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()));
+    symbolic
+        .factorize_numeric_llt::<f64>(
+            &mut values,
+            c.as_ref(),
+            Side::Lower,
+            LltRegularization::default(),
+            par,
+            MemStack::new(&mut buf),
+            Default::default(),
+        )
         .map_err(|e| SpectrumError::Factorisation(format!("{e:?}")))?;
     let numeric_ms = ms(t);
     let sqrt_m = mass.iter().map(|m| m.sqrt()).collect();
     Ok((
-        ShiftInvert { llt, sqrt_m, shift },
+        ShiftInvert {
+            symbolic,
+            values,
+            sqrt_m,
+            scratch: RefCell::new((0, MemBuffer::new(faer::dyn_stack::StackReq::EMPTY))),
+            shift,
+        },
         symbolic_ms,
         numeric_ms,
         reused,
@@ -227,7 +321,7 @@ pub fn solve(
         &ops.mass,
         params,
         start.as_ref().map(|s| s.as_ref()),
-        &SolverTuning::default(),
+        &SolverTuning::from_env(),
     )?;
     report.operator_ms = operator_ms;
     report.transfer_ms = transfer_ms;
@@ -243,6 +337,7 @@ struct Attempt {
     applications: usize,
     converged: bool,
     last: Option<Residuals>,
+    times: [f64; 4],
 }
 
 /// Lowest `params.k` eigenpairs of `L phi = lambda M phi` for given matrices.
@@ -276,7 +371,7 @@ pub fn solve_pencil(
     }
 
     let t = Instant::now();
-    let (op, symbolic_ms, factor_ms, reused) = factorise(l, mass, shift)?;
+    let (op, symbolic_ms, factor_ms, reused) = factorise(l, mass, shift, tuning.supernodal)?;
     report.symbolic_ms = symbolic_ms;
     report.factor_ms = factor_ms + symbolic_ms;
     report.symbolic_reused = reused;
@@ -317,6 +412,12 @@ pub fn solve_pencil(
             applications: out.applications,
             converged: out.converged,
             last,
+            times: [
+                out.apply_ms,
+                out.orthogonalise_ms,
+                out.rayleigh_ritz_ms,
+                out.check_ms,
+            ],
         }
     };
 
@@ -327,7 +428,7 @@ pub fn solve_pencil(
             nev,
             block,
             max_basis: m,
-            keep: nev + (m - nev) / 3,
+            keep: nev + ((m - nev) as f64 * tuning.keep_fraction) as usize,
             max_restarts: tuning.max_restarts,
             seed,
         }
@@ -399,6 +500,12 @@ pub fn solve_pencil(
     match attempt {
         Some((a, name)) => {
             report.iterations = a.iterations;
+            [
+                report.apply_ms,
+                report.orthogonalise_ms,
+                report.rayleigh_ritz_ms,
+                report.check_ms,
+            ] = a.times;
             let lam: Vec<f64> = a.theta.iter().map(|t| 1.0 / t - shift).collect();
             let mut phi = a.vectors;
             scale_rows(phi.as_mut(), &inv_sqrt_m);

@@ -1,0 +1,507 @@
+//! Eigensolver benchmark, printing JSON (one object per line; the summary last).
+//!
+//! ```text
+//! cargo run --release --example bench_eigs -- one MESH [--subdiv S] [--k K] [--runs R] [--scipy]
+//! cargo run --release --example bench_eigs -- table [--runs R] [--scipy]
+//! cargo run --release --example bench_eigs -- warm [--runs R]
+//! ```
+//!
+//! * `one`: cold solves of one mesh (Loop-subdivided S times), medians of R runs, peak
+//!   resident memory of the process (VmHWM) and, with `--scipy`, scipy's
+//!   `eigsh(L, k, M, sigma=-1e-8)` on the very same matrices (exported as Matrix Market
+//!   and run by `examples/peer_scipy.py` in the same run, side by side).
+//! * `table`: `one` for vertices ~2.9k, 11.6k, 46k, 104k (cow.off, subdivided; armadillo
+//!   subdivided once) and k = 50, 100, 200, each in its own process so memory is per
+//!   configuration.
+//! * `warm`: a deforming sequence (man.off bent a little more each frame): cold vs warm on
+//!   the next frame with the same connectivity, and with different connectivity (the next
+//!   frame cropped like a partial scan).
+//!
+//! Data: /work/shared/data/cgal (override with HKT_DATA).
+
+use hkt_track::mesh::{io, Mesh};
+use hkt_track::operators::{self, matrix_market, MassKind, OperatorKind};
+use hkt_track::spectrum::{solve, EigenParams, WarmStart};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+fn data_dir() -> PathBuf {
+    std::env::var_os("HKT_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("/work/shared/data/cgal"))
+}
+
+fn arg<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> T {
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+fn flag(args: &[String], name: &str) -> bool {
+    args.iter().any(|a| a == name)
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let n = v.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// CPU time of this process (all threads) in ms, from /proc/self/schedstat: under load
+/// from other processes wall time inflates, CPU time much less.
+fn cpu_ms() -> f64 {
+    std::fs::read_to_string("/proc/self/schedstat")
+        .ok()
+        .and_then(|s| {
+            s.split_whitespace()
+                .next()
+                .and_then(|t| t.parse::<f64>().ok())
+        })
+        .map(|ns| ns / 1e6)
+        .unwrap_or(f64::NAN)
+}
+
+fn peak_rss_mib() -> f64 {
+    let s = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    for line in s.lines() {
+        if let Some(rest) = line.strip_prefix("VmHWM:") {
+            let kb: f64 = rest
+                .trim()
+                .trim_end_matches("kB")
+                .trim()
+                .parse()
+                .unwrap_or(0.0);
+            return kb / 1024.0;
+        }
+    }
+    f64::NAN
+}
+
+/// One Loop subdivision step (Loop 1987 weights; boundary edges/vertices use the cubic
+/// B-spline rules), so subdivided meshes stay smooth like real scans.
+fn loop_subdivide(m: &Mesh) -> Mesh {
+    let n = m.vertex_count();
+    let mut edge_id: HashMap<(u32, u32), usize> = HashMap::new();
+    let mut edge_opp: Vec<Vec<u32>> = Vec::new();
+    let mut edges: Vec<(u32, u32)> = Vec::new();
+    for f in &m.faces {
+        for c in 0..3 {
+            let a = f[(c + 1) % 3];
+            let b = f[(c + 2) % 3];
+            let key = (a.min(b), a.max(b));
+            let id = *edge_id.entry(key).or_insert_with(|| {
+                edges.push(key);
+                edge_opp.push(Vec::new());
+                edges.len() - 1
+            });
+            edge_opp[id].push(f[c]);
+        }
+    }
+    let mut nbr: Vec<Vec<u32>> = vec![Vec::new(); n];
+    let mut boundary_nbr: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (e, &(a, b)) in edges.iter().enumerate() {
+        nbr[a as usize].push(b);
+        nbr[b as usize].push(a);
+        if edge_opp[e].len() == 1 {
+            boundary_nbr[a as usize].push(b);
+            boundary_nbr[b as usize].push(a);
+        }
+    }
+    let p = &m.positions;
+    let mut pos = Vec::with_capacity(n + edges.len());
+    for v in 0..n {
+        let q = p[v];
+        let new = if boundary_nbr[v].len() == 2 {
+            let a = p[boundary_nbr[v][0] as usize];
+            let b = p[boundary_nbr[v][1] as usize];
+            [0, 1, 2].map(|i| 0.75 * q[i] + 0.125 * (a[i] + b[i]))
+        } else if !boundary_nbr[v].is_empty() || nbr[v].is_empty() {
+            q
+        } else {
+            let k = nbr[v].len() as f64;
+            let c = 0.375 + 0.25 * (2.0 * std::f64::consts::PI / k).cos();
+            let beta = (0.625 - c * c) / k;
+            let mut s = [0.0; 3];
+            for &u in &nbr[v] {
+                for i in 0..3 {
+                    s[i] += p[u as usize][i];
+                }
+            }
+            [
+                (1.0 - k * beta) * q[0] + beta * s[0],
+                (1.0 - k * beta) * q[1] + beta * s[1],
+                (1.0 - k * beta) * q[2] + beta * s[2],
+            ]
+        };
+        pos.push(new);
+    }
+    for (e, &(a, b)) in edges.iter().enumerate() {
+        let pa = p[a as usize];
+        let pb = p[b as usize];
+        let new = if edge_opp[e].len() == 2 {
+            let pc = p[edge_opp[e][0] as usize];
+            let pd = p[edge_opp[e][1] as usize];
+            [0, 1, 2].map(|i| 0.375 * (pa[i] + pb[i]) + 0.125 * (pc[i] + pd[i]))
+        } else {
+            [0, 1, 2].map(|i| 0.5 * (pa[i] + pb[i]))
+        };
+        pos.push(new);
+    }
+    let mid = |a: u32, b: u32| (n + edge_id[&(a.min(b), a.max(b))]) as u32;
+    let mut faces = Vec::with_capacity(4 * m.face_count());
+    for &[a, b, c] in &m.faces {
+        let ab = mid(a, b);
+        let bc = mid(b, c);
+        let ca = mid(c, a);
+        faces.push([a, ab, ca]);
+        faces.push([b, bc, ab]);
+        faces.push([c, ca, bc]);
+        faces.push([ab, bc, ca]);
+    }
+    Mesh::new(pos, faces)
+}
+
+fn load_mesh(name: &str, subdiv: u32) -> Mesh {
+    let path = if Path::new(name).exists() {
+        PathBuf::from(name)
+    } else {
+        data_dir().join(name)
+    };
+    let mut m = io::load(&path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .mesh;
+    for _ in 0..subdiv {
+        m = loop_subdivide(&m);
+    }
+    m
+}
+
+fn params(k: usize) -> EigenParams {
+    EigenParams {
+        k,
+        tol: 1e-8,
+        operator: OperatorKind::Cotan,
+        mass: MassKind::Voronoi,
+        ..Default::default()
+    }
+}
+
+fn run_one(args: &[String]) {
+    let name = args.get(2).cloned().unwrap_or_else(|| "cow.off".into());
+    let subdiv: u32 = arg(args, "--subdiv", 0);
+    let k: usize = arg(args, "--k", 100);
+    let runs: usize = arg(args, "--runs", 3);
+    let mesh = load_mesh(&name, subdiv);
+    let p = params(k);
+    let mut total = Vec::new();
+    let mut factor = Vec::new();
+    let mut solve_t = Vec::new();
+    let mut oper = Vec::new();
+    let mut last = None;
+    let mut cpu = Vec::new();
+    for _ in 0..runs {
+        let t = Instant::now();
+        let c0 = cpu_ms();
+        let (spec, rep) = solve(&mesh, &p, None).expect("solve");
+        total.push(t.elapsed().as_secs_f64() * 1e3);
+        cpu.push(cpu_ms() - c0);
+        factor.push(rep.factor_ms);
+        solve_t.push(rep.solve_ms);
+        oper.push(rep.operator_ms);
+        last = Some((spec, rep));
+    }
+    let (spec, rep) = last.unwrap();
+    let mut out = serde_json::json!({
+        "mode": "one",
+        "mesh": name,
+        "subdiv": subdiv,
+        "vertices": mesh.vertex_count(),
+        "k": k,
+        "runs": runs,
+        "median_total_ms": median(&mut total),
+        "median_cpu_ms": median(&mut cpu),
+        "median_operator_ms": median(&mut oper),
+        "median_factor_ms": median(&mut factor),
+        "median_solve_ms": median(&mut solve_t),
+        "iterations": rep.iterations,
+        "breakdown_ms": {"apply": rep.apply_ms, "orthogonalise": rep.orthogonalise_ms,
+                         "rayleigh_ritz": rep.rayleigh_ritz_ms, "check": rep.check_ms},
+        "solves": rep.solves,
+        "strategy": rep.strategy,
+        "max_rel_residual": rep.max_rel_residual,
+        "orthogonality_error": rep.orthogonality_error,
+        "lambda_k": spec.eigenvalues[k - 1],
+        "peak_rss_mib": peak_rss_mib(),
+    });
+    if flag(args, "--scipy") {
+        let dir = std::env::temp_dir().join(format!("hkt_bench_{}_{}", std::process::id(), k));
+        std::fs::create_dir_all(&dir).unwrap();
+        let ops = operators::build(&mesh, p.operator, p.mass);
+        matrix_market::write_sparse(&dir.join("L.mtx"), &ops.stiffness).unwrap();
+        matrix_market::write_diagonal(&dir.join("M.mtx"), &ops.mass).unwrap();
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/peer_scipy.py");
+        let scipy_runs: usize = arg(args, "--scipy-runs", runs);
+        let o = Command::new("python3")
+            .arg(&script)
+            .arg(&dir)
+            .arg(k.to_string())
+            .arg(scipy_runs.to_string())
+            .output()
+            .expect("python3");
+        let text = String::from_utf8_lossy(&o.stdout);
+        match serde_json::from_str::<serde_json::Value>(text.trim()) {
+            Ok(v) => {
+                let ours = out["median_total_ms"].as_f64().unwrap();
+                let theirs = v["median_eigsh_ms"].as_f64().unwrap_or(f64::NAN);
+                // compare eigenvalues
+                let mut max_rel_diff: f64 = 0.0;
+                if let Some(ev) = v["eigenvalues"].as_array() {
+                    for (i, e) in ev.iter().enumerate().take(k) {
+                        let e = e.as_f64().unwrap();
+                        let d = (e - spec.eigenvalues[i]).abs() / spec.eigenvalues[k - 1];
+                        max_rel_diff = max_rel_diff.max(d);
+                    }
+                }
+                out["scipy"] = v;
+                out["speedup_vs_scipy_eigsh"] = serde_json::json!(theirs / ours);
+                out["max_eigenvalue_diff_vs_scipy_rel_lambda_k"] = serde_json::json!(max_rel_diff);
+            }
+            Err(_) => {
+                out["scipy_error"] =
+                    serde_json::json!(format!("{} {}", text, String::from_utf8_lossy(&o.stderr)));
+            }
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    println!("{}", serde_json::to_string(&out).unwrap());
+}
+
+fn run_table(args: &[String]) {
+    let runs: usize = arg(args, "--runs", 3);
+    let exe = std::env::current_exe().unwrap();
+    let configs = [
+        ("cow.off", 0u32),
+        ("cow.off", 1),
+        ("cow.off", 2),
+        ("armadillo.off", 1),
+    ];
+    let ks: Vec<usize> = arg::<String>(args, "--ks", "50,100,200".into())
+        .split(',')
+        .filter_map(|s| s.parse().ok())
+        .collect();
+    let max_v: usize = arg(args, "--max-vertices", usize::MAX);
+    let mut rows = Vec::new();
+    for (name, s) in configs {
+        for &k in &ks {
+            let nverts_est = [2904usize, 11610, 46434, 104000]
+                [s as usize + if name == "armadillo.off" { 2 } else { 0 }];
+            if nverts_est > max_v {
+                continue;
+            }
+            let r = if nverts_est > 60000 {
+                1.max(runs / 2)
+            } else {
+                runs
+            };
+            let mut cmd = Command::new(&exe);
+            cmd.arg("one").arg(name).arg("--subdiv").arg(s.to_string());
+            cmd.arg("--k")
+                .arg(k.to_string())
+                .arg("--runs")
+                .arg(r.to_string());
+            if flag(args, "--scipy") && k == 100 {
+                cmd.arg("--scipy");
+                cmd.arg("--scipy-runs")
+                    .arg(if nverts_est > 60000 { "1" } else { "3" });
+            }
+            let o = cmd.output().expect("child");
+            let line = String::from_utf8_lossy(&o.stdout).trim().to_string();
+            println!("{line}");
+            if let Ok(v) = serde_json::from_str::<serde_json::Value>(&line) {
+                rows.push(v);
+            } else {
+                eprintln!("{}", String::from_utf8_lossy(&o.stderr));
+            }
+        }
+    }
+    let summary: Vec<serde_json::Value> = rows
+        .iter()
+        .map(|v| {
+            serde_json::json!({
+                "vertices": v["vertices"], "k": v["k"],
+                "median_total_ms": v["median_total_ms"],
+                "peak_rss_mib": v["peak_rss_mib"],
+                "scipy_median_ms": v["scipy"]["median_eigsh_ms"],
+                "speedup": v["speedup_vs_scipy_eigsh"],
+            })
+        })
+        .collect();
+    println!("{}", serde_json::json!({"mode": "table", "rows": summary}));
+}
+
+/// Bend a mesh about the y axis: points rotate by an angle growing with height, like a
+/// body leaning; `amount` in radians at the top.
+fn bend(m: &Mesh, amount: f64) -> Mesh {
+    let (lo, hi) = m.bounding_box().unwrap();
+    let h = hi[1] - lo[1];
+    let cx = 0.5 * (lo[0] + hi[0]);
+    let mut out = m.clone();
+    for p in &mut out.positions {
+        let t = (p[1] - lo[1]) / h; // 0 at the feet, 1 at the top
+        let a = amount * t * t;
+        let (s, c) = a.sin_cos();
+        let x = p[0] - cx;
+        let y = p[1] - lo[1];
+        p[0] = cx + c * x - s * y;
+        p[1] = lo[1] + s * x + c * y;
+    }
+    out
+}
+
+/// Keep faces whose centroid lies on the camera's side (z above a cut), as a partial scan
+/// would; re-index the kept vertices.
+fn crop(m: &Mesh, frac: f64) -> Mesh {
+    let (lo, hi) = m.bounding_box().unwrap();
+    let cut = lo[2] + frac * (hi[2] - lo[2]);
+    let mut map = vec![u32::MAX; m.vertex_count()];
+    let mut pos = Vec::new();
+    let mut faces = Vec::new();
+    for f in 0..m.face_count() {
+        let [a, b, c] = m.corners(f);
+        if (a[2] + b[2] + c[2]) / 3.0 < cut {
+            continue;
+        }
+        let mut nf = [0u32; 3];
+        for (i, &v) in m.faces[f].iter().enumerate() {
+            if map[v as usize] == u32::MAX {
+                map[v as usize] = pos.len() as u32;
+                pos.push(m.positions[v as usize]);
+            }
+            nf[i] = map[v as usize];
+        }
+        faces.push(nf);
+    }
+    // keep the largest component only (cropping can leave crumbs)
+    let cropped = Mesh::new(pos, faces);
+    let (nc, label) = hkt_track::mesh::topology::components(&cropped);
+    if nc <= 1 {
+        return cropped;
+    }
+    let mut count = vec![0usize; nc];
+    for &l in &label {
+        count[l as usize] += 1;
+    }
+    let big = (0..nc).max_by_key(|&c| count[c]).unwrap() as u32;
+    let mut map = vec![u32::MAX; cropped.vertex_count()];
+    let mut pos = Vec::new();
+    for (v, &l) in label.iter().enumerate() {
+        if l == big {
+            map[v] = pos.len() as u32;
+            pos.push(cropped.positions[v]);
+        }
+    }
+    let faces = cropped
+        .faces
+        .iter()
+        .filter(|f| label[f[0] as usize] == big)
+        .map(|f| f.map(|v| map[v as usize]))
+        .collect();
+    Mesh::new(pos, faces)
+}
+
+fn run_warm(args: &[String]) {
+    let runs: usize = arg(args, "--runs", 3);
+    let k: usize = arg(args, "--k", 100);
+    let name: String = arg(args, "--mesh", "man.off".to_string());
+    let step: f64 = arg(args, "--step", 0.03);
+    let base = load_mesh(&name, 0);
+    let p = params(k);
+    let f0 = bend(&base, 0.3);
+    let f1 = bend(&base, 0.3 + step);
+    let (s0, _) = solve(&f0, &p, None).expect("frame 0");
+    let mut report = |label: &str, next: &Mesh| {
+        let mut cold = Vec::new();
+        let mut warm = Vec::new();
+        let mut cold_tot = Vec::new();
+        let mut warm_tot = Vec::new();
+        let mut last = None;
+        let mut max_diff: f64 = 0.0;
+        for _ in 0..runs {
+            let t = Instant::now();
+            let (sc, rc) = solve(next, &p, None).expect("cold");
+            cold_tot.push(t.elapsed().as_secs_f64() * 1e3);
+            let t = Instant::now();
+            let (sw, rw) = solve(
+                next,
+                &p,
+                Some(WarmStart {
+                    mesh: &f0,
+                    spectrum: &s0,
+                }),
+            )
+            .expect("warm");
+            warm_tot.push(t.elapsed().as_secs_f64() * 1e3);
+            cold.push(rc.solve_ms);
+            warm.push(rw.solve_ms);
+            for i in 0..k {
+                max_diff = max_diff
+                    .max((sc.eigenvalues[i] - sw.eigenvalues[i]).abs() / sc.eigenvalues[k - 1]);
+            }
+            last = Some((rc, rw));
+        }
+        let (rc, rw) = last.unwrap();
+        let mc = median(&mut cold);
+        let mw = median(&mut warm);
+        let mct = median(&mut cold_tot);
+        let mwt = median(&mut warm_tot);
+        println!(
+            "{}",
+            serde_json::json!({
+                "mode": "warm", "case": label, "mesh": name, "vertices": next.vertex_count(),
+                "prev_vertices": f0.vertex_count(), "k": k, "runs": runs, "bend_step_rad": step,
+                "cold_solve_ms": mc, "warm_solve_ms": mw, "solve_speedup": mc / mw,
+                "cold_total_ms": mct, "warm_total_ms": mwt, "total_speedup": mct / mwt,
+                "cold_iterations": rc.iterations, "warm_iterations": rw.iterations,
+                "cold_solves": rc.solves, "warm_solves": rw.solves,
+                "fallback_to_cold": rw.fallback_to_cold, "transfer_ms": rw.transfer_ms,
+                "symbolic_reused": rw.symbolic_reused,
+                "max_eigenvalue_diff_rel_lambda_k": max_diff,
+                "warm_max_rel_residual": rw.max_rel_residual,
+            })
+        );
+    };
+    report("same-connectivity", &f1);
+    let partial = crop(&f1, 0.35);
+    report("different-connectivity (cropped partial frame)", &partial);
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if let Ok(t) = std::env::var("HKT_THREADS") {
+        let t: usize = t.parse().unwrap_or(1);
+        faer::set_global_parallelism(if t <= 1 {
+            faer::Par::Seq
+        } else {
+            faer::Par::rayon(t)
+        });
+    }
+    match args.get(1).map(String::as_str) {
+        Some("one") => run_one(&args),
+        Some("table") => run_table(&args),
+        Some("warm") => run_warm(&args),
+        _ => {
+            eprintln!("usage: bench_eigs one MESH [--subdiv S] [--k K] [--runs R] [--scipy] | table [--runs R] [--scipy] | warm [--runs R] [--k K]");
+            std::process::exit(2);
+        }
+    }
+}
