@@ -7,26 +7,32 @@
 //!
 //! | name | A | B |
 //! |---|---|---|
-//! | `pose` | body, rest | body, posed (bend at the waist where no rig is available) |
-//! | `partial` | body, complete | single-view partial scan of the same body |
-//! | `partial-pose` | body, complete, rest | single-view partial scan of the posed body |
-//! | `partial-partial` | front view, rest | view 35 degrees to the side, posed |
+//! | `pose` | body, rest | body posed by its rig (dance, linear blend skinning) |
+//! | `partial` | body, complete | single-view depth capture of it (simulator camera) |
+//! | `partial-pose` | body, complete, rest | depth capture of the posed body |
+//! | `partial-partial` | capture of the rest body, front | capture of the posed body, 35 degrees aside |
 //! | `noise` | body | body + Gaussian noise, sigma = 10 % of the mean edge length |
 //! | `holes` | body | body with punched holes |
 //! | `scale-0.5`, `scale-2` | body | body scaled by 0.5 / 2 |
 //! | `shuffle` | body | body with its vertices in random order |
-//! | `james` | real open face scan | the same scan, bent |
-//! | `man-partial` | CGAL man, complete | single-view partial scan of it |
+//! | `james` | real open face scan (`scans/james.obj`) | the same scan, bent |
+//! | `man-partial` | CGAL man, complete | z-buffer single-view partial of it |
+//!
+//! The body is the MakeHuman mesh embedded in the binary (via `simulate`), so every body
+//! pair builds without the data folder; only `james` and `man-partial` read files.
+//! Capture truths are surface points; a target point counts as present in a capture when
+//! a captured point lies within 1.5 mean edge lengths of it.
 //!
 //! The same functions build pairs from any mesh ([`PairKind::build`]), which is how the
 //! always-run tests use them on generated shapes.
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use super::perturb::{self, BendParams, ViewParams};
 use super::{EvalError, SurfacePoint};
-use crate::mesh::Mesh;
+use crate::mesh::{dist, Mesh};
 
 /// A complete mesh on which the truth of one or more pairs is expressed.
 #[derive(Clone, Debug)]
@@ -122,6 +128,92 @@ impl Pair {
             b_key,
             truth_a: a_old.iter().map(|&o| SurfacePoint::vertex(o)).collect(),
             truth_b: b_old.iter().map(|&o| SurfacePoint::vertex(o)).collect(),
+            present_a,
+            target,
+        }
+    }
+}
+
+/// For each point of `truth_a`, whether some point of `truth_b` lies within `radius`
+/// (Euclidean, on the rest target: at the scale of a few edges it equals the geodesic).
+pub fn present_by_radius(
+    target: &Mesh,
+    truth_a: &[SurfacePoint],
+    truth_b: &[SurfacePoint],
+    radius: f64,
+) -> Vec<bool> {
+    // A uniform hash grid with cells of the radius: each query looks at 27 cells. (A
+    // kd-tree splits badly on point sets that are flat in one axis.)
+    let r = radius.max(f64::MIN_POSITIVE);
+    let cell = |p: [f64; 3]| {
+        [
+            (p[0] / r).floor() as i64,
+            (p[1] / r).floor() as i64,
+            (p[2] / r).floor() as i64,
+        ]
+    };
+    let mut grid: HashMap<[i64; 3], Vec<[f64; 3]>> = HashMap::new();
+    for p in truth_b {
+        let q = p.position(target);
+        grid.entry(cell(q)).or_default().push(q);
+    }
+    truth_a
+        .iter()
+        .map(|p| {
+            let q = p.position(target);
+            let c = cell(q);
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        if let Some(v) = grid.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) {
+                            if v.iter().any(|&b| dist(b, q) <= radius) {
+                                return true;
+                            }
+                        }
+                    }
+                }
+            }
+            false
+        })
+        .collect()
+}
+
+/// Simulator truth (template triangle + barycentric weights) as target surface points.
+pub fn from_sim_truth(
+    template: &Mesh,
+    pts: &[crate::simulate::truth::SurfacePoint],
+) -> Vec<SurfacePoint> {
+    pts.iter()
+        .map(|p| SurfacePoint::on_face(template, p.triangle as usize, p.bary))
+        .collect()
+}
+
+impl Pair {
+    /// A pair whose shapes carry truth as surface points (e.g. depth-camera captures);
+    /// an A point is present in B when a B point lies within `radius` of it.
+    #[allow(clippy::too_many_arguments)]
+    pub fn from_points(
+        name: &str,
+        description: &str,
+        target: Arc<Target>,
+        a: Mesh,
+        a_key: String,
+        truth_a: Vec<SurfacePoint>,
+        b: Mesh,
+        b_key: String,
+        truth_b: Vec<SurfacePoint>,
+        radius: f64,
+    ) -> Self {
+        let present_a = present_by_radius(&target.mesh, &truth_a, &truth_b, radius);
+        Self {
+            name: name.into(),
+            description: description.into(),
+            a,
+            b,
+            a_key,
+            b_key,
+            truth_a,
+            truth_b,
             present_a,
             target,
         }
@@ -384,25 +476,34 @@ pub const DEFAULT_PAIRS: &[&str] = &[
     "james",
 ];
 
-/// Loads (once) the real meshes the pairs are built from.
+/// The dance pose used for the `pose` pairs: seed and time (seconds). At a quarter of the
+/// 4 s period the arms, legs and torso are far from rest.
+pub const POSE_DANCE: (u64, f64) = (0, 1.0);
+
+/// Azimuth (degrees) of the second camera of `partial-partial`.
+pub const SECOND_VIEW_DEG: f64 = 35.0;
+
+/// Loads (once) the meshes the pairs are built from: the MakeHuman body shipped in the
+/// binary (posed by its rig and captured by the simulator's depth camera), and real meshes
+/// from the data folder.
 #[derive(Debug)]
 pub struct Library {
     data_dir: PathBuf,
+    sim: Option<crate::simulate::Body>,
     body: Option<Arc<Target>>,
     man: Option<Arc<Target>>,
     james: Option<Arc<Target>>,
-    posed_body: Option<(Mesh, String)>,
 }
 
 impl Library {
-    /// A library reading from `data_dir` (the `shared/data` folder).
+    /// A library reading real meshes from `data_dir` (the `shared/data` folder).
     pub fn new(data_dir: &Path) -> Self {
         Self {
             data_dir: data_dir.to_path_buf(),
+            sim: None,
             body: None,
             man: None,
             james: None,
-            posed_body: None,
         }
     }
 
@@ -422,12 +523,31 @@ impl Library {
         }))
     }
 
-    /// The MakeHuman body (`makehuman/notoes.obj`, triangulated).
-    pub fn body(&mut self) -> Result<Arc<Target>, EvalError> {
+    /// The simulator's skinned body (embedded in the binary; no data folder needed).
+    pub fn sim_body(&mut self) -> &crate::simulate::Body {
+        self.sim
+            .get_or_insert_with(crate::simulate::Body::default_body)
+    }
+
+    /// The MakeHuman body's rest template (`notoes.obj`, the simulator's triangulation).
+    pub fn body(&mut self) -> Arc<Target> {
         if self.body.is_none() {
-            self.body = Some(self.load_target("makehuman/notoes.obj", "body")?);
+            let t = self.sim_body().template().clone();
+            self.body = Some(Arc::new(Target {
+                name: "body".into(),
+                mesh: Mesh::new(t.positions, t.faces),
+            }));
         }
-        Ok(self.body.clone().expect("just set"))
+        self.body.clone().expect("just set")
+    }
+
+    /// The body posed by its rig ([`POSE_DANCE`]), same vertices and faces as [`Library::body`].
+    pub fn posed_body(&mut self) -> Mesh {
+        let (seed, t) = POSE_DANCE;
+        let m = self
+            .sim_body()
+            .pose(&crate::simulate::Motion::Dance { seed }, t);
+        Mesh::new(m.positions, m.faces)
     }
 
     /// The CGAL man (`cgal/man.off`).
@@ -445,27 +565,111 @@ impl Library {
         }
         Ok(self.james.clone().expect("just set"))
     }
+}
 
-    /// The body in another pose, with the same vertices and faces as [`Library::body`],
-    /// and a word on how it was posed. `None` while no rig-driven pose is available
-    /// (the builders then bend the body instead).
-    pub fn posed_body(&mut self) -> Result<Option<(Mesh, String)>, EvalError> {
-        Ok(self.posed_body.clone())
-    }
+/// A single-view capture of `posed` (the body with template faces) by the simulator's
+/// depth camera at `azimuth_deg`, with its truth on the rest template.
+pub fn capture_body(
+    template: &Mesh,
+    posed: &Mesh,
+    azimuth_deg: f64,
+    seed: u64,
+) -> (Mesh, Vec<SurfacePoint>) {
+    let sp = crate::simulate::SimParams {
+        orbit_deg_per_frame: azimuth_deg,
+        ..crate::simulate::SimParams::default()
+    };
+    let cap = crate::simulate::capture(posed, &sp.camera(1), &sp.capture, seed);
+    let truth = from_sim_truth(template, &cap.truth);
+    (Mesh::new(cap.mesh.positions, cap.mesh.faces), truth)
+}
 
-    /// Set the posed body (used when a rig-posed body is available).
-    pub fn set_posed_body(&mut self, mesh: Mesh, how: &str) {
-        self.posed_body = Some((mesh, how.into()));
-    }
+/// Radius within which a captured point stands for a target point (`present_a`): one and
+/// a half of the coarser of the two samplings' mean edge lengths.
+fn presence_radius(target: &Mesh, capture: &Mesh) -> f64 {
+    1.5 * target.mean_edge_length().max(capture.mean_edge_length())
+}
+
+/// The body pairs whose B (and A) are depth-camera captures by the simulator.
+fn body_capture_pair(
+    name: &str,
+    lib: &mut Library,
+    params: &PairParams,
+) -> Result<Pair, EvalError> {
+    let body = lib.body();
+    let t = &body.mesh;
+    let ident: Vec<SurfacePoint> = (0..t.vertex_count() as u32)
+        .map(SurfacePoint::vertex)
+        .collect();
+    let (seed, time) = POSE_DANCE;
+    let posed_key = format!("body/dance{seed}@{time}");
+    let pair = match name {
+        "partial" => {
+            let (b, tb) = capture_body(t, t, 0.0, params.seed);
+            let r = presence_radius(t, &b);
+            Pair::from_points(
+                name,
+                "body: complete rest vs single-view depth capture of it",
+                body.clone(),
+                t.clone(),
+                "body".into(),
+                ident,
+                b,
+                "body/capture0".into(),
+                tb,
+                r,
+            )
+        }
+        "partial-pose" => {
+            let posed = lib.posed_body();
+            let (b, tb) = capture_body(t, &posed, 0.0, params.seed);
+            let r = presence_radius(t, &b);
+            Pair::from_points(
+                name,
+                &format!("body: complete rest vs depth capture of the dance pose (seed {seed}, {time} s)"),
+                body.clone(),
+                t.clone(),
+                "body".into(),
+                ident,
+                b,
+                format!("{posed_key}/capture0"),
+                tb,
+                r,
+            )
+        }
+        "partial-partial" => {
+            let posed = lib.posed_body();
+            let (a, ta) = capture_body(t, t, 0.0, params.seed);
+            let (b, tb) = capture_body(t, &posed, SECOND_VIEW_DEG, params.seed ^ 1);
+            let r = presence_radius(&a, &b);
+            Pair::from_points(
+                name,
+                &format!(
+                    "body: capture of the rest pose (front) vs capture of the dance pose {SECOND_VIEW_DEG} degrees aside"
+                ),
+                body.clone(),
+                a,
+                "body/capture0".into(),
+                ta,
+                b,
+                format!("{posed_key}/capture{SECOND_VIEW_DEG}"),
+                tb,
+                r,
+            )
+        }
+        _ => unreachable!("only called for capture pairs"),
+    };
+    pair.check()?;
+    Ok(pair)
 }
 
 /// Build the pair called `name` from the library's meshes.
 pub fn build_pair(name: &str, lib: &mut Library, params: &PairParams) -> Result<Pair, EvalError> {
+    if matches!(name, "partial" | "partial-pose" | "partial-partial") {
+        return body_capture_pair(name, lib, params);
+    }
     let body_kind = match name {
         "pose" => Some(PairKind::Deformed),
-        "partial" => Some(PairKind::Partial),
-        "partial-pose" => Some(PairKind::PartialDeformed),
-        "partial-partial" => Some(PairKind::PartialPartial),
         "noise" => Some(PairKind::Noise),
         "holes" => Some(PairKind::Holes),
         "scale-0.5" => Some(PairKind::Scale(0.5)),
@@ -474,10 +678,11 @@ pub fn build_pair(name: &str, lib: &mut Library, params: &PairParams) -> Result<
         _ => None,
     };
     if let Some(kind) = body_kind {
-        let body = lib.body()?;
-        let posed = lib.posed_body()?;
-        let deformed = posed.as_ref().map(|(m, how)| (m, how.as_str()));
-        return kind.build(name, body, deformed, params);
+        let body = lib.body();
+        let posed = lib.posed_body();
+        let (seed, t) = POSE_DANCE;
+        let how = format!("dance{seed}@{t}");
+        return kind.build(name, body, Some((&posed, &how)), params);
     }
     match name {
         "james" => {

@@ -532,3 +532,126 @@ pub fn format_score(s: &TrackScore) -> String {
     );
     o
 }
+
+/// Read a tracker output folder (`OUT/frames/*.tracks.json`, [`crate::export::FrameRecord`])
+/// and the simulator's truth files in `truth_dir` (`<frame stem>.truth`), and pair every
+/// reported feature with its true point on `template` (the simulator's rest body).
+pub fn load_run(
+    out_dir: &std::path::Path,
+    truth_dir: &std::path::Path,
+    template: &Mesh,
+) -> Result<Vec<ObservedFrame>, super::EvalError> {
+    use super::EvalError;
+    use crate::export::FrameRecord;
+    use std::path::{Path, PathBuf};
+
+    let input = |path: &Path, reason: String| EvalError::Input {
+        path: path.display().to_string(),
+        reason,
+    };
+    let frames_dir = out_dir.join("frames");
+    let rd = std::fs::read_dir(&frames_dir)
+        .map_err(|e| input(&frames_dir, format!("cannot list tracker frames: {e}")))?;
+    let mut files: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.ends_with(".tracks.json") && !n.starts_with('.'))
+        })
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(input(&frames_dir, "no *.tracks.json files".into()));
+    }
+    let mut truth_cache: HashMap<String, Vec<SurfacePoint>> = HashMap::new();
+    let mut truth_of = |source: &str| -> Result<Vec<SurfacePoint>, EvalError> {
+        let stem = Path::new(source)
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("")
+            .to_string();
+        if let Some(t) = truth_cache.get(&stem) {
+            return Ok(t.clone());
+        }
+        let path = truth_dir.join(format!("{stem}.truth"));
+        let ft = crate::simulate::truth::load(&path).map_err(|e| input(&path, e.to_string()))?;
+        if ft.template_vertices as usize != template.vertex_count()
+            || ft.template_triangles as usize != template.face_count()
+        {
+            return Err(input(
+                &path,
+                format!(
+                    "truth is on a template of {} vertices / {} triangles, the scoring template has {} / {}",
+                    ft.template_vertices,
+                    ft.template_triangles,
+                    template.vertex_count(),
+                    template.face_count()
+                ),
+            ));
+        }
+        let pts = super::pairs::from_sim_truth(template, &ft.points);
+        truth_cache.insert(stem, pts.clone());
+        Ok(pts)
+    };
+    let mut out = Vec::with_capacity(files.len());
+    for f in &files {
+        let text = std::fs::read_to_string(f).map_err(|e| input(f, e.to_string()))?;
+        let rec: FrameRecord = serde_json::from_str(&text)
+            .map_err(|e| input(f, format!("not a frame track record: {e}")))?;
+        let truth = truth_of(&rec.source)?;
+        let ref_truth = truth_of(&rec.reference)?;
+        let same_file = |a: &str, b: &str| Path::new(a).file_name() == Path::new(b).file_name();
+        let mut features = Vec::with_capacity(rec.features.len());
+        for (k, fr) in rec.features.iter().enumerate() {
+            let t = *truth.get(fr.vertex as usize).ok_or_else(|| {
+                input(
+                    f,
+                    format!(
+                        "feature {k}: vertex {} beyond the {} truth records of {}",
+                        fr.vertex,
+                        truth.len(),
+                        rec.source
+                    ),
+                )
+            })?;
+            let rt = match fr.ref_vertex {
+                Some(rv) => Some(*ref_truth.get(rv as usize).ok_or_else(|| {
+                    input(
+                        f,
+                        format!(
+                            "feature {k}: reference vertex {rv} beyond {}",
+                            rec.reference
+                        ),
+                    )
+                })?),
+                None => None,
+            };
+            features.push(ObservedFeature {
+                track: fr.track,
+                truth: t,
+                ref_truth: rt,
+            });
+        }
+        out.push(ObservedFrame {
+            frame: rec.frame,
+            is_reference: same_file(&rec.source, &rec.reference),
+            features,
+        });
+    }
+    Ok(out)
+}
+
+/// Score a tracker output folder against the simulator's truth in `truth_dir`, on the
+/// simulator's shipped body (what `hkt-track score` and the demo call).
+pub fn score_run(
+    out_dir: &std::path::Path,
+    truth_dir: &std::path::Path,
+    params: &ScoreParams,
+) -> Result<TrackScore, super::EvalError> {
+    let body = crate::simulate::Body::default_body();
+    let template = body.template();
+    let frames = load_run(out_dir, truth_dir, template)?;
+    let solver = GeodesicSolver::new(template)?;
+    Ok(score_tracks(&frames, template, &solver, params))
+}
