@@ -114,7 +114,7 @@ fn go(c: &CommonArgs, cfg: Config, mode: Mode) -> anyhow::Result<()> {
     let proc = Arc::new(HktProcessor {
         eigen: cfg.eigen.params(),
         warm_start: cfg.eigen.warm_start,
-        matching: cfg.matching.clone(),
+        matching: cfg.matching.params(),
     });
     let opts = DaemonOptions {
         input: c.dir.clone(),

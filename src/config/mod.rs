@@ -7,8 +7,8 @@
 //! silently fall back to a default on a capture machine.
 //!
 //! Other commands can reuse single sections: [`EigenSection::params`] gives the
-//! [`EigenParams`] of `[eigen]`, and `[match]` *is* the matcher's [`MatchParams`]
-//! (`Config::load(path)?.matching`).
+//! [`EigenParams`] of `[eigen]`, [`MatchSection::params`] the matcher's own
+//! [`MatchParams`] of `[match]`.
 //!
 //! ```
 //! use hkt_track::config::Config;
@@ -69,7 +69,7 @@ pub struct Config {
     /// Matcher: the matcher's own [`MatchParams`] (it owns their meaning and defaults;
     /// `[match.features]` is its feature detection).
     #[serde(rename = "match")]
-    pub matching: MatchParams,
+    pub matching: MatchSection,
     /// Track chaining.
     pub tracks: TracksSection,
     /// Threads and queues.
@@ -162,6 +162,32 @@ impl EigenSection {
             seed: self.seed,
             ..EigenParams::default()
         }
+    }
+}
+
+/// `[match]`: exactly the matcher's [`MatchParams`] (the matcher owns their meaning,
+/// defaults and unknown-key rejection); derefs to them.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct MatchSection(pub MatchParams);
+
+impl MatchSection {
+    /// The matcher parameters of this section.
+    pub fn params(&self) -> MatchParams {
+        self.0.clone()
+    }
+}
+
+impl std::ops::Deref for MatchSection {
+    type Target = MatchParams;
+    fn deref(&self) -> &MatchParams {
+        &self.0
+    }
+}
+
+impl std::ops::DerefMut for MatchSection {
+    fn deref_mut(&mut self) -> &mut MatchParams {
+        &mut self.0
     }
 }
 
