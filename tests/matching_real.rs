@@ -39,10 +39,7 @@ fn explore() {
         .split(',')
         .map(|x| x.parse().unwrap())
         .collect();
-    let part = shuffled(
-        &scaled(&single_view(&full, [view[0], view[1], view[2]]), 1.7),
-        7,
-    );
+    let part = make_part(&full, [view[0], view[1], view[2]]);
     println!(
         "visible {:.3}",
         part.vertex_count() as f64 / full.vertex_count() as f64
@@ -131,10 +128,7 @@ fn diagnose() {
         .split(',')
         .map(|x| x.parse().unwrap())
         .collect();
-    let part = shuffled(
-        &scaled(&single_view(&full, [view[0], view[1], view[2]]), 1.7),
-        7,
-    );
+    let part = make_part(&full, [view[0], view[1], view[2]]);
     println!(
         "visible {:.3}",
         part.vertex_count() as f64 / full.vertex_count() as f64
@@ -279,4 +273,19 @@ fn visibility() {
         println!("{d:?}: boundary vertices of lc {nb}, visible vertices {:.3}, part {:.3}, largest component {:.3}", vis.iter().filter(|&&x| x).count() as f64 / full.vertex_count() as f64,
             part.vertex_count() as f64 / full.vertex_count() as f64, lc.vertex_count() as f64 / full.vertex_count() as f64);
     }
+}
+
+/// The partial copy used by the exploratory runs: `CUT=offset` (a half-space cut at
+/// `offset * extent` along the view direction) or the single-view camera; shuffled and
+/// scaled by 1.7.
+fn make_part(full: &hkt_track::mesh::Mesh, view: [f64; 3]) -> hkt_track::mesh::Mesh {
+    let p = if let Ok(c) = std::env::var("CUT") {
+        let off: f64 = c.parse().unwrap();
+        let (lo, hi) = full.bounding_box().unwrap();
+        let ext = (0..3).map(|i| hi[i] - lo[i]).fold(0.0, f64::max);
+        half_space(full, view, off * ext)
+    } else {
+        single_view(full, view)
+    };
+    shuffled(&scaled(&p, 1.7), 7)
 }

@@ -82,6 +82,10 @@ pub struct MatchParams {
     pub one_level: bool,
     /// Seed for triangle sampling.
     pub seed: u64,
+    /// Estimate the log-time shift between the scans from their descriptors (for scans
+    /// of very different area, e.g. partial vs complete); off = trust the area
+    /// normalisation alone.
+    pub align_time: bool,
     /// HKS and feature detection.
     pub features: FeatureParams,
     /// Candidate matches per feature (nearest in HKS space).
@@ -122,6 +126,7 @@ impl Default for MatchParams {
             method: Method::Hkt,
             one_level: false,
             seed: 0x5eed,
+            align_time: true,
             features: FeatureParams::default(),
             candidates: 6,
             tau_one: 0.02,
@@ -202,6 +207,8 @@ pub struct MatchStats {
     pub two_level: bool,
     /// Estimated `ln(t_B / t_A)` between the scans' area-normalised times.
     pub log_time_shift: f64,
+    /// The tensor was built from B's side (B had fewer features).
+    pub swapped: bool,
     /// Candidate matches (tensor variables).
     pub variables: usize,
     /// Triangles sampled on A.
@@ -425,7 +432,27 @@ fn tensor_params(p: &MatchParams) -> TensorParams {
 }
 
 /// Match shape `a` to shape `b`.
+///
+/// The tensor samples its triangles on the scan with fewer features (ties: `a`), where
+/// a triangle's corners are most likely all present on the other scan; the result is
+/// reported as `a -> b` either way, so `match_shapes(a, b)` and `match_shapes(b, a)`
+/// give the same correspondences.
 pub fn match_shapes(a: &Shape, b: &Shape, params: &MatchParams) -> Result<Matching, MatchError> {
+    if params.method == Method::Hkt && a.points.len() > b.points.len() {
+        let mut m = match_directed(b, a, params)?;
+        for x in &mut m.matches {
+            std::mem::swap(&mut x.a, &mut x.b);
+        }
+        m.stats.features.swap(0, 1);
+        m.stats.centres.swap(0, 1);
+        m.stats.log_time_shift = -m.stats.log_time_shift;
+        m.stats.swapped = true;
+        return Ok(m);
+    }
+    match_directed(a, b, params)
+}
+
+fn match_directed(a: &Shape, b: &Shape, params: &MatchParams) -> Result<Matching, MatchError> {
     check_params(params)?;
     if a.params.features != b.params.features || a.taus != b.taus {
         return Err(MatchError::ParamsMismatch);
@@ -442,7 +469,11 @@ pub fn match_shapes(a: &Shape, b: &Shape, params: &MatchParams) -> Result<Matchi
     }
     // Log-time shift between the scans (see `tensor::estimate_shift`): B's times are
     // A's times times exp(shift).
-    let (half, _) = tensor::estimate_shift(&a.points, &b.points);
+    let half = if params.align_time {
+        tensor::estimate_shift(&a.points, &b.points).0
+    } else {
+        0
+    };
     let step = if a.taus.len() > 1 {
         (a.taus[1] / a.taus[0]).ln()
     } else {
@@ -483,11 +514,24 @@ pub fn match_shapes(a: &Shape, b: &Shape, params: &MatchParams) -> Result<Matchi
             stats.upper_ms = ms(t0);
 
             let t1 = Instant::now();
-            let lists = tensor::nearest_candidates(&pa, &pb, params.candidates, half, |i, j| {
+            let ok = |i: usize, j: usize| {
                 allowed
                     .as_ref()
                     .is_none_or(|al| al[a.cluster[i]][b.cluster[j]])
-            });
+            };
+            let mut lists = tensor::nearest_candidates(&pa, &pb, params.candidates, half, ok);
+            // Candidates both ways: B's points pick their nearest A points too, so that a
+            // scan with many unmatched features (the complete one) does not crowd the
+            // true partner out of a partner's list. Shift -half is the reverse shift.
+            let back =
+                tensor::nearest_candidates(&pb, &pa, params.candidates, -half, |j, i| ok(i, j));
+            for (j, l) in back.iter().enumerate() {
+                for &i in l {
+                    if !lists[i].contains(&j) {
+                        lists[i].push(j);
+                    }
+                }
+            }
             let cand = Candidates::from_lists(&lists);
             let active: Vec<bool> = lists.iter().map(|l| !l.is_empty()).collect();
             let tris = tensor::sample_triangles(&pa, &active, tp.triangles_per_point, &mut rng);
