@@ -379,7 +379,7 @@ mod tests {
         assert_eq!(cfg.frames, FramesSection::default());
         assert_eq!(cfg.eigen, EigenSection::default());
         assert_eq!(
-            cfg.matching,
+            cfg.matching.params(),
             MatchParams::default(),
             "[match] in config/hkt-track.toml"
         );
