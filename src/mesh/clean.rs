@@ -230,30 +230,57 @@ pub fn clean_with_source(
             .max(super::dot(e2, e2));
         let cr2 = super::dot(cr, cr);
         // |cross| <= tol * lmax^2, squared; also catches all-coincident corners.
-        if !(cr2 > tol * tol * lmax2 * lmax2) || lmax2 == 0.0 {
+        // (Written so that a NaN tolerance also counts as zero area.)
+        let area_ok = cr2 > tol * tol * lmax2 * lmax2;
+        if !area_ok || lmax2 == 0.0 {
             r.zero_area_faces_dropped += 1;
             continue;
         }
         kept.push(f);
     }
-    // 2. Duplicate faces (same corner set), keeping the first in file order.
-    let mut keys: Vec<([u32; 3], u32)> = kept
-        .iter()
-        .enumerate()
-        .map(|(i, f)| {
-            let mut k = *f;
-            k.sort_unstable();
-            (k, i as u32)
-        })
-        .collect();
-    keys.sort_unstable();
+    // 2. Duplicate faces (same corner set), keeping the first in file order. Faces are
+    //    bucketed by their smallest corner (counting sort) and compared within buckets,
+    //    which are tiny, instead of one global sort.
+    let mut offsets = vec![0u32; n + 1];
+    for f in &kept {
+        offsets[*f.iter().min().unwrap_or(&0) as usize + 1] += 1;
+    }
+    for i in 0..n {
+        offsets[i + 1] += offsets[i];
+    }
+    let mut fill = offsets.clone();
+    let mut keys: Vec<(u64, u32)> = vec![(0, 0); kept.len()];
+    for (fi, f) in kept.iter().enumerate() {
+        let mut k = *f;
+        k.sort_unstable();
+        let slot = &mut fill[k[0] as usize];
+        keys[*slot as usize] = (((k[1] as u64) << 32) | k[2] as u64, fi as u32);
+        *slot += 1;
+    }
     let mut dup = vec![false; kept.len()];
-    for w in keys.windows(2) {
-        if w[0].0 == w[1].0 {
-            dup[w[1].1 as usize] = true;
+    for w in offsets.windows(2) {
+        // Entries of a bucket are in face order, so the first of equal keys is the
+        // earliest face.
+        let b = &mut keys[w[0] as usize..w[1] as usize];
+        if b.len() > 32 {
+            // A hub vertex (e.g. the apex of a fanned polygon): sort instead of
+            // comparing all pairs.
+            b.sort_unstable();
+            for j in 1..b.len() {
+                if b[j].0 == b[j - 1].0 {
+                    dup[b[j].1 as usize] = true;
+                }
+            }
+            continue;
+        }
+        for j in 1..b.len() {
+            if b[..j].iter().any(|e| e.0 == b[j].0) {
+                dup[b[j].1 as usize] = true;
+            }
         }
     }
     drop(keys);
+    drop(fill);
     let before = kept.len();
     let mut i = 0;
     kept.retain(|_| {

@@ -189,37 +189,92 @@ pub struct Edges {
     pub inconsistent_orientation: usize,
 }
 
-/// The edge table of a mesh (one sort of the 3F directed edges).
-pub fn edges(mesh: &Mesh) -> Edges {
-    let mut he: Vec<(u64, u32, bool)> = Vec::with_capacity(3 * mesh.face_count());
-    for (fi, f) in mesh.faces.iter().enumerate() {
-        for k in 0..3 {
-            let (a, b) = (f[k], f[(k + 1) % 3]);
-            let fwd = a < b;
-            let (lo, hi) = if fwd { (a, b) } else { (b, a) };
-            he.push((((lo as u64) << 32) | hi as u64, fi as u32, fwd));
+/// Sorts each bucket of a bucketed list in place (insertion sort: buckets are vertex
+/// stars, a handful of entries each; large ones fall back to the library sort).
+fn sort_buckets(offsets: &[u32], items: &mut [u64]) {
+    for w in offsets.windows(2) {
+        let b = &mut items[w[0] as usize..w[1] as usize];
+        if b.len() > 24 {
+            b.sort_unstable();
+            continue;
+        }
+        for i in 1..b.len() {
+            let x = b[i];
+            let mut j = i;
+            while j > 0 && b[j - 1] > x {
+                b[j] = b[j - 1];
+                j -= 1;
+            }
+            b[j] = x;
         }
     }
-    he.sort_unstable_by_key(|h| (h.0, h.1));
-    let mut out = Edges::default();
-    let mut i = 0;
-    while i < he.len() {
-        let key = he[i].0;
-        let mut j = i + 1;
-        while j < he.len() && he[j].0 == key {
-            j += 1;
+}
+
+/// The edge table of a mesh. The 3F directed edges are bucketed by their smaller
+/// endpoint (a counting sort) and each small bucket sorted by the larger endpoint,
+/// which is several times faster than one global sort.
+pub fn edges(mesh: &Mesh) -> Edges {
+    let n = mesh.vertex_count();
+    // Entry: larger endpoint << 32 | face << 1 | (edge runs from smaller to larger).
+    let he = csr64(n, |emit| {
+        for (fi, f) in mesh.faces.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (f[k], f[(k + 1) % 3]);
+                let fwd = a < b;
+                let (lo, hi) = if fwd { (a, b) } else { (b, a) };
+                emit(lo, ((hi as u64) << 32) | ((fi as u64) << 1) | fwd as u64);
+            }
         }
-        let n = (j - i) as u32;
-        out.edges.push([(key >> 32) as u32, key as u32]);
-        out.face_count.push(n);
-        out.boundary_face
-            .push(if n == 1 { he[i].1 } else { u32::MAX });
-        if n == 2 && he[i].2 == he[i + 1].2 {
-            out.inconsistent_orientation += 1;
+    });
+    let (offsets, mut items) = he;
+    sort_buckets(&offsets, &mut items);
+    let mut out = Edges {
+        edges: Vec::with_capacity(items.len() / 2 + 16),
+        face_count: Vec::with_capacity(items.len() / 2 + 16),
+        boundary_face: Vec::with_capacity(items.len() / 2 + 16),
+        inconsistent_orientation: 0,
+    };
+    for lo in 0..n {
+        let b = &items[offsets[lo] as usize..offsets[lo + 1] as usize];
+        let mut i = 0;
+        while i < b.len() {
+            let hi = b[i] >> 32;
+            let mut j = i + 1;
+            while j < b.len() && b[j] >> 32 == hi {
+                j += 1;
+            }
+            let c = (j - i) as u32;
+            out.edges.push([lo as u32, hi as u32]);
+            out.face_count.push(c);
+            out.boundary_face.push(if c == 1 {
+                ((b[i] as u32) >> 1) & 0x7FFF_FFFF
+            } else {
+                u32::MAX
+            });
+            if c == 2 && (b[i] & 1) == (b[i + 1] & 1) {
+                out.inconsistent_orientation += 1;
+            }
+            i = j;
         }
-        i = j;
     }
     out
+}
+
+/// Like [`csr`] for `u64` items: `(offsets, items)`.
+fn csr64(rows: usize, mut each: impl FnMut(&mut dyn FnMut(u32, u64))) -> (Vec<u32>, Vec<u64>) {
+    let mut offsets = vec![0u32; rows + 1];
+    each(&mut |r, _| offsets[r as usize + 1] += 1);
+    for i in 0..rows {
+        offsets[i + 1] += offsets[i];
+    }
+    let mut fill = offsets.clone();
+    let mut items = vec![0u64; offsets[rows] as usize];
+    each(&mut |r, x| {
+        let slot = &mut fill[r as usize];
+        items[*slot as usize] = x;
+        *slot += 1;
+    });
+    (offsets, items)
 }
 
 /// Edges used by exactly one face.
@@ -266,55 +321,70 @@ pub(crate) fn fans(mesh: &Mesh) -> Fans {
     let vf = vertex_faces(mesh);
     let mut fan = vec![0u32; vf.neighbors.len()];
     let mut count = vec![0u32; mesh.vertex_count()];
-    // Scratch reused across vertices: (other vertex, local face) pairs and a local
-    // union-find.
-    let mut pairs: Vec<(u32, u32)> = Vec::new();
+    // Scratch reused across vertices: the two other corners of each face at v, a local
+    // union-find, and (for high-degree vertices) sorted (corner, face) pairs.
+    let mut other: Vec<[u32; 2]> = Vec::new();
     let mut parent: Vec<u32> = Vec::new();
-    let mut ids: Vec<(u32, u32)> = Vec::new();
-    for v in 0..mesh.vertex_count() {
+    let mut pairs: Vec<(u32, u32)> = Vec::new();
+    fn root(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    fn join(p: &mut [u32], a: u32, b: u32) {
+        let (a, b) = (root(p, a), root(p, b));
+        if a != b {
+            // The smaller root wins, so a root is always its set's first face.
+            p[a.max(b) as usize] = a.min(b);
+        }
+    }
+    for (v, count_v) in count.iter_mut().enumerate() {
         let row = vf.of(v);
-        pairs.clear();
+        other.clear();
         parent.clear();
         for (li, &f) in row.iter().enumerate() {
             parent.push(li as u32);
-            for &w in &mesh.faces[f as usize] {
-                if w as usize != v {
-                    pairs.push((w, li as u32));
+            let t = mesh.faces[f as usize];
+            let k = t.iter().position(|&x| x as usize == v).unwrap_or(0);
+            other.push([t[(k + 1) % 3], t[(k + 2) % 3]]);
+        }
+        if row.len() <= 16 {
+            // Typical star (about six faces): compare all pairs, no sort.
+            for i in 0..row.len() {
+                for j in i + 1..row.len() {
+                    let (a, b) = (other[i], other[j]);
+                    if a[0] == b[0] || a[0] == b[1] || a[1] == b[0] || a[1] == b[1] {
+                        join(&mut parent, i as u32, j as u32);
+                    }
                 }
             }
-        }
-        pairs.sort_unstable();
-        fn root(p: &mut [u32], mut x: u32) -> u32 {
-            while p[x as usize] != x {
-                p[x as usize] = p[p[x as usize] as usize];
-                x = p[x as usize];
+        } else {
+            pairs.clear();
+            for (li, o) in other.iter().enumerate() {
+                pairs.push((o[0], li as u32));
+                pairs.push((o[1], li as u32));
             }
-            x
-        }
-        for w in pairs.windows(2) {
-            if w[0].0 == w[1].0 {
-                let (a, b) = (root(&mut parent, w[0].1), root(&mut parent, w[1].1));
-                if a != b {
-                    parent[a.max(b) as usize] = a.min(b);
+            pairs.sort_unstable();
+            for w in pairs.windows(2) {
+                if w[0].0 == w[1].0 {
+                    join(&mut parent, w[0].1, w[1].1);
                 }
             }
         }
         let base = vf.offsets[v] as usize;
-        ids.clear();
         let mut next = 0u32;
         for li in 0..row.len() {
-            let r = root(&mut parent, li as u32);
-            let id = match ids.iter().find(|(rr, _)| *rr == r) {
-                Some(&(_, id)) => id,
-                None => {
-                    ids.push((r, next));
-                    next += 1;
-                    next - 1
-                }
+            let r = root(&mut parent, li as u32) as usize;
+            fan[base + li] = if r == li {
+                next += 1;
+                next - 1
+            } else {
+                fan[base + r]
             };
-            fan[base + li] = id;
         }
-        count[v] = next;
+        *count_v = next;
     }
     Fans { vf, fan, count }
 }

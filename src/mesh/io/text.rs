@@ -51,7 +51,8 @@ impl<'a> Iterator for Lines<'a> {
         }
         let start = self.pos;
         let rest = &self.data[start..];
-        let (len, term) = match rest.iter().position(|&b| b == b'\n' || b == b'\r') {
+        // memchr: SIMD search, the line scan is the one pass over every byte.
+        let (len, term) = match memchr::memchr2(b'\n', b'\r', rest) {
             Some(i) if rest[i] == b'\r' && rest.get(i + 1) == Some(&b'\n') => (i, 2),
             Some(i) => (i, 1),
             None => (rest.len(), 0),
@@ -68,7 +69,7 @@ impl<'a> Iterator for Lines<'a> {
 /// The part of a line before a `#` comment.
 #[inline]
 pub(crate) fn strip_comment(line: &[u8]) -> &[u8] {
-    match line.iter().position(|&b| b == b'#') {
+    match memchr::memchr(b'#', line) {
         Some(i) => &line[..i],
         None => line,
     }
