@@ -55,7 +55,7 @@ fn partial_pair_precision_and_baseline() {
     println!("hkt {s:?}\nhks-nn {sn:?}");
     // Regression guard on a small real partial pair: HKT is precise, leaves the
     // unmatched half of the complete hand out, and beats the HKS baseline clearly.
-    assert!(s.matches >= 8, "{s:?}");
+    assert!(s.matches >= 12, "{s:?}");
     assert!(s.precision5 >= 0.9, "{s:?}");
     assert!(s.hallucinated <= 0.05, "{s:?}");
     assert!(sn.precision5 < s.precision5 - 0.3, "hkt {s:?} vs nn {sn:?}");
@@ -95,7 +95,7 @@ fn scale_invariance() {
         v
     };
     let base = key(&full, &part);
-    assert!(base.len() >= 8);
+    assert!(base.len() >= 12);
     for (sa, sb) in [(0.5, 1.0), (2.0, 1.0), (1.0, 0.5), (1.0, 2.0)] {
         let got = key(&scaled(&full, sa), &scaled(&part, sb));
         let same = got.iter().filter(|x| base.contains(x)).count();
@@ -137,11 +137,11 @@ fn mirror_images_are_rejected_with_orientation() {
     // follow the mirror correspondence (the flip is gone; what is left are small
     // near-symmetric pieces of the fist)...
     assert!(
-        (s_aware.matches as f64) <= 0.4 * s_plain.matches as f64,
+        (s_aware.matches as f64) <= 0.2 * s_plain.matches as f64,
         "{s_aware:?}"
     );
     assert!(
-        (s_aware.correct5 as f64) <= 0.25 * s_plain.correct5 as f64,
+        (s_aware.correct5 as f64) <= 0.15 * s_plain.correct5 as f64,
         "{s_aware:?}"
     );
     // ... and everything on the true copy.

@@ -78,10 +78,10 @@ impl Default for FeatureParams {
     fn default() -> Self {
         Self {
             times: 12,
-            tau_min: 0.005,
-            tau_max: 0.2,
-            radius: 1.0,
-            min_separation: 0.035,
+            tau_min: 0.002,
+            tau_max: 0.05,
+            radius: 0.7,
+            min_separation: 0.025,
             boundary_margin: 1.5,
             min_strength: 0.002,
             max_features: 160,
@@ -126,9 +126,22 @@ impl NormalSpectrum {
         let s = area.sqrt();
         let mut phi = vec![0.0; n * k];
         for l in 0..k {
-            let col = spectrum.eigenvectors.col(l);
-            for x in 0..n {
-                phi[x * k + l] = col[x] * s;
+            let col = spectrum
+                .eigenvectors
+                .col(l)
+                .try_as_col_major()
+                .map(|c| c.as_slice());
+            match col {
+                Some(c) => {
+                    for (x, &v) in c.iter().enumerate().take(n) {
+                        phi[x * k + l] = v * s;
+                    }
+                }
+                None => {
+                    for x in 0..n {
+                        phi[x * k + l] = spectrum.eigenvectors[(x, l)] * s;
+                    }
+                }
             }
         }
         let lambda = spectrum.eigenvalues[..k]
@@ -181,19 +194,33 @@ impl NormalSpectrum {
 pub fn hks(ns: &NormalSpectrum, taus: &[f64]) -> Vec<f64> {
     let n = ns.vertex_count();
     let nt = taus.len();
-    let w: Vec<Vec<f64>> = taus.iter().map(|&t| ns.weights(t)).collect();
-    let mut out = vec![0.0; n * nt];
+    use rayon::prelude::*;
+    let k = ns.k;
+    // w[i * k + l] = 4 pi tau_i exp(-lambda~_l tau_i): one dot product per (vertex, time).
     let four_pi = 4.0 * std::f64::consts::PI;
-    for x in 0..n {
-        let row = ns.row(x);
-        for (i, wi) in w.iter().enumerate() {
-            let mut s = 0.0;
-            for l in 0..ns.k {
-                s += wi[l] * row[l] * row[l];
-            }
-            out[x * nt + i] = four_pi * taus[i] * s;
-        }
+    let w: Vec<f64> = taus
+        .iter()
+        .flat_map(|&t| ns.lambda.iter().map(move |&l| four_pi * t * (-l * t).exp()))
+        .collect();
+    let mut out = vec![0.0; n * nt];
+    if nt == 0 || k == 0 {
+        return out;
     }
+    out.par_chunks_mut(nt)
+        .zip(ns.phi.par_chunks(k))
+        .with_min_len(256)
+        .for_each_init(
+            || vec![0.0; k],
+            |sq, (o, row)| {
+                for l in 0..k {
+                    sq[l] = row[l] * row[l];
+                }
+                for (i, oi) in o.iter_mut().enumerate() {
+                    let wi = &w[i * k..(i + 1) * k];
+                    *oi = wi.iter().zip(sq.iter()).map(|(a, b)| a * b).sum();
+                }
+            },
+        );
     out
 }
 

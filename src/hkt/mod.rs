@@ -19,7 +19,7 @@
 //!    dropped until all pass. That mean affinity (in [0, 1]) is the match's `score`.
 //!
 //! Times are relative to the scan's own area, `tau = t / A`: the defaults
-//! `tau_two = 0.01` and `tau_one = 0.02` play the role of the paper's t = 20 and t = 60
+//! `tau_two = 0.006` and `tau_one = 0.01` play the role of the paper's t = 20 and t = 60
 //! (the paper does not say what its t is relative to). All quantities are
 //! area-normalised, so a uniform scale change of either scan changes nothing.
 //!
@@ -129,16 +129,16 @@ impl Default for MatchParams {
             align_time: true,
             features: FeatureParams::default(),
             candidates: 6,
-            tau_one: 0.02,
-            tau_two: 0.01,
-            tau_upper: 0.05,
+            tau_one: 0.01,
+            tau_two: 0.006,
+            tau_upper: 0.02,
             eps_h: 1e-6,
             triangles_per_feature: 64,
             triangle_neighbours: 4,
             orientation_weight: 1.0,
             iterations: 50,
             min_assignment: 0.2,
-            min_support: 0.5,
+            min_support: 0.4,
             min_support_triangles: 3,
             centre_radius: 0.15,
             centre_separation: 0.15,
