@@ -2,7 +2,7 @@
 //! pipeline (loader, eigensolver, HKT matcher) on a temp folder of simulated frames.
 //!
 //! * frames copied into a watched folder while it runs, by rename and in place, with a
-//!   corrupt frame among them; SIGTERM (exit 0, summary written) and restart; the
+//!   corrupt frame among them; SIGTERM (exit 0, summary written), restart, SIGINT; the
 //!   outputs equal an uninterrupted `hkt-track run` over the same folder;
 //! * `kill -9` at many moments and restart until done: outputs equal an uninterrupted
 //!   run (nothing lost, nothing doubled);
@@ -140,9 +140,9 @@ fn wait_until(what: &str, timeout: Duration, mut f: impl FnMut() -> bool) {
     }
 }
 
-fn sigterm(child: &mut Child) -> std::process::ExitStatus {
+fn signal(child: &mut Child, sig: &str) -> std::process::ExitStatus {
     let st = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
+        .args([&format!("-{sig}"), &child.id().to_string()])
         .status()
         .unwrap();
     assert!(st.success());
@@ -153,7 +153,7 @@ fn sigterm(child: &mut Child) -> std::process::ExitStatus {
         }
         assert!(
             t.elapsed() < Duration::from_secs(15),
-            "no exit within 15 s of SIGTERM"
+            "no exit within 15 s of SIG{sig}"
         );
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -223,7 +223,7 @@ fn watch_takes_frames_as_they_land_survives_sigterm_and_matches_a_batch_run() {
         }
     }
     assert!(!out.join("failed/frame_0000.error.json").exists());
-    let st = sigterm(&mut child);
+    let st = signal(&mut child, "TERM");
     assert!(
         st.success(),
         "watch exit status after SIGTERM: {st:?}\n{}",
@@ -253,7 +253,8 @@ fn watch_takes_frames_as_they_land_survives_sigterm_and_matches_a_batch_run() {
             if i % 2 == 0 { "in-place" } else { "rename" },
         );
     }
-    let st = sigterm(&mut child);
+    // SIGINT (Ctrl-C) behaves like SIGTERM.
+    let st = signal(&mut child, "INT");
     assert!(st.success(), "{}", fs::read_to_string(&log2).unwrap());
     assert_eq!(
         fs::read_dir(out.join("ply")).unwrap().count(),
@@ -355,4 +356,40 @@ fn bad_configuration_is_refused_naming_the_key() {
         .unwrap();
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("eigen.k"));
+}
+
+#[test]
+fn systemd_units_run_unprivileged_and_hardened() {
+    // `systemd-analyze verify` needs the binary installed; it was run by hand (see the
+    // README). This checks the directives the service depends on are all there.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("systemd");
+    for unit in ["hkt-track.service", "hkt-track@.service"] {
+        let text = fs::read_to_string(root.join(unit)).unwrap();
+        let has = |d: &str| {
+            text.lines()
+                .any(|l| l.trim() == d || l.trim().starts_with(&format!("{d}=")))
+        };
+        for d in [
+            "User",
+            "NoNewPrivileges=yes",
+            "ProtectSystem=strict",
+            "ProtectHome=yes",
+            "PrivateTmp=yes",
+            "ReadWritePaths",
+            "ReadOnlyPaths",
+            "Restart=on-failure",
+            "StandardOutput=journal",
+            "KillSignal=SIGTERM",
+        ] {
+            assert!(has(d), "{unit}: missing {d}");
+        }
+        assert!(
+            !text.lines().any(|l| l.trim() == "User=root"),
+            "{unit} runs as root"
+        );
+        let exec = text.lines().find(|l| l.starts_with("ExecStart=")).unwrap();
+        assert!(exec.contains(" watch ") && exec.contains("--out"), "{exec}");
+    }
+    let t = fs::read_to_string(root.join("hkt-track@.service")).unwrap();
+    assert!(t.contains("/srv/capture/%i") && t.contains("/var/lib/hkt-track/%i"));
 }

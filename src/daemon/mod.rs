@@ -1161,7 +1161,9 @@ fn commit_good<P: FrameProcessor>(
         stem: g.stem,
     })?;
 
-    // Commit: blob of this frame, then the state.
+    // Commit: blob of this frame, then the state. (Timed for the log only: the frame
+    // file is already written.)
+    let t_commit = Instant::now();
     let blob = format!("prev-{}.bin", job.index);
     let bytes = save_shape(proc, shape).map_err(|e| ExportError {
         path: c.store.blob_path(&blob),
@@ -1184,6 +1186,7 @@ fn commit_good<P: FrameProcessor>(
         c.st.quality_ref.1 += 1;
     }
     c.store.commit(c.st, &job.name)?;
+    let commit_ms = ms(t_commit);
     *c.prev_geo = Some(geo);
     let tm = record.timings_ms;
     c.timings.push(tm);
@@ -1212,6 +1215,7 @@ fn commit_good<P: FrameProcessor>(
         tracks_ms = tm.tracks,
         export_ms = tm.export,
         total_ms = tm.total,
+        commit_ms,
         latency_ms = tm.latency,
         "frame done"
     );

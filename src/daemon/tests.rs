@@ -394,3 +394,79 @@ fn external_reference_anchors_tracks() {
         .iter()
         .all(|f| f.source == crate::tracks::Source::Reference && f.ref_vertex == Some(f.vertex)));
 }
+
+/// The index double, with an eigensolve that fails on meshes of one size.
+struct FailingSolve {
+    inner: IndexProcessor,
+    fail_vertices: usize,
+}
+
+impl FrameProcessor for FailingSolve {
+    type Shape = processor::IndexShape;
+    fn load(&self, path: &Path, max_vertices: usize) -> Result<LoadedFrame, FrameError> {
+        self.inner.load(path, max_vertices)
+    }
+    fn analyse(
+        &self,
+        mesh: Mesh,
+        warm: Option<&Self::Shape>,
+    ) -> Result<(Self::Shape, AnalyseReport), FrameError> {
+        if mesh.vertex_count() == self.fail_vertices {
+            return Err(FrameError::new(
+                Stage::Spectrum,
+                "eigensolve did not verify: residual 1e-2",
+            ));
+        }
+        self.inner.analyse(mesh, warm)
+    }
+    fn mesh<'a>(&self, s: &'a Self::Shape) -> &'a Mesh {
+        self.inner.mesh(s)
+    }
+    fn features<'a>(&self, s: &'a Self::Shape) -> &'a [usize] {
+        self.inner.features(s)
+    }
+    fn match_to(&self, a: &Self::Shape, b: &Self::Shape) -> Result<Vec<Match>, FrameError> {
+        self.inner.match_to(a, b)
+    }
+    fn save(&self, s: &Self::Shape, w: &mut dyn std::io::Write) -> std::io::Result<()> {
+        self.inner.save(s, w)
+    }
+    fn restore(&self, r: &mut dyn std::io::Read) -> Result<Self::Shape, FrameError> {
+        self.inner.restore(r)
+    }
+}
+
+#[test]
+fn failed_eigensolve_is_a_failed_frame_and_the_run_goes_on() {
+    let input = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    write_frame(input.path(), "f_1.ply", 0);
+    save_ply(&input.path().join("f_2.ply"), &shapes::icosphere(2), None).unwrap();
+    write_frame(input.path(), "f_3.ply", 1);
+    let p = Arc::new(FailingSolve {
+        inner: IndexProcessor {
+            stride: 5,
+            delay_ms: 0,
+        },
+        fail_vertices: shapes::icosphere(2).vertex_count(),
+    });
+    let s = run(
+        &opts(input.path(), out.path(), Mode::Batch),
+        p,
+        StopToken::new(),
+    )
+    .unwrap();
+    assert_eq!((s.frames, s.good_frames), (3, 2));
+    let r: FailedRecord = serde_json::from_str(
+        &fs::read_to_string(out.path().join("failed/f_2.error.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(r.stage, "spectrum");
+    assert!(r.reason.contains("did not verify"));
+    let f3: FrameRecord = serde_json::from_str(
+        &fs::read_to_string(out.path().join("frames/f_3.tracks.json")).unwrap(),
+    )
+    .unwrap();
+    assert!(f3.previous.unwrap().ends_with("f_1.ply"));
+    assert!(f3.stats.matches_prev > 0);
+}
