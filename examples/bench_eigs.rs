@@ -429,7 +429,7 @@ fn run_warm(args: &[String]) {
     let f0 = bend(&base, 0.3);
     let f1 = bend(&base, 0.3 + step);
     let (s0, _) = solve(&f0, &p, None).expect("frame 0");
-    let mut report = |label: &str, next: &Mesh| {
+    let report = |label: &str, next: &Mesh| {
         let mut cold = Vec::new();
         let mut warm = Vec::new();
         let mut cold_tot = Vec::new();

@@ -1,15 +1,22 @@
-//! Block Krylov–Schur (thick-restart block Lanczos) for the largest eigenvalues of a
-//! symmetric operator `T`, here the shift-inverted, mass-symmetrised pencil
-//! `T = M^{1/2} (L + s M)^{-1} M^{1/2}` whose largest eigenvalues `theta = 1/(lambda + s)`
-//! are the lowest `lambda` of `L phi = lambda M phi`.
+//! Block Krylov–Schur (thick-restart block Lanczos) for the largest eigenvalues of an
+//! operator `T` self-adjoint in the inner product `<x, y> = x^T M y` (M diagonal, the
+//! `weight`), here the shift-inverted pencil `T = (L + s M)^{-1} M`, whose largest
+//! eigenvalues `theta = 1/(lambda + s)` are the lowest `lambda` of `L phi = lambda M phi`.
 //!
 //! Why this method: shift-invert makes the wanted end of the spectrum well separated, and
 //! a Krylov space reaches it with a few solves per wanted pair (subspace iteration would
-//! need tens). Every orthogonalisation is block classical Gram–Schmidt done twice (CGS2)
-//! with dense matrix–matrix products (BLAS-3 via faer's gemm); only the few columns of
-//! one new block are orthogonalised among themselves one at a time. The projected matrix
-//! `H = V^T T V` comes for free from the Gram–Schmidt coefficients. Restarts keep the
-//! best Ritz vectors (Krylov–Schur), so memory stays at `max_basis` columns.
+//! need tens). Orthogonalisation is block classical Gram–Schmidt with dense
+//! matrix–matrix products (BLAS-3 via faer's gemm): a first pass against the columns
+//! the Lanczos recurrence couples (last two blocks, the kept Ritz vectors after a
+//! restart), then one full pass against the whole basis (a third only if the norms drop
+//! by half: "twice is enough"), then Cholesky-QR twice inside the block. The projected
+//! matrix `H = V^T M T V` comes for free from the Gram–Schmidt coefficients. Restarts keep
+//! the best Ritz vectors (Krylov–Schur), so memory stays at `max_basis` columns.
+//!
+//! Why the M-inner product rather than the symmetrised `M^{1/2} C^{-1} M^{1/2}`: on real
+//! scans with tiny triangles the latter's rounding errors are amplified by
+//! `1/sqrt(m_i)` when mapped back to `phi`, which stalled residuals at ~1e-8 on man.off;
+//! working with `phi` directly keeps errors relative to `phi` (as ARPACK does).
 //!
 //! The start block may be random (cold) or a previous frame's basis (warm); for a warm
 //! start the block width is the number of warm vectors, so one expansion improves all of
@@ -81,32 +88,66 @@ fn gemm(dst: MatMut<'_, f64>, accum: Accum, a: MatRef<'_, f64>, b: MatRef<'_, f6
     matmul(dst, accum, a, b, alpha, faer::get_global_parallelism());
 }
 
-fn col_norm(x: MatRef<'_, f64>, j: usize) -> f64 {
+/// M-norm of column j.
+fn col_norm(x: MatRef<'_, f64>, j: usize, m: &[f64]) -> f64 {
     let c = x.col(j);
     let mut s = 0.0;
-    for i in 0..c.nrows() {
-        s += c[i] * c[i];
+    for (i, mi) in m.iter().enumerate().take(c.nrows()) {
+        s += c[i] * c[i] * mi;
     }
     s.sqrt()
 }
 
-/// Orthonormalise the columns of `w` (n x b) against `v` (n x c, orthonormal) and among
-/// themselves. Returns the number of columns replaced by random vectors (rank deficiency:
-/// an invariant subspace was found, e.g. the constants of a component). `coef` gets
-/// `V^T W` (c x b, accumulated over both passes); `r` (b x b) gets the in-block factor.
-#[allow(clippy::too_many_arguments)]
+/// M-inner product of columns i and j of `w`.
+fn col_dot(w: MatRef<'_, f64>, i: usize, j: usize, m: &[f64]) -> f64 {
+    let a = w.col(i);
+    let b = w.col(j);
+    let mut d = 0.0;
+    for (t, mt) in m.iter().enumerate().take(a.nrows()) {
+        d += a[t] * mt * b[t];
+    }
+    d
+}
+
+/// `mw <- diag(m) w`.
+fn weigh(mut mw: MatMut<'_, f64>, w: MatRef<'_, f64>, m: &[f64]) {
+    for j in 0..w.ncols() {
+        let src = w.col(j);
+        let mut dst = mw.rb_mut().col_mut(j);
+        for (i, mi) in m.iter().enumerate() {
+            dst[i] = mi * src[i];
+        }
+    }
+}
+
+/// Scratch for [`orthonormalise`].
+struct OrthoScratch<'a> {
+    coef: MatMut<'a, f64>,
+    tmp: MatMut<'a, f64>,
+    r: MatMut<'a, f64>,
+    mw: MatMut<'a, f64>,
+}
+
+/// M-orthonormalise the columns of `w` (n x b) against `v` (n x c, M-orthonormal) and
+/// among themselves. Returns the number of columns replaced by random vectors (rank
+/// deficiency: an invariant subspace was found, e.g. the constants of a component).
+/// `coef` gets `V^T M W` (c x b, accumulated over all passes); `r` (b x b) gets the
+/// in-block factor.
 fn orthonormalise(
     v: MatRef<'_, f64>,
     local: &[(usize, usize)],
     mut w: MatMut<'_, f64>,
-    mut coef: MatMut<'_, f64>,
-    mut tmp: MatMut<'_, f64>,
-    mut r: MatMut<'_, f64>,
+    sc: &mut OrthoScratch<'_>,
+    m: &[f64],
     rng: &mut ChaCha8Rng,
 ) -> usize {
     let c = v.ncols();
     let b = w.ncols();
     let n = w.nrows();
+    let mut coef = sc.coef.rb_mut().subrows_mut(0, c);
+    let mut tmp = sc.tmp.rb_mut().subrows_mut(0, c);
+    let mut r = sc.r.rb_mut();
+    let mut mw = sc.mw.rb_mut();
     coef.fill(0.0);
     if c > 0 {
         // Pass 1 against the columns that carry T's large couplings (in exact arithmetic
@@ -120,7 +161,8 @@ fn orthonormalise(
             }
             let vs = v.subcols(s0, len);
             let mut t = tmp.rb_mut().subrows_mut(s0, len);
-            gemm(t.rb_mut(), Accum::Replace, vs.transpose(), w.rb(), 1.0);
+            weigh(mw.rb_mut(), w.rb(), m);
+            gemm(t.rb_mut(), Accum::Replace, vs.transpose(), mw.rb(), 1.0);
             gemm(w.rb_mut(), Accum::Add, vs, t.rb(), -1.0);
             for j in 0..b {
                 for i in 0..len {
@@ -133,9 +175,10 @@ fn orthonormalise(
         let mut passes = 0;
         loop {
             let before: f64 = (0..b)
-                .map(|j| col_norm(w.rb(), j))
+                .map(|j| col_norm(w.rb(), j, m))
                 .fold(f64::INFINITY, f64::min);
-            gemm(tmp.rb_mut(), Accum::Replace, v.transpose(), w.rb(), 1.0);
+            weigh(mw.rb_mut(), w.rb(), m);
+            gemm(tmp.rb_mut(), Accum::Replace, v.transpose(), mw.rb(), 1.0);
             gemm(w.rb_mut(), Accum::Add, v, tmp.rb(), -1.0);
             for j in 0..b {
                 for i in 0..c {
@@ -144,7 +187,7 @@ fn orthonormalise(
             }
             passes += 1;
             let after: f64 = (0..b)
-                .map(|j| col_norm(w.rb(), j))
+                .map(|j| col_norm(w.rb(), j, m))
                 .fold(f64::INFINITY, f64::min);
             let need_more = local.is_empty() && passes < 2 || after < 0.5 * before;
             if !need_more || passes >= 3 {
@@ -153,20 +196,17 @@ fn orthonormalise(
         }
     }
     r.fill(0.0);
-    if cholqr2(w.rb_mut(), r.rb_mut()) {
+    if cholqr2(w.rb_mut(), r.rb_mut(), mw.rb_mut(), m) {
         return 0;
     }
     r.fill(0.0);
     let mut replaced = 0;
     for j in 0..b {
-        let before = col_norm(w.rb(), j);
+        let before = col_norm(w.rb(), j, m);
         // twice against the earlier columns of this block
         for _pass in 0..2 {
             for i in 0..j {
-                let mut d = 0.0;
-                for t in 0..n {
-                    d += w[(t, i)] * w[(t, j)];
-                }
+                let d = col_dot(w.rb(), i, j, m);
                 r[(i, j)] += d;
                 for t in 0..n {
                     let wi = w[(t, i)];
@@ -174,7 +214,7 @@ fn orthonormalise(
                 }
             }
         }
-        let mut nrm = col_norm(w.rb(), j);
+        let mut nrm = col_norm(w.rb(), j, m);
         if !(nrm > 1e-10 * before.max(f64::MIN_POSITIVE)) || !nrm.is_finite() {
             // Rank deficiency: the Krylov space is invariant in this direction. Continue
             // with a random direction orthogonal to everything (its coupling is zero).
@@ -187,28 +227,26 @@ fn orthonormalise(
             }
             for _pass in 0..2 {
                 if c > 0 {
+                    weigh(mw.rb_mut().subcols_mut(0, 1), w.rb().subcols(j, 1), m);
                     let mut cj = tmp.rb_mut().subcols_mut(0, 1);
                     gemm(
                         cj.rb_mut(),
                         Accum::Replace,
                         v.transpose(),
-                        w.rb().subcols(j, 1),
+                        mw.rb().subcols(0, 1),
                         1.0,
                     );
                     gemm(w.rb_mut().subcols_mut(j, 1), Accum::Add, v, cj.rb(), -1.0);
                 }
                 for i in 0..j {
-                    let mut d = 0.0;
-                    for t in 0..n {
-                        d += w[(t, i)] * w[(t, j)];
-                    }
+                    let d = col_dot(w.rb(), i, j, m);
                     for t in 0..n {
                         let wi = w[(t, i)];
                         w[(t, j)] -= d * wi;
                     }
                 }
             }
-            nrm = col_norm(w.rb(), j);
+            nrm = col_norm(w.rb(), j, m);
             r[(j, j)] = 0.0;
         } else {
             r[(j, j)] = nrm;
@@ -221,13 +259,14 @@ fn orthonormalise(
     replaced
 }
 
-/// One Cholesky-QR pass: `W <- W R^{-1}` with `R^T R = W^T W`. Fails (returns None)
-/// when the block is numerically rank deficient (then the caller falls back to
-/// Gram–Schmidt with replacement).
-fn cholqr(mut w: MatMut<'_, f64>) -> Option<Mat<f64>> {
+/// One Cholesky-QR pass in the M-inner product: `W <- W R^{-1}` with
+/// `R^T R = W^T M W`. Fails (returns None) when the block is numerically rank deficient
+/// (then the caller falls back to Gram–Schmidt with replacement).
+fn cholqr(mut w: MatMut<'_, f64>, mut mw: MatMut<'_, f64>, m: &[f64]) -> Option<Mat<f64>> {
     let b = w.ncols();
     let mut g = Mat::<f64>::zeros(b, b);
-    gemm(g.as_mut(), Accum::Replace, w.rb().transpose(), w.rb(), 1.0);
+    weigh(mw.rb_mut(), w.rb(), m);
+    gemm(g.as_mut(), Accum::Replace, w.rb().transpose(), mw.rb(), 1.0);
     let llt = g.as_ref().llt(faer::Side::Lower).ok()?;
     let l = llt.L();
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
@@ -249,11 +288,16 @@ fn cholqr(mut w: MatMut<'_, f64>) -> Option<Mat<f64>> {
 
 /// CholQR2: two Cholesky-QR passes (the second repairs the first's loss of
 /// orthogonality); all BLAS-3. `r` gets the combined triangular factor.
-fn cholqr2(mut w: MatMut<'_, f64>, mut r: MatMut<'_, f64>) -> bool {
-    let Some(r1) = cholqr(w.rb_mut()) else {
+fn cholqr2(
+    mut w: MatMut<'_, f64>,
+    mut r: MatMut<'_, f64>,
+    mut mw: MatMut<'_, f64>,
+    m: &[f64],
+) -> bool {
+    let Some(r1) = cholqr(w.rb_mut(), mw.rb_mut(), m) else {
         return false;
     };
-    let Some(r2) = cholqr(w.rb_mut()) else {
+    let Some(r2) = cholqr(w.rb_mut(), mw.rb_mut(), m) else {
         return false;
     };
     gemm(r.rb_mut(), Accum::Replace, r2.as_ref(), r1.as_ref(), 1.0);
@@ -261,10 +305,12 @@ fn cholqr2(mut w: MatMut<'_, f64>, mut r: MatMut<'_, f64>) -> bool {
 }
 
 /// Run block Krylov–Schur on `apply` (in place: `x <- T x`), starting from `start`
-/// (n x p, any rank; random if `None`). `check` is called after every Rayleigh–Ritz with
-/// the leading `nev` Ritz values (descending) and orthonormal Ritz vectors.
+/// (n x p, any rank; random if `None`), in the inner product weighted by `weight`.
+/// `check` is called after every Rayleigh–Ritz with the leading `nev` Ritz values
+/// (descending) and their M-orthonormal Ritz vectors.
 pub fn krylov_schur(
     n: usize,
+    weight: &[f64],
     apply: &mut dyn FnMut(MatMut<'_, f64>),
     start: Option<MatRef<'_, f64>>,
     params: &KrylovParams,
@@ -288,6 +334,7 @@ pub fn krylov_schur(
     let mut coef = Mat::<f64>::zeros(m, bw);
     let mut tmp = Mat::<f64>::zeros(m, bw);
     let mut r = Mat::<f64>::zeros(bw, bw);
+    let mut mw = Mat::<f64>::zeros(n, bw);
     let mut ybuf = Mat::<f64>::zeros(n, keep);
     let mut s_sel = Mat::<f64>::zeros(m, keep);
 
@@ -317,9 +364,13 @@ pub fn krylov_schur(
         v.as_ref().subcols(0, 0),
         &[],
         w.as_mut(),
-        coef.as_mut().subrows_mut(0, 0),
-        tmp.as_mut().subrows_mut(0, 0),
-        r.as_mut(),
+        &mut OrthoScratch {
+            coef: coef.as_mut(),
+            tmp: tmp.as_mut(),
+            r: r.as_mut(),
+            mw: mw.as_mut(),
+        },
+        weight,
         &mut rng,
     );
     v.as_mut().subcols_mut(0, bw).copy_from(w.as_ref());
@@ -354,9 +405,13 @@ pub fn krylov_schur(
                 v.as_ref().subcols(0, cur),
                 &local,
                 w.as_mut(),
-                coef.as_mut().subrows_mut(0, cur),
-                tmp.as_mut().subrows_mut(0, cur),
-                r.as_mut(),
+                &mut OrthoScratch {
+                    coef: coef.as_mut(),
+                    tmp: tmp.as_mut(),
+                    r: r.as_mut(),
+                    mw: mw.as_mut(),
+                },
+                weight,
                 &mut rng,
             );
             orthogonalise_ms += ms(t);

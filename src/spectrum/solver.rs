@@ -81,11 +81,12 @@ impl Default for SolverTuning {
     }
 }
 
-/// The shift-inverted, mass-symmetrised operator `x <- M^{1/2} (L + sM)^{-1} M^{1/2} x`.
+/// The shift-inverted operator `x <- (L + sM)^{-1} M x` (self-adjoint in the M-inner
+/// product).
 pub struct ShiftInvert {
     symbolic: Arc<SymbolicCholesky<usize>>,
     values: Vec<f64>,
-    sqrt_m: Vec<f64>,
+    mass: Vec<f64>,
     /// Solve workspace, sized for the widest block seen so far.
     scratch: RefCell<(usize, MemBuffer)>,
     /// The shift s.
@@ -96,7 +97,7 @@ impl ShiftInvert {
     /// Apply in place to every column of `x`.
     pub fn apply(&self, mut x: MatMut<'_, f64>) {
         let par = faer::get_global_parallelism();
-        scale_rows(x.rb_mut(), &self.sqrt_m);
+        scale_rows(x.rb_mut(), &self.mass);
         let mut sc = self.scratch.borrow_mut();
         if sc.0 < x.ncols() {
             let req = self.symbolic.solve_in_place_scratch::<f64>(x.ncols(), par);
@@ -108,7 +109,6 @@ impl ShiftInvert {
             par,
             MemStack::new(&mut sc.1),
         );
-        scale_rows(x.rb_mut(), &self.sqrt_m);
     }
 
     /// Non-zeros of the Cholesky factor (fill).
@@ -223,12 +223,11 @@ pub fn factorise(
         )
         .map_err(|e| SpectrumError::Factorisation(format!("{e:?}")))?;
     let numeric_ms = ms(t);
-    let sqrt_m = mass.iter().map(|m| m.sqrt()).collect();
     Ok((
         ShiftInvert {
             symbolic,
             values,
-            sqrt_m,
+            mass: mass.to_vec(),
             scratch: RefCell::new((0, MemBuffer::new(faer::dyn_stack::StackReq::EMPTY))),
             shift,
         },
@@ -329,9 +328,44 @@ pub fn solve(
     Ok((spec, report))
 }
 
+/// Connected components of the sparsity pattern of `L` (union-find over its entries):
+/// `(count, label per row)`, labels in order of each component's lowest row.
+pub fn pattern_components(l: &SparseColMat<usize, f64>) -> (usize, Vec<usize>) {
+    let n = l.nrows();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn find(p: &mut [usize], mut x: usize) -> usize {
+        while p[x] != x {
+            p[x] = p[p[x]];
+            x = p[x];
+        }
+        x
+    }
+    let rows = l.symbolic().row_idx();
+    for j in 0..n {
+        for p in l.as_ref().col_range(j) {
+            let (a, b) = (find(&mut parent, rows[p]), find(&mut parent, j));
+            if a != b {
+                parent[a.max(b)] = a.min(b);
+            }
+        }
+    }
+    let mut label = vec![usize::MAX; n];
+    let mut count = 0;
+    for v in 0..n {
+        let r = find(&mut parent, v);
+        if label[r] == usize::MAX {
+            label[r] = count;
+            count += 1;
+        }
+        label[v] = label[r];
+    }
+    (count, label)
+}
+
 /// Outcome of one strategy.
 struct Attempt {
-    theta: Vec<f64>,
+    /// Eigenvalues of the last checked pairs (ascending).
+    lam: Vec<f64>,
     vectors: Mat<f64>,
     iterations: usize,
     applications: usize,
@@ -377,24 +411,119 @@ pub fn solve_pencil(
     report.symbolic_reused = reused;
     let _ = t;
 
-    let sqrt_m: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
-    let inv_sqrt_m: Vec<f64> = sqrt_m.iter().map(|s| 1.0 / s).collect();
     let t_solve = Instant::now();
+
+    // The null space is known exactly: constants on each connected component (rows of
+    // L sum to zero). Deflating it keeps the huge theta = 1/s of those pairs out of the
+    // Krylov space, whose rounding (~eps/s in H) would otherwise mix close pairs.
+    let (ncomp, labels) = pattern_components(l);
+    let mut comp_area = vec![0.0; ncomp];
+    for (i, &c) in labels.iter().enumerate() {
+        comp_area[c] += mass[i];
+    }
+    let nz = ncomp.min(nev);
+    let mut zbasis = Mat::<f64>::zeros(n, nz);
+    for (i, &c) in labels.iter().enumerate() {
+        if c < nz {
+            zbasis[(i, c)] = 1.0 / comp_area[c].sqrt();
+        }
+    }
+    let project = |mut x: MatMut<'_, f64>| {
+        let mut sums = vec![0.0; ncomp];
+        for j in 0..x.ncols() {
+            sums.iter_mut().for_each(|v| *v = 0.0);
+            let col = x
+                .rb_mut()
+                .col_mut(j)
+                .try_as_col_major_mut()
+                .expect("contiguous");
+            let c = col.as_slice_mut();
+            for ((v, &lab), &m) in c.iter().zip(&labels).zip(mass) {
+                sums[lab] += m * v;
+            }
+            for (v, &lab) in c.iter_mut().zip(&labels) {
+                *v -= sums[lab] / comp_area[lab];
+            }
+        }
+    };
+    report.zero_eigenvalues = ncomp;
+    if nz >= k {
+        // Only zero eigenvalues wanted: the indicator vectors are the answer.
+        let lam = vec![0.0; nz];
+        let res = verify::residuals(l, mass, &lam, zbasis.as_ref(), k, params.tol);
+        report.solve_ms = ms(t_solve);
+        return finish(lam, zbasis, res, mass, params, report, "null-space");
+    }
+    let nev_k = nev - nz;
 
     let run = |start_block: Option<MatRef<'_, f64>>,
                kp: &KrylovParams,
                tol: f64,
                solves: &mut usize|
      -> Attempt {
-        let mut phi = Mat::<f64>::zeros(n, kp.nev);
-        let mut work = Mat::<f64>::zeros(n, kp.nev);
+        let mut phi = Mat::<f64>::zeros(n, nz + kp.nev);
+        phi.as_mut().subcols_mut(0, nz).copy_from(zbasis.as_ref());
+        let mut work = Mat::<f64>::zeros(n, nz + kp.nev);
+        let mut phi2 = Mat::<f64>::zeros(0, 0);
+        let mut work2 = Mat::<f64>::zeros(0, 0);
+        let mut lam_acc: Vec<f64> = Vec::new();
+        let mut refined = false;
         let mut last: Option<Residuals> = None;
+        let debug = std::env::var_os("HKT_EIGS_DEBUG").is_some();
         let mut check = |theta: &[f64], y: MatRef<'_, f64>| -> Verdict {
-            phi.copy_from(y);
-            scale_rows(phi.as_mut(), &inv_sqrt_m);
-            let lam: Vec<f64> = theta.iter().map(|t| 1.0 / t - shift).collect();
-            let r = verify::residuals_into(l, mass, &lam, phi.as_ref(), work.as_mut(), k, tol);
+            phi.as_mut().subcols_mut(0, nz).copy_from(zbasis.as_ref());
+            phi.as_mut().subcols_mut(nz, y.ncols()).copy_from(y);
+            let mut lam: Vec<f64> = vec![0.0; nz];
+            lam.extend(theta.iter().map(|t| 1.0 / t - shift));
+            let mut r = verify::residuals_into(l, mass, &lam, phi.as_ref(), work.as_mut(), k, tol);
+            if debug {
+                let worst = r
+                    .per_pair
+                    .iter()
+                    .enumerate()
+                    .max_by(|a, b| a.1.total_cmp(b.1));
+                eprintln!(
+                    "restart: max {:.2e} guard {:.2e} worst {:?}",
+                    r.max_rel_residual, r.guard_max_rel_residual, worst
+                );
+            }
+            // Near the rounding floor of the shift-invert solves: one Rayleigh–Ritz step
+            // on (L, M) itself within the converged span (see rayleigh_ritz_pencil).
+            if !r.ok && r.max_rel_residual < 1e4 * tol && r.guard_max_rel_residual < 1e4 * tol {
+                if phi2.ncols() != phi.ncols() {
+                    phi2 = Mat::<f64>::zeros(n, phi.ncols());
+                    work2 = Mat::<f64>::zeros(n, phi.ncols());
+                }
+                if let Some(lam2) = verify::rayleigh_ritz_pencil(
+                    phi.as_ref(),
+                    work.as_ref(),
+                    phi2.as_mut(),
+                    work2.as_mut(),
+                ) {
+                    let r2 =
+                        verify::residuals_from(work2.as_ref(), mass, &lam2, phi2.as_ref(), k, tol);
+                    if debug {
+                        eprintln!(
+                            "  refined: max {:.2e} guard {:.2e}",
+                            r2.max_rel_residual, r2.guard_max_rel_residual
+                        );
+                    }
+                    if r2.max_rel_residual < r.max_rel_residual {
+                        std::mem::swap(&mut phi, &mut phi2);
+                        std::mem::swap(&mut work, &mut work2);
+                        lam = lam2;
+                        r = r2;
+                        refined = true;
+                    }
+                }
+            }
+            tracing::debug!(
+                max_rel_residual = r.max_rel_residual,
+                guard_max_rel_residual = r.guard_max_rel_residual,
+                "eigensolver restart"
+            );
             let ok = r.ok;
+            lam_acc = lam;
             last = Some(r);
             if ok {
                 Verdict::Converged
@@ -402,12 +531,22 @@ pub fn solve_pencil(
                 Verdict::Continue
             }
         };
-        let mut apply = |x: MatMut<'_, f64>| op.apply(x);
-        let out = krylov_schur(n, &mut apply, start_block, kp, &mut check);
+        let mut apply = |mut x: MatMut<'_, f64>| {
+            project(x.rb_mut());
+            op.apply(x.rb_mut());
+            project(x);
+        };
+        let mut start_p = start_block.map(|s| s.to_owned());
+        if let Some(sp) = start_p.as_mut() {
+            project(sp.as_mut());
+        }
+        let start_block = start_p.as_ref().map(|s| s.as_ref());
+        let out = krylov_schur(n, mass, &mut apply, start_block, kp, &mut check);
         *solves += out.applications;
+        let _ = refined;
         Attempt {
-            theta: out.theta,
-            vectors: out.vectors,
+            lam: lam_acc,
+            vectors: phi,
             iterations: out.iterations,
             applications: out.applications,
             converged: out.converged,
@@ -422,13 +561,15 @@ pub fn solve_pencil(
     };
 
     let cold_params = |factor: f64, seed: u64| -> KrylovParams {
-        let block = tuning.block.min(nev);
-        let m = ((nev as f64 * factor) as usize).max(nev + 2 * block).min(n);
+        let block = tuning.block.min(nev_k);
+        let m = ((nev_k as f64 * factor) as usize)
+            .max(nev_k + 2 * block)
+            .min(n - nz);
         KrylovParams {
-            nev,
+            nev: nev_k,
             block,
             max_basis: m,
-            keep: nev + ((m - nev) as f64 * tuning.keep_fraction) as usize,
+            keep: nev_k + ((m - nev_k) as f64 * tuning.keep_fraction) as usize,
             max_restarts: tuning.max_restarts,
             seed,
         }
@@ -441,14 +582,13 @@ pub fn solve_pencil(
         let tw = Instant::now();
         let mut sb = Mat::<f64>::zeros(n, s.ncols().min(nev));
         sb.copy_from(s.subcols(0, s.ncols().min(nev)));
-        scale_rows(sb.as_mut(), &sqrt_m);
         let p = sb.ncols();
-        let m = (nev + p).max(2 * nev).min(n);
+        let m = (nev_k + p).max(2 * nev_k).min(n - nz);
         let kp = KrylovParams {
-            nev,
+            nev: nev_k,
             block: p,
             max_basis: m,
-            keep: nev,
+            keep: nev_k,
             max_restarts: tuning.warm_restarts,
             seed: params.seed ^ 0x77a7,
         };
@@ -506,9 +646,8 @@ pub fn solve_pencil(
                 report.rayleigh_ritz_ms,
                 report.check_ms,
             ] = a.times;
-            let lam: Vec<f64> = a.theta.iter().map(|t| 1.0 / t - shift).collect();
-            let mut phi = a.vectors;
-            scale_rows(phi.as_mut(), &inv_sqrt_m);
+            let lam = a.lam;
+            let phi = a.vectors;
             let res = a.last.expect("a converged attempt was checked");
             report.solve_ms = ms(t_solve);
             let _ = a.applications;

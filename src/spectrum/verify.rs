@@ -27,8 +27,8 @@ pub fn guard_tol(tol: f64) -> f64 {
 }
 
 /// Relative residuals `||L phi - lambda M phi|| / (max(|lambda|, floor) ||M phi||)` with
-/// `floor = 1e-3 * |lambda_last|` (see the module docs of [`super`]). `work` (n x nev) is
-/// scratch.
+/// `floor = 1e-3 * |lambda_last|` (see the module docs of [`super`]). `work` (n x nev)
+/// receives `L phi`.
 pub fn residuals_into(
     l: &SparseColMat<usize, f64>,
     mass: &[f64],
@@ -38,8 +38,6 @@ pub fn residuals_into(
     k: usize,
     tol: f64,
 ) -> Residuals {
-    let nev = phi.ncols();
-    let n = phi.nrows();
     sparse_dense_matmul(
         work.rb_mut(),
         Accum::Replace,
@@ -48,15 +46,38 @@ pub fn residuals_into(
         1.0,
         faer::get_global_parallelism(),
     );
+    residuals_from(work.rb(), mass, lam, phi, k, tol)
+}
+
+/// [`residuals_into`] with `L phi` already computed.
+pub fn residuals_from(
+    lphi: MatRef<'_, f64>,
+    mass: &[f64],
+    lam: &[f64],
+    phi: MatRef<'_, f64>,
+    k: usize,
+    tol: f64,
+) -> Residuals {
+    let nev = phi.ncols();
     let floor = 1e-3 * lam.get(nev.wrapping_sub(1)).copied().unwrap_or(0.0).abs();
     let mut per_pair = Vec::with_capacity(nev);
     for j in 0..nev {
         let lj = lam[j];
+        let p = phi
+            .col(j)
+            .try_as_col_major()
+            .expect("contiguous")
+            .as_slice();
+        let lp = lphi
+            .col(j)
+            .try_as_col_major()
+            .expect("contiguous")
+            .as_slice();
         let mut rr = 0.0;
         let mut mm = 0.0;
-        for i in 0..n {
-            let mp = mass[i] * phi[(i, j)];
-            let r = work[(i, j)] - lj * mp;
+        for ((&x, &y), &m) in p.iter().zip(lp).zip(mass) {
+            let mp = m * x;
+            let r = y - lj * mp;
             rr += r * r;
             mm += mp * mp;
         }
@@ -74,6 +95,36 @@ pub fn residuals_into(
         per_pair,
         ok,
     }
+}
+
+/// Rayleigh–Ritz on the original pencil within span(phi): with `phi` M-orthonormal and
+/// `lphi = L phi`, diagonalise `G = phi^T L phi` and rotate both. Shift-invert Ritz
+/// vectors carry the solve's rounding (relative to `cond(L + sM)`), which mixes close
+/// pairs; projecting `L` itself removes that mixing. Returns ascending eigenvalues;
+/// `phi_out`, `lphi_out` get the rotated blocks.
+pub fn rayleigh_ritz_pencil(
+    phi: MatRef<'_, f64>,
+    lphi: MatRef<'_, f64>,
+    mut phi_out: MatMut<'_, f64>,
+    mut lphi_out: MatMut<'_, f64>,
+) -> Option<Vec<f64>> {
+    let nev = phi.ncols();
+    let par = faer::get_global_parallelism();
+    let mut g = Mat::<f64>::zeros(nev, nev);
+    matmul(g.as_mut(), Accum::Replace, phi.transpose(), lphi, 1.0, par);
+    for j in 0..nev {
+        for i in (j + 1)..nev {
+            let v = 0.5 * (g[(i, j)] + g[(j, i)]);
+            g[(i, j)] = v;
+            g[(j, i)] = v;
+        }
+    }
+    let evd = g.as_ref().self_adjoint_eigen(Side::Lower).ok()?;
+    let q = evd.U();
+    matmul(phi_out.rb_mut(), Accum::Replace, phi, q, 1.0, par);
+    matmul(lphi_out.rb_mut(), Accum::Replace, lphi, q, 1.0, par);
+    let s = evd.S().column_vector();
+    Some((0..nev).map(|i| s[i]).collect())
 }
 
 /// [`residuals_into`] with its own scratch.
