@@ -1,5 +1,5 @@
 //! Integration tests of the streaming tracker: the real `hkt-track` binary with the real
-//! pipeline (loader, eigensolver, HKT matcher) on a temp folder of simulated frames.
+//! pipeline (loader, eigensolver, HKT matcher) on a temp folder of frames made from the test hand.
 //!
 //! * frames copied into a watched folder while it runs, by rename and in place, with a
 //!   corrupt frame among them; SIGTERM (exit 0, summary written), restart, SIGINT; the
@@ -8,8 +8,8 @@
 //!   run (nothing lost, nothing doubled);
 //! * bad configuration is refused at start-up naming the key.
 //!
-//! Kept small (about 1500-vertex frames, k = 24) so the file runs in well under a
-//! minute on two cores.
+//! Kept small (the 1197-vertex test hand, bent a little more every frame; k = 24) so the
+//! file runs in well under a minute on two cores.
 
 use std::fs;
 use std::io::Write;
@@ -31,17 +31,28 @@ rescan_ms = 200
 max_gap = 3
 ";
 
-fn simulate(dir: &Path, frames: usize) {
-    let st = Command::new(BIN)
-        .args(["simulate", "--fast", "--resolution", "128", "--frames"])
-        .arg(frames.to_string())
-        .arg("--out")
-        .arg(dir)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .unwrap();
-    assert!(st.success(), "simulate failed");
+/// `frames` frames of the small test hand (tests/data/hand.off, 1197 vertices), bent a
+/// little more in every frame, as binary PLY `frame_NNNN.ply`.
+fn make_frames(dir: &Path, frames: usize) {
+    use hkt_track::mesh::io::{load, save_ply};
+    fs::create_dir_all(dir).unwrap();
+    let hand = load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/hand.off"))
+        .unwrap()
+        .mesh;
+    let (lo, hi) = hand.bounding_box().unwrap();
+    let h = hi[1] - lo[1];
+    for i in 0..frames {
+        let mut m = hand.clone();
+        // Bend about the z axis by an angle growing with height and frame (near-isometric).
+        let a = 0.03 * i as f64;
+        for p in &mut m.positions {
+            let t = a * (p[1] - lo[1]) / h;
+            let (s, c) = t.sin_cos();
+            let (x, y) = (p[0], p[1] - lo[1]);
+            *p = [c * x - s * y, s * x + c * y + lo[1], p[2]];
+        }
+        save_ply(&dir.join(format!("frame_{i:04}.ply")), &m, None).unwrap();
+    }
 }
 
 fn sim_frames(dir: &Path) -> Vec<PathBuf> {
@@ -176,7 +187,7 @@ fn watch_takes_frames_as_they_land_survives_sigterm_and_matches_a_batch_run() {
     let dir = tmp.path().join("capture");
     let out = tmp.path().join("out");
     fs::create_dir_all(&dir).unwrap();
-    simulate(&src, 8);
+    make_frames(&src, 8);
     let frames = sim_frames(&src);
     assert_eq!(frames.len(), 8);
     let cfg = write_config(tmp.path(), "[export]\nply = true\n");
@@ -278,7 +289,7 @@ fn watch_takes_frames_as_they_land_survives_sigterm_and_matches_a_batch_run() {
 fn kill_9_at_any_moment_then_restart_equals_an_uninterrupted_run() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("capture");
-    simulate(&dir, 10);
+    make_frames(&dir, 10);
     fs::write(dir.join("frame_0004b.ply"), CORRUPT).unwrap();
     let cfg = write_config(tmp.path(), "");
     let reference = tmp.path().join("reference");
@@ -286,6 +297,20 @@ fn kill_9_at_any_moment_then_restart_equals_an_uninterrupted_run() {
     let expected = outputs(&reference, &dir);
     let total = done_count(&reference);
     assert_eq!(total, 11);
+    // The real pipeline found features and chained them: rows for many frames per track.
+    let csv = fs::read_to_string(reference.join("tracks.csv")).unwrap();
+    let rows = csv.lines().count() - 1;
+    let tracks: std::collections::BTreeSet<&str> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert!(rows >= 10 * 5, "only {rows} track rows");
+    assert!(
+        tracks.len() * 3 <= rows,
+        "{} tracks for {rows} rows: tracks do not continue",
+        tracks.len()
+    );
 
     let out = tmp.path().join("out");
     // Kill after a range of delays (ms), so that kills land in loading, solving,

@@ -371,25 +371,51 @@ mod tests {
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("config/hkt-track.toml")
     }
 
+    /// The shipped file with the commented-out `# key = value` lines of the `[match]`
+    /// sections made live (they document the matcher's defaults).
+    fn shipped_with_match_uncommented() -> String {
+        let text = std::fs::read_to_string(shipped()).unwrap();
+        let mut in_match = false;
+        let mut out = String::new();
+        for line in text.lines() {
+            if line.starts_with('[') {
+                in_match = line.starts_with("[match");
+            }
+            let body = line.strip_prefix("# ").unwrap_or("");
+            let is_kv = body.split_once(" = ").is_some_and(|(k, _)| {
+                !k.is_empty() && k.chars().all(|c| c.is_ascii_lowercase() || c == '_')
+            });
+            if in_match && is_kv {
+                out.push_str(body);
+            } else {
+                out.push_str(line);
+            }
+            out.push('\n');
+        }
+        out
+    }
+
     #[test]
     fn shipped_file_documents_the_defaults() {
         let cfg = Config::load(&shipped()).expect("shipped config loads");
-        // When this fails after a stage changed its defaults, update
-        // config/hkt-track.toml to the new values (it documents them).
-        assert_eq!(cfg.frames, FramesSection::default());
-        assert_eq!(cfg.eigen, EigenSection::default());
-        assert_eq!(
-            cfg.matching.params(),
-            MatchParams::default(),
-            "[match] in config/hkt-track.toml"
-        );
         assert_eq!(cfg, Config::default());
+        // The [match] values shown in comments are the matcher's current defaults. When
+        // this fails after the matcher changed its defaults, paste the block printed below
+        // into config/hkt-track.toml (as comments, keeping the descriptions).
+        let live = Config::from_toml_str(&shipped_with_match_uncommented(), "shipped, uncommented")
+            .expect("uncommented [match] lines parse");
+        assert_eq!(
+            live.matching.params(),
+            MatchParams::default(),
+            "[match] in config/hkt-track.toml documents stale defaults; current ones:\n{}",
+            toml::to_string(&MatchParams::default()).unwrap()
+        );
     }
 
     #[test]
     fn shipped_file_mentions_every_key() {
         // Every key of the default config, serialised, must appear in the shipped file
-        // (uncommented), so that the file really documents every knob.
+        // (live, or for [match] as a commented default), so it documents every knob.
         // Sub-tables (`[match.features]`) are checked the same way.
         fn check(text: &str, section: &str, table: &toml::value::Table) {
             assert!(
@@ -410,7 +436,7 @@ mod tests {
                 );
             }
         }
-        let text = std::fs::read_to_string(shipped()).unwrap();
+        let text = shipped_with_match_uncommented();
         let value = toml::Value::try_from(Config::default()).unwrap();
         for (section, table) in value.as_table().unwrap() {
             check(&text, section, table.as_table().unwrap());
