@@ -96,7 +96,11 @@ fn occluded_vertices_are_not_seen() {
     let front = shapes::icosphere(3);
     let back = shapes::translated(&front, [0.0, 0.0, -3.0]);
     let both: Mesh = shapes::union(&[front.clone(), back]);
-    let vis = perturb::visible_vertices(&both, &ViewParams::default());
+    let view = ViewParams {
+        direction: Some([0.0, 0.0, -1.0]),
+        ..ViewParams::default()
+    };
+    let vis = perturb::visible_vertices(&both, &view);
     let n = front.vertex_count();
     let front_seen = vis[..n].iter().filter(|&&v| v).count();
     let back_seen = vis[n..].iter().filter(|&&v| v).count();

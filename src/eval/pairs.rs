@@ -367,7 +367,8 @@ impl PairKind {
             PairKind::PartialPartial => {
                 let (a, a_old) = perturb::visible_part(t, &params.view);
                 let mut v2 = params.view.clone();
-                v2.direction = rotate_about_long_axis(t, v2.direction, params.second_view_deg);
+                let d1 = perturb::view_direction(t, &params.view);
+                v2.direction = Some(rotate_about_long_axis(t, d1, params.second_view_deg));
                 let (b, b_old) = perturb::visible_part(deformed, &v2);
                 Pair::from_vertex_maps(
                     name,
@@ -702,7 +703,17 @@ pub fn build_pair(name: &str, lib: &mut Library, params: &PairParams) -> Result<
             pair.description = "james.obj (real open scan) vs itself bent 25 degrees".into();
             Ok(pair)
         }
-        "man-partial" => PairKind::Partial.build(name, lib.man()?, None, params),
+        "man-partial" => {
+            // The CGAL man stands along z and faces -y: the camera stands in front of him.
+            let p = PairParams {
+                view: ViewParams {
+                    direction: Some([0.0, 1.0, 0.0]),
+                    ..params.view.clone()
+                },
+                ..params.clone()
+            };
+            PairKind::Partial.build(name, lib.man()?, None, &p)
+        }
         _ => Err(EvalError::Pair {
             pair: name.into(),
             reason: format!("unknown pair; known: {}", PAIR_NAMES.join(", ")),

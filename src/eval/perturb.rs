@@ -211,8 +211,10 @@ pub fn shuffled(mesh: &Mesh, seed: u64) -> (Mesh, Vec<u32>) {
 /// Parameters of [`visible_part`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct ViewParams {
-    /// Direction the camera looks along (need not be unit).
-    pub direction: [f64; 3],
+    /// Direction the camera looks along (need not be unit); `None` = along the mesh's
+    /// shortest bounding-box axis (a standing figure is seen from the front or back),
+    /// towards negative coordinates.
+    pub direction: Option<[f64; 3]>,
     /// Pixel size of the z-buffer as a share of the mean edge length.
     pub pixel_rel: f64,
     /// Occlusion tolerance in mean edge lengths (depth slack for the vertex's own faces).
@@ -227,7 +229,7 @@ pub struct ViewParams {
 impl Default for ViewParams {
     fn default() -> Self {
         Self {
-            direction: [0.0, 0.0, -1.0],
+            direction: None,
             pixel_rel: 0.5,
             depth_tol_rel: 1.0,
             min_cos: 0.0,
@@ -236,14 +238,31 @@ impl Default for ViewParams {
     }
 }
 
+/// The unit direction a [`ViewParams`] camera looks along for `mesh`.
+pub fn view_direction(mesh: &Mesh, p: &ViewParams) -> [f64; 3] {
+    let dir = p.direction.unwrap_or_else(|| {
+        let (lo, hi) = mesh.bounding_box().unwrap_or(([0.0; 3], [1.0; 3]));
+        let ext = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+        // Ties go to the later axis (z before y before x), deterministically.
+        let mut axis = 2;
+        for a in [1, 0] {
+            if ext[a] < ext[axis] {
+                axis = a;
+            }
+        }
+        let mut d = [0.0; 3];
+        d[axis] = -1.0;
+        d
+    });
+    let l = norm(dir);
+    scale(dir, 1.0 / l.max(f64::MIN_POSITIVE))
+}
+
 /// Per-vertex visibility from an orthographic depth camera: the vertex faces the camera
 /// and nothing nearer covers its pixel in the z-buffer.
 pub fn visible_vertices(mesh: &Mesh, p: &ViewParams) -> Vec<bool> {
     let n = mesh.vertex_count();
-    let d = {
-        let l = norm(p.direction);
-        scale(p.direction, 1.0 / l.max(f64::MIN_POSITIVE))
-    };
+    let d = view_direction(mesh, p);
     // Image basis (u, w) orthogonal to the viewing direction.
     let helper = if d[0].abs() < 0.9 {
         [1.0, 0.0, 0.0]

@@ -1,0 +1,108 @@
+//! Real-data suite for the evaluation (run with `cargo test --release -- --ignored`):
+//! needs `../shared/data` (james.obj, cgal/man.off). The body pairs use the MakeHuman body
+//! embedded in the binary but are slow (12k-vertex eigensolves), so they live here too.
+
+use std::path::Path;
+
+use hkt_track::eval::geodesic::GeodesicSolver;
+use hkt_track::eval::pairs::{build_pair, Library, PairParams};
+use hkt_track::eval::runner::{evaluate_all, format_table, EvalParams};
+use hkt_track::mesh::dist;
+
+fn data() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data"))
+}
+
+#[test]
+#[ignore = "real-data suite: needs ../shared/data"]
+fn james_pair_has_consistent_truth_and_geodesics() {
+    let mut lib = Library::new(data());
+    let pair = build_pair("james", &mut lib, &PairParams::default()).unwrap();
+    pair.check().unwrap();
+    assert_eq!(pair.a.vertex_count(), pair.b.vertex_count());
+    // The bend moved the scan but kept its connectivity.
+    assert_eq!(pair.a.faces, pair.b.faces);
+    let moved = (0..pair.a.vertex_count())
+        .filter(|&v| {
+            dist(pair.a.positions[v], pair.b.positions[v]) > 2.0 * pair.a.mean_edge_length()
+        })
+        .count();
+    assert!(moved > pair.a.vertex_count() / 5);
+    // Geodesics on the open, multi-component scan: symmetric to a few per cent.
+    let g = GeodesicSolver::new(&pair.target.mesh).unwrap();
+    let comp = g.components().to_vec();
+    let (s, t) = (
+        0usize,
+        (1..comp.len()).rev().find(|&v| comp[v] == comp[0]).unwrap(),
+    );
+    let dst = g.distances_from(s)[t];
+    let dts = g.distances_from(t)[s];
+    assert!(dst.is_finite() && dst > 0.0);
+    assert!((dst - dts).abs() / dst < 0.05, "{dst} vs {dts}");
+}
+
+#[test]
+#[ignore = "real-data suite: needs ../shared/data"]
+fn man_partial_sees_about_half() {
+    let mut lib = Library::new(data());
+    let pair = build_pair("man-partial", &mut lib, &PairParams::default()).unwrap();
+    pair.check().unwrap();
+    let share = pair.b.vertex_count() as f64 / pair.a.vertex_count() as f64;
+    assert!((0.35..0.65).contains(&share), "visible share {share}");
+    for (j, sp) in pair.truth_b.iter().enumerate() {
+        assert!(dist(pair.b.positions[j], sp.position(&pair.target.mesh)) < 1e-12);
+    }
+}
+
+#[test]
+#[ignore = "real-data suite: slow (12k-vertex eigensolves)"]
+fn eval_table_runs_and_guards_the_easy_pairs() {
+    let mut lib = Library::new(data());
+    let p = PairParams::default();
+    let pairs: Vec<_> = ["pose", "partial", "scale-2", "shuffle", "james"]
+        .iter()
+        .map(|n| build_pair(n, &mut lib, &p).unwrap())
+        .collect();
+    // The partial capture sees roughly half the body (the paper's 10k vs 5.8k setting).
+    assert!(
+        (0.4..0.7).contains(&pairs[1].overlap()),
+        "overlap {}",
+        pairs[1].overlap()
+    );
+    let report = evaluate_all(&pairs, &EvalParams::default());
+    println!("{}", format_table(&report));
+    for pr in &report.pairs {
+        assert!(pr.error.is_none(), "{}: {:?}", pr.pair, pr.error);
+        assert_eq!(pr.results.len(), 3);
+        for r in &pr.results {
+            assert!(r.error.is_none(), "{} {}: {:?}", pr.pair, r.method, r.error);
+            let s = &r.score;
+            assert!((0.0..=1.0).contains(&s.precision_5));
+            assert!(s.precision_10 >= s.precision_5);
+            assert!(s.hallucinated <= s.matches);
+        }
+    }
+    let get = |pair: &str, m: &str| {
+        report
+            .pairs
+            .iter()
+            .find(|p| p.pair == pair)
+            .unwrap()
+            .results
+            .iter()
+            .find(|r| r.method == m)
+            .unwrap()
+            .score
+            .clone()
+    };
+    // Scale and vertex order must not matter (identical geometry otherwise).
+    for pair in ["scale-2", "shuffle"] {
+        let s = get(pair, "hkt");
+        assert!(s.matches >= 20 && s.precision_5 >= 0.95, "{pair}: {s:?}");
+    }
+    // A rig pose change: HKT must stay precise and beat the HKS baseline.
+    let hkt = get("pose", "hkt");
+    let nn = get("pose", "hks-nn");
+    assert!(hkt.precision_5 >= 0.8, "pose hkt {hkt:?}");
+    assert!(hkt.precision_5 > nn.precision_5);
+}
