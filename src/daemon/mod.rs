@@ -1003,7 +1003,15 @@ fn commit_good<P: FrameProcessor>(
     };
     let match_prev_ms = ms(t);
     let t = Instant::now();
+    let prev_is_ref = match (c.previous, &*c.reference) {
+        (Some(p), Some(r)) => Arc::ptr_eq(p, r),
+        _ => false,
+    };
     let ref_matches: Vec<Match> = match (&*c.reference, is_reference) {
+        // The frame after the reference frame: the same pair, the same (deterministic)
+        // answer, so match once. (After a restart the two are separate copies and are
+        // matched twice, with the same result.)
+        (Some(_), false) if prev_is_ref && match_errors.is_empty() => prev_matches.clone(),
         (Some(r), false) => proc.match_to(shape, r).unwrap_or_else(|e| {
             tracing::warn!(frame = job.index, "match to reference failed: {e}");
             match_errors.push(format!("reference: {e}"));
