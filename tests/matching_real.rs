@@ -7,68 +7,6 @@ use matching_util::*;
 
 const DATA: &str = "/work/shared/data";
 
-fn report(
-    name: &str,
-    full: &hkt_track::mesh::Mesh,
-    a: &hkt_track::mesh::Mesh,
-    b: &hkt_track::mesh::Mesh,
-    k: usize,
-    p: &MatchParams,
-) -> Score {
-    let (sa, sb, m) = run_pair(a, b, k, p);
-    let s = score(full, &sa, &sb, &m);
-    println!(
-        "{name}: V {} / {}, F {} / {}, matches {}, correct5 {}, p5 {:.3}, p10 {:.3}, hall {:.3}, err {:.4} | shift {:.2} feats {:?} var {} tri {} nnz {} disc {} two {} ms {:.1}/{:.1}/{:.1}/{:.1}",
-        a.vertex_count(), b.vertex_count(), sa.features.len(), sb.features.len(),
-        s.matches, s.correct5, s.precision5, s.precision10, s.hallucinated, s.mean_error, m.stats.log_time_shift, m.stats.features, m.stats.variables, m.stats.triangles, m.stats.nnz, m.stats.discretised, m.stats.two_level, m.stats.upper_ms, m.stats.tensor_ms, m.stats.power_ms, m.stats.discretise_ms
-    );
-    s
-}
-
-#[test]
-#[ignore]
-fn explore() {
-    let name = std::env::var("MESH").unwrap_or("cgal/hand.off".into());
-    let k: usize = std::env::var("K")
-        .ok()
-        .and_then(|x| x.parse().ok())
-        .unwrap_or(100);
-    let full = load(&format!("{DATA}/{name}"));
-    let view: Vec<f64> = std::env::var("VIEW")
-        .unwrap_or("0,1,0".into())
-        .split(',')
-        .map(|x| x.parse().unwrap())
-        .collect();
-    let part = make_part(&full, [view[0], view[1], view[2]]);
-    println!(
-        "visible {:.3}",
-        part.vertex_count() as f64 / full.vertex_count() as f64
-    );
-    for (lbl, method, one) in [
-        ("hkt2", Method::Hkt, false),
-        ("hkt1", Method::Hkt, true),
-        ("nn", Method::HksNn, true),
-    ] {
-        let base: MatchParams =
-            serde_json::from_str(&std::env::var("PARAMS").unwrap_or("{}".into())).unwrap();
-        let p = MatchParams {
-            method,
-            one_level: one,
-            ..base
-        };
-        report(&format!("{lbl} full->part"), &full, &full, &part, k, &p);
-        report(&format!("{lbl} part->full"), &full, &part, &full, k, &p);
-        report(
-            &format!("{lbl} full->full"),
-            &full,
-            &full,
-            &shuffled(&full, 3),
-            k,
-            &p,
-        );
-    }
-}
-
 /// Diagnostics: how many A features have a true counterpart among B's features, and the
 /// rank of that counterpart in A's HKS candidate list.
 fn oracle(
@@ -166,6 +104,10 @@ fn diagnose() {
                 "  hks-nn: matches {}, p5 {:.3}, hall {:.3}",
                 sn.matches, sn.precision5, sn.hallucinated
             );
+            assert!(
+                s.matches == 0 || s.precision5 >= sn.precision5,
+                "hkt {s:?} nn {sn:?}"
+            );
         }
     }
 }
@@ -239,40 +181,110 @@ fn hks_boundary_distortion() {
             "tau {tau}: mean |ln(hks_part/hks_full)| by boundary distance / sqrt(t): {}",
             s.join(" ")
         );
+        // At tau = 0.002 (resolved by k = 300): right at the boundary the HKS is off by a
+        // factor ~e, at >= 1.5 sqrt(t) by a few percent -- hence the feature margin.
+        if tau == 0.002 {
+            let near = buckets[0].0 / buckets[0].1.max(1) as f64;
+            let far = buckets[3].0 / buckets[3].1.max(1) as f64;
+            assert!(
+                buckets[3].1 > 0 && near > 0.3 && far < 0.1 && far < near / 5.0,
+                "{s:?}"
+            );
+        }
     }
 }
 
+/// Half of the body (cut across the height, 52 % of the area, 9.9k of 12.3k vertices),
+/// shuffled and scaled 1.7x, against the complete body: the partial targets.
 #[test]
 #[ignore]
-fn visibility() {
-    let name = std::env::var("MESH").unwrap_or("cgal/man.off".into());
-    let full = load(&format!("{DATA}/{name}"));
-    let px: f64 = std::env::var("PX")
-        .ok()
-        .and_then(|x| x.parse().ok())
-        .unwrap_or(0.5);
-    let dt: f64 = std::env::var("DT")
-        .ok()
-        .and_then(|x| x.parse().ok())
-        .unwrap_or(1.0);
-    for d in [[0.0, 0.0, -1.0], [0.0, 1.0, 0.0]] {
-        let vp = hkt_track::eval::perturb::ViewParams {
-            direction: d,
-            pixel_rel: px,
-            depth_tol_rel: dt,
-            ..Default::default()
+fn body_half_cut_meets_targets() {
+    let full = load(&format!("{DATA}/makehuman/notoes.obj"));
+    let (lo, hi) = full.bounding_box().unwrap();
+    let ext = (0..3).map(|i| hi[i] - lo[i]).fold(0.0, f64::max);
+    let part = shuffled(
+        &scaled(&half_space(&full, [0.0, 1.0, 0.0], -0.1 * ext), 1.7),
+        7,
+    );
+    for one_level in [true, false] {
+        let p = MatchParams {
+            one_level,
+            ..MatchParams::default()
         };
-        let vis = hkt_track::eval::perturb::visible_vertices(&full, &vp);
-        let (part, _) = hkt_track::eval::perturb::visible_part(&full, &vp);
-        let lc = if std::env::var("MINE").is_ok() {
-            single_view_faces(&full, d, 300)
-        } else {
-            drop_small_components(&part, 0.02)
+        let (sa, sb, m) = run_pair(&full, &part, 200, &p);
+        let s = score(&full, &sa, &sb, &m);
+        let nn = MatchParams {
+            method: Method::HksNn,
+            ..p.clone()
         };
-        let nb = hkt_track::features::boundary_vertices(&lc).len();
-        println!("{d:?}: boundary vertices of lc {nb}, visible vertices {:.3}, part {:.3}, largest component {:.3}", vis.iter().filter(|&&x| x).count() as f64 / full.vertex_count() as f64,
-            part.vertex_count() as f64 / full.vertex_count() as f64, lc.vertex_count() as f64 / full.vertex_count() as f64);
+        let sn = score(
+            &full,
+            &sa,
+            &sb,
+            &hkt_track::hkt::match_shapes(&sa, &sb, &nn).unwrap(),
+        );
+        println!(
+            "one_level {one_level}: hkt {s:?}\n  hks-nn {sn:?}\n  stats {:?}",
+            m.stats
+        );
+        assert!(s.precision5 >= 0.9 && s.hallucinated <= 0.05, "{s:?}");
+        assert!(s.matches >= if one_level { 40 } else { 30 }, "{s:?}");
+        assert!(sn.precision5 < 0.5, "{sn:?}");
     }
+}
+
+/// Complete body against a shuffled, rescaled (0.5x) copy: full-to-full target.
+#[test]
+#[ignore]
+fn body_full_to_full() {
+    let full = load(&format!("{DATA}/cgal/man.off"));
+    let b = shuffled(&scaled(&full, 0.5), 3);
+    let (sa, sb, m) = run_pair(&full, &b, 200, &MatchParams::default());
+    let s = score(&full, &sa, &sb, &m);
+    println!("{s:?}");
+    assert!(s.precision5 >= 0.97 && s.matches >= 40, "{s:?}");
+}
+
+/// Left-right flips on a nearly mirror-symmetric body (MakeHuman, symmetric about x = 0):
+/// a match is a flip when B's point lies at the mirror image of A's point (and not at
+/// A's point). Plain HKT vs the orientation-aware tensor on the half-cut pair.
+#[test]
+#[ignore]
+fn body_left_right_flips_are_gone() {
+    let full = load(&format!("{DATA}/makehuman/notoes.obj"));
+    let (lo, hi) = full.bounding_box().unwrap();
+    let ext = (0..3).map(|i| hi[i] - lo[i]).fold(0.0, f64::max);
+    let cx = 0.5 * (lo[0] + hi[0]);
+    let part = shuffled(&half_space(&full, [0.0, 1.0, 0.0], -0.1 * ext), 9);
+    let unit = full.total_area().sqrt();
+    let flips = |ow: f64| {
+        let p = MatchParams {
+            orientation_weight: ow,
+            one_level: true,
+            ..MatchParams::default()
+        };
+        let (sa, sb, m) = run_pair(&full, &part, 200, &p);
+        let mut f = 0;
+        for x in &m.matches {
+            let pa = full.positions[sa.mesh.source_index[x.a] as usize];
+            let pb = full.positions[sb.mesh.source_index[x.b] as usize];
+            let mirror = [2.0 * cx - pa[0], pa[1], pa[2]];
+            if hkt_track::mesh::dist(pb, mirror) / unit < 0.05
+                && hkt_track::mesh::dist(pb, pa) / unit > 0.05
+            {
+                f += 1;
+            }
+        }
+        (f, m.matches.len())
+    };
+    let (fp, np) = flips(0.0);
+    let (fa, na) = flips(MatchParams::default().orientation_weight);
+    println!("plain: {fp} flips of {np}; orientation-aware: {fa} flips of {na}");
+    assert!(
+        fa == 0 || (fa as f64) < 0.5 * fp as f64,
+        "aware {fa} / plain {fp}"
+    );
+    assert!(fa as f64 <= 0.02 * na as f64, "{fa} flips of {na}");
 }
 
 /// The partial copy used by the exploratory runs: `CUT=offset` (a half-space cut at

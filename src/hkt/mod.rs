@@ -88,8 +88,10 @@ pub struct MatchParams {
     pub align_time: bool,
     /// HKS and feature detection.
     pub features: FeatureParams,
-    /// Candidate matches per feature (nearest in HKS space).
+    /// Candidate matches per feature (nearest in HKS space, asked both ways).
     pub candidates: usize,
+    /// At most this many candidates per feature after merging both ways.
+    pub max_candidates: usize,
     /// Diffusion time of the triangle distances, one-level matching.
     pub tau_one: f64,
     /// Diffusion time of the triangle distances, lower level of two-level matching.
@@ -129,6 +131,7 @@ impl Default for MatchParams {
             align_time: true,
             features: FeatureParams::default(),
             candidates: 6,
+            max_candidates: 8,
             tau_one: 0.01,
             tau_two: 0.006,
             tau_upper: 0.02,
@@ -285,7 +288,11 @@ fn check_params(p: &MatchParams) -> Result<(), MatchError> {
             "need times >= 1 and tau_max >= tau_min".into(),
         ));
     }
-    if p.candidates == 0 || p.triangle_neighbours == 0 || p.triangle_neighbours > tensor::MAX_KEEP {
+    if p.candidates == 0
+        || p.max_candidates < p.candidates
+        || p.triangle_neighbours == 0
+        || p.triangle_neighbours > tensor::MAX_KEEP
+    {
         return Err(MatchError::BadParam(
             "candidates / triangle_neighbours",
             format!(
@@ -530,6 +537,17 @@ fn match_directed(a: &Shape, b: &Shape, params: &MatchParams) -> Result<Matching
                     if !lists[i].contains(&j) {
                         lists[i].push(j);
                     }
+                }
+            }
+            // Bound the lists (the tensor costs c^3 per triangle): nearest first.
+            for (i, l) in lists.iter_mut().enumerate() {
+                if l.len() > params.max_candidates {
+                    l.sort_by(|&x, &y| {
+                        points::point_sqdist(&pa, i, &pb, x, half)
+                            .total_cmp(&points::point_sqdist(&pa, i, &pb, y, half))
+                            .then(x.cmp(&y))
+                    });
+                    l.truncate(params.max_candidates);
                 }
             }
             let cand = Candidates::from_lists(&lists);

@@ -252,13 +252,19 @@ pub fn build(
                         if bk == bi || bk == bj {
                             continue;
                         }
-                        let Some((tb, ob)) = b.triangle(bi, bj, bk) else {
+                        let Some(tb) = super::points::angles(b.d(bj, bk), b.d(bi, bk), b.d(bi, bj))
+                        else {
                             continue;
                         };
-                        let d2 = (ta[0] - tb[0]).powi(2)
+                        let da = (ta[0] - tb[0]).powi(2)
                             + (ta[1] - tb[1]).powi(2)
-                            + (ta[2] - tb[2]).powi(2)
-                            + wo * (oa - ob).powi(2);
+                            + (ta[2] - tb[2]).powi(2);
+                        // The orientation term only adds: skip it when the angles alone
+                        // already lose against the worst kept entry.
+                        if nb == keep && da >= best[nb - 1].1 {
+                            continue;
+                        }
+                        let d2 = da + wo * (oa - b.orientation(bi, bj, bk)).powi(2);
                         // Insertion into the fixed-size sorted buffer.
                         if nb < keep || d2 < best[nb - 1].1 {
                             let mut pos = if nb < keep { nb } else { nb - 1 };
