@@ -230,6 +230,29 @@ fn format_is_sniffed_without_a_known_extension() {
     }
     let e = err(b"\x00\x01garbage that is no mesh", "frame.xyz");
     assert!(matches!(e, MeshError::Unsupported { .. }), "{e}");
+    // A clear signature wins over a wrong extension; OBJ content named .ply does not
+    // (OBJ has no signature), so it fails as PLY.
+    assert_eq!(
+        ok(
+            &ply(&s, PlyEnc::Be, "float", "uchar", "int"),
+            "really_ply.obj"
+        )
+        .format,
+        Format::Ply
+    );
+    assert_eq!(ok(&read("hand.off"), "really_off.stl").format, Format::Off);
+    assert_eq!(ok(&stl_binary(&s), "really_stl.off").format, Format::Stl);
+    let e = err(&read("james_piece.obj"), "really_obj.ply");
+    assert!(
+        matches!(
+            e,
+            MeshError::Malformed {
+                place: Place::Line(1),
+                ..
+            }
+        ),
+        "{e}"
+    );
     // An explicit format wins over the extension.
     let o = LoadOptions {
         format: Some(Format::Off),

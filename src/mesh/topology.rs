@@ -214,15 +214,42 @@ fn sort_buckets(offsets: &[u32], items: &mut [u64]) {
 /// endpoint (a counting sort) and each small bucket sorted by the larger endpoint,
 /// which is several times faster than one global sort.
 pub fn edges(mesh: &Mesh) -> Edges {
+    build_edges(mesh, None)
+}
+
+/// The corner of face `f` at vertex `v` (`3 f + k`).
+#[inline]
+fn corner(faces: &[[u32; 3]], f: u32, v: u32) -> u32 {
+    let t = faces[f as usize];
+    let k = if t[0] == v {
+        0
+    } else if t[1] == v {
+        1
+    } else {
+        2
+    };
+    3 * f + k
+}
+
+/// Builds the edge table; with `corners`, also joins the corners (face, vertex) of
+/// faces that share an edge, at both of its endpoints, which is what makes two faces
+/// part of the same fan.
+fn build_edges(mesh: &Mesh, mut corners: Option<&mut UnionFind>) -> Edges {
     let n = mesh.vertex_count();
-    // Entry: larger endpoint << 32 | face << 1 | (edge runs from smaller to larger).
+    // Entry: larger endpoint << 32 | face << 3 | forward << 2 | k, for the edge from
+    // corner k to corner k + 1 of the face; "forward" = it runs from the smaller
+    // endpoint to the larger. Faces beyond 2^29 would not fit (a 6 GB mesh).
+    debug_assert!(mesh.face_count() < 1 << 29);
     let he = csr64(n, |emit| {
         for (fi, f) in mesh.faces.iter().enumerate() {
             for k in 0..3 {
                 let (a, b) = (f[k], f[(k + 1) % 3]);
                 let fwd = a < b;
                 let (lo, hi) = if fwd { (a, b) } else { (b, a) };
-                emit(lo, ((hi as u64) << 32) | ((fi as u64) << 1) | fwd as u64);
+                emit(
+                    lo,
+                    ((hi as u64) << 32) | ((fi as u64) << 3) | ((fwd as u64) << 2) | k as u64,
+                );
             }
         }
     });
@@ -233,6 +260,17 @@ pub fn edges(mesh: &Mesh) -> Edges {
         face_count: Vec::with_capacity(items.len() / 2 + 16),
         boundary_face: Vec::with_capacity(items.len() / 2 + 16),
         inconsistent_orientation: 0,
+    };
+    let face_of = |x: u64| (x as u32) >> 3;
+    // Corners (3 face + local index) of the smaller and larger endpoint.
+    let corners_of = |x: u64| {
+        let (f, k, fwd) = ((x as u32) >> 3, (x as u32) & 3, x & 4 != 0);
+        let (c0, c1) = (3 * f + k, 3 * f + (k + 1) % 3);
+        if fwd {
+            (c0, c1)
+        } else {
+            (c1, c0)
+        }
     };
     for lo in 0..n {
         let b = &items[offsets[lo] as usize..offsets[lo + 1] as usize];
@@ -246,13 +284,18 @@ pub fn edges(mesh: &Mesh) -> Edges {
             let c = (j - i) as u32;
             out.edges.push([lo as u32, hi as u32]);
             out.face_count.push(c);
-            out.boundary_face.push(if c == 1 {
-                ((b[i] as u32) >> 1) & 0x7FFF_FFFF
-            } else {
-                u32::MAX
-            });
-            if c == 2 && (b[i] & 1) == (b[i + 1] & 1) {
+            out.boundary_face
+                .push(if c == 1 { face_of(b[i]) } else { u32::MAX });
+            if c == 2 && (b[i] & 4) == (b[i + 1] & 4) {
                 out.inconsistent_orientation += 1;
+            }
+            if let Some(uf) = corners.as_deref_mut() {
+                let (l0, h0) = corners_of(b[i]);
+                for e in &b[i + 1..j] {
+                    let (l, h) = corners_of(*e);
+                    uf.union(l0, l);
+                    uf.union(h0, h);
+                }
             }
             i = j;
         }
@@ -309,95 +352,38 @@ pub fn non_manifold_edges(mesh: &Mesh) -> Vec<[u32; 2]> {
         .collect()
 }
 
-/// Fan structure around every vertex: for each entry of [`vertex_faces`], the fan
-/// (0-based within that vertex) its face belongs to, and the number of fans per vertex.
+/// Fan structure: for every corner (`3 * face + k`), a representative corner of its fan
+/// (equal for corners in the same fan), and the number of fans per vertex.
 pub(crate) struct Fans {
-    pub vf: Adjacency,
-    pub fan: Vec<u32>,
+    root: Vec<u32>,
     pub count: Vec<u32>,
 }
 
-pub(crate) fn fans(mesh: &Mesh) -> Fans {
-    let vf = vertex_faces(mesh);
-    let mut fan = vec![0u32; vf.neighbors.len()];
+/// The edge table and the fans in one pass (a union-find over the 3F corners, joined
+/// across every edge while the table is built).
+pub(crate) fn edges_and_fans(mesh: &Mesh) -> (Edges, Fans) {
+    let mut uf = UnionFind::new(3 * mesh.face_count());
+    let e = build_edges(mesh, Some(&mut uf));
     let mut count = vec![0u32; mesh.vertex_count()];
-    // Scratch reused across vertices: the two other corners of each face at v, a local
-    // union-find, and (for high-degree vertices) sorted (corner, face) pairs.
-    let mut other: Vec<[u32; 2]> = Vec::new();
-    let mut parent: Vec<u32> = Vec::new();
-    let mut pairs: Vec<(u32, u32)> = Vec::new();
-    fn root(p: &mut [u32], mut x: u32) -> u32 {
-        while p[x as usize] != x {
-            p[x as usize] = p[p[x as usize] as usize];
-            x = p[x as usize];
+    let mut root = Vec::with_capacity(3 * mesh.face_count());
+    for (c, &v) in mesh.faces.iter().flatten().enumerate() {
+        let r = uf.find(c as u32);
+        if r as usize == c {
+            count[v as usize] += 1;
         }
-        x
+        root.push(r);
     }
-    fn join(p: &mut [u32], a: u32, b: u32) {
-        let (a, b) = (root(p, a), root(p, b));
-        if a != b {
-            // The smaller root wins, so a root is always its set's first face.
-            p[a.max(b) as usize] = a.min(b);
-        }
-    }
-    for (v, count_v) in count.iter_mut().enumerate() {
-        let row = vf.of(v);
-        other.clear();
-        parent.clear();
-        for (li, &f) in row.iter().enumerate() {
-            parent.push(li as u32);
-            let t = mesh.faces[f as usize];
-            let k = t.iter().position(|&x| x as usize == v).unwrap_or(0);
-            other.push([t[(k + 1) % 3], t[(k + 2) % 3]]);
-        }
-        if row.len() <= 16 {
-            // Typical star (about six faces): compare all pairs, no sort.
-            for i in 0..row.len() {
-                for j in i + 1..row.len() {
-                    let (a, b) = (other[i], other[j]);
-                    if a[0] == b[0] || a[0] == b[1] || a[1] == b[0] || a[1] == b[1] {
-                        join(&mut parent, i as u32, j as u32);
-                    }
-                }
-            }
-        } else {
-            pairs.clear();
-            for (li, o) in other.iter().enumerate() {
-                pairs.push((o[0], li as u32));
-                pairs.push((o[1], li as u32));
-            }
-            pairs.sort_unstable();
-            for w in pairs.windows(2) {
-                if w[0].0 == w[1].0 {
-                    join(&mut parent, w[0].1, w[1].1);
-                }
-            }
-        }
-        let base = vf.offsets[v] as usize;
-        let mut next = 0u32;
-        for li in 0..row.len() {
-            let r = root(&mut parent, li as u32) as usize;
-            fan[base + li] = if r == li {
-                next += 1;
-                next - 1
-            } else {
-                fan[base + r]
-            };
-        }
-        *count_v = next;
-    }
-    Fans { vf, fan, count }
+    (e, Fans { root, count })
+}
+
+pub(crate) fn fans(mesh: &Mesh) -> Fans {
+    edges_and_fans(mesh).1
 }
 
 impl Fans {
-    /// The fan of face `f` at vertex `v`.
-    fn of(&self, v: usize, f: u32) -> u32 {
-        let row = self.vf.of(v);
-        let li = row.iter().position(|&x| x == f).unwrap_or(0);
-        self.fan
-            .get(self.vf.offsets[v] as usize + li)
-            .copied()
-            .unwrap_or(0)
+    /// The fan (a representative corner) of face `f` at vertex `v`.
+    fn of(&self, faces: &[[u32; 3]], v: usize, f: u32) -> u32 {
+        self.root[corner(faces, f, v as u32) as usize]
     }
 }
 
@@ -413,8 +399,8 @@ pub fn non_manifold_vertices(mesh: &Mesh) -> Vec<u32> {
 /// implied); every boundary edge lies on exactly one loop, once. A pinch vertex where two
 /// holes touch appears twice in its loop. Loops come in order of their first edge.
 pub fn boundary_loops(mesh: &Mesh) -> Vec<Vec<u32>> {
-    let e = edges(mesh);
-    boundary_loops_from(mesh, &e, &fans(mesh))
+    let (e, f) = edges_and_fans(mesh);
+    boundary_loops_from(mesh, &e, &f)
 }
 
 pub(crate) fn boundary_loops_from(mesh: &Mesh, e: &Edges, fans: &Fans) -> Vec<Vec<u32>> {
@@ -512,7 +498,7 @@ fn boundary_cycles(mesh: &Mesh, e: &Edges, fans: &Fans) -> Vec<Vec<u32>> {
         let (mut cur_e, mut v) = (start, b);
         loop {
             let face = e.boundary_face[bidx[cur_e]];
-            let fan = fans.of(v as usize, face);
+            let fan = fans.of(&mesh.faces, v as usize, face);
             let mut same_fan_seen = false;
             let mut next = None;
             let mut fallback = None;
@@ -522,7 +508,7 @@ fn boundary_cycles(mesh: &Mesh, e: &Edges, fans: &Fans) -> Vec<Vec<u32>> {
                     continue;
                 }
                 let jf = e.boundary_face[bidx[j]];
-                if fans.of(v as usize, jf) == fan {
+                if fans.of(&mesh.faces, v as usize, jf) == fan {
                     same_fan_seen = true;
                     if !used[j] {
                         next = Some(j);
@@ -573,8 +559,7 @@ pub struct Summary {
 
 /// Computes the [`Summary`] of a mesh.
 pub fn summary(mesh: &Mesh) -> Summary {
-    let e = edges(mesh);
-    let f = fans(mesh);
+    let (e, f) = edges_and_fans(mesh);
     let loops = boundary_loops_from(mesh, &e, &f);
     let (count, labels) = components(mesh);
     let mut sizes = vec![0usize; count];

@@ -62,6 +62,26 @@ impl Format {
         }
     }
 
+    /// The format a file's content unmistakably declares: PLY's `ply` magic line, an
+    /// OFF keyword as the first token, a binary STL whose size matches its triangle
+    /// count, or an ASCII STL (`solid` ... `facet`). `None` for OBJ and anything else.
+    pub fn signature(bytes: &[u8]) -> Option<Format> {
+        let head = &bytes[..bytes.len().min(512)];
+        let first_line = text::Lines::new(head).next().map_or(&b""[..], |l| l.bytes);
+        let mut t = text::tokens(first_line);
+        let first = t.next().unwrap_or(b"");
+        if first == b"ply" && t.next().is_none() {
+            return Some(Format::Ply);
+        }
+        if off::is_off_keyword(first) {
+            return Some(Format::Off);
+        }
+        if stl::looks_binary(bytes) || stl::looks_ascii(bytes) {
+            return Some(Format::Stl);
+        }
+        None
+    }
+
     /// Guesses the format from the first bytes of a file.
     pub fn sniff(bytes: &[u8]) -> Option<Format> {
         let head = &bytes[..bytes.len().min(512)];
@@ -433,10 +453,25 @@ pub fn load_with(path: &Path, opts: &LoadOptions) -> Result<LoadedMesh, MeshErro
 /// Parses and cleans mesh bytes already in memory; `path` names them in errors and its
 /// extension picks the format (unless `opts.format` does).
 pub fn load_bytes(bytes: &[u8], path: &Path, opts: &LoadOptions) -> Result<LoadedMesh, MeshError> {
+    let by_ext = Format::from_extension(path);
+    // Content with a clear signature beats a wrong extension (a PLY saved as .obj),
+    // with a warning; OBJ has no signature, so it is only ever taken from the name or
+    // as the last guess.
+    let by_magic = Format::signature(bytes);
+    let chosen = match (by_ext, by_magic) {
+        (Some(e), Some(m)) if e != m => {
+            tracing::warn!(
+                path = %path.display(),
+                "extension says {e:?} but the content is {m:?}; reading it as {m:?}"
+            );
+            Some(m)
+        }
+        (Some(e), _) => Some(e),
+        (None, m) => m.or_else(|| Format::sniff(bytes)),
+    };
     let format = opts
         .format
-        .or_else(|| Format::from_extension(path))
-        .or_else(|| Format::sniff(bytes))
+        .or(chosen)
         .ok_or_else(|| MeshError::Unsupported {
             path: path.to_path_buf(),
             what: "unknown extension and the content looks like none of PLY, OBJ, OFF, STL".into(),

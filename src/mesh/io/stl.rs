@@ -22,7 +22,7 @@ pub(crate) fn looks_binary(bytes: &[u8]) -> bool {
     }
 }
 
-fn looks_ascii(bytes: &[u8]) -> bool {
+pub(crate) fn looks_ascii(bytes: &[u8]) -> bool {
     let head = &bytes[..bytes.len().min(1024)];
     let i = head
         .iter()
