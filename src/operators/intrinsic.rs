@@ -14,6 +14,10 @@
 //! endpoint are never flipped; their weights are left as they are (they may stay
 //! negative, which [`IntrinsicTriangulation::negative_weights`] reports).
 
+// Numerical code: `!(x > 0.0)` is deliberate (it is also true for NaN), and index
+// loops over several parallel arrays read better than zipped iterators.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+
 use super::{half_cotangents, FaceLengths};
 use crate::mesh::Mesh;
 use std::collections::HashMap;

@@ -33,6 +33,10 @@
 //! assert!((area - m.total_area()).abs() < 1e-12);
 //! ```
 
+// Numerical code: `!(x > 0.0)` is deliberate (it is also true for NaN), and index
+// loops over several parallel arrays read better than zipped iterators.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+
 pub mod intrinsic;
 pub mod matrix_market;
 

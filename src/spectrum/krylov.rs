@@ -22,6 +22,10 @@
 //! start the block width is the number of warm vectors, so one expansion improves all of
 //! them at once.
 
+// Numerical code: `!(x > 0.0)` is deliberate (it is also true for NaN), and index
+// loops over several parallel arrays read better than zipped iterators.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+
 use faer::linalg::matmul::matmul;
 use faer::prelude::*;
 use faer::{Accum, Mat, MatMut, MatRef};

@@ -1,6 +1,10 @@
 //! Self-checks of a computed spectrum (residuals, M-orthonormality) and the dense
 //! reference solve used for small problems and as the last fallback.
 
+// Numerical code: `!(x > 0.0)` is deliberate (it is also true for NaN), and index
+// loops over several parallel arrays read better than zipped iterators.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+
 use super::SpectrumError;
 use faer::linalg::matmul::matmul;
 use faer::prelude::*;
