@@ -89,7 +89,7 @@ fn ms(t: Instant) -> f64 {
 /// Matrix–matrix product into `dst` (no allocation).
 #[inline]
 fn gemm(dst: MatMut<'_, f64>, accum: Accum, a: MatRef<'_, f64>, b: MatRef<'_, f64>, alpha: f64) {
-    matmul(dst, accum, a, b, alpha, faer::get_global_parallelism());
+    matmul(dst, accum, a, b, alpha, crate::spectrum::par());
 }
 
 /// M-norm of column j.
@@ -285,7 +285,7 @@ fn cholqr(mut w: MatMut<'_, f64>, mut mw: MatMut<'_, f64>, m: &[f64]) -> Option<
     faer::linalg::triangular_solve::solve_lower_triangular_in_place(
         l,
         w.rb_mut().transpose_mut(),
-        faer::get_global_parallelism(),
+        crate::spectrum::par(),
     );
     Some(l.transpose().to_owned())
 }

@@ -49,6 +49,25 @@ pub mod warm;
 
 use crate::mesh::Mesh;
 
+/// Parallelism of the eigensolver's dense and sparse kernels: `HKT_EIGS_THREADS`
+/// (default 1). Measured on the shared 2-core machine under load from other processes,
+/// one thread was 1.9x faster in wall time than two (faer's workers spin at barriers
+/// when their cores are taken); on an idle multi-core machine set it higher.
+pub fn par() -> faer::Par {
+    static PAR: std::sync::OnceLock<faer::Par> = std::sync::OnceLock::new();
+    *PAR.get_or_init(|| {
+        let t: usize = std::env::var("HKT_EIGS_THREADS")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(1);
+        if t <= 1 {
+            faer::Par::Seq
+        } else {
+            faer::Par::rayon(t)
+        }
+    })
+}
+
 /// Which stiffness operator to build.
 #[derive(
     Clone,

@@ -115,7 +115,7 @@ pub struct ShiftInvert {
 impl ShiftInvert {
     /// Apply in place to every column of `x`.
     pub fn apply(&self, mut x: MatMut<'_, f64>) {
-        let par = faer::get_global_parallelism();
+        let par = crate::spectrum::par();
         scale_rows(x.rb_mut(), &self.mass);
         let mut sc = self.scratch.borrow_mut();
         if sc.0 < x.ncols() {
@@ -226,7 +226,7 @@ pub fn factorise(
     };
     let symbolic_ms = ms(t);
     let t = Instant::now();
-    let par = faer::get_global_parallelism();
+    let par = crate::spectrum::par();
     let mut values = vec![0.0; symbolic.len_val()];
     let mut buf =
         MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()));
@@ -621,7 +621,7 @@ pub fn solve_pencil(
             s,
             g.as_ref(),
             1.0,
-            faer::get_global_parallelism(),
+            crate::spectrum::par(),
         );
         let mut kp = cold_params(tuning.warm_basis_factor, params.seed ^ 0x77a7);
         kp.block = width;

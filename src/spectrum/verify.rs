@@ -48,7 +48,7 @@ pub fn residuals_into(
         l.as_ref(),
         phi,
         1.0,
-        faer::get_global_parallelism(),
+        crate::spectrum::par(),
     );
     residuals_from(work.rb(), mass, lam, phi, k, tol)
 }
@@ -113,7 +113,7 @@ pub fn rayleigh_ritz_pencil(
     mut lphi_out: MatMut<'_, f64>,
 ) -> Option<Vec<f64>> {
     let nev = phi.ncols();
-    let par = faer::get_global_parallelism();
+    let par = crate::spectrum::par();
     let mut g = Mat::<f64>::zeros(nev, nev);
     matmul(g.as_mut(), Accum::Replace, phi.transpose(), lphi, 1.0, par);
     for j in 0..nev {
@@ -161,7 +161,7 @@ pub fn m_orthogonality_error(phi: MatRef<'_, f64>, mass: &[f64]) -> f64 {
         phi.transpose(),
         mphi.as_ref(),
         1.0,
-        faer::get_global_parallelism(),
+        crate::spectrum::par(),
     );
     let mut err: f64 = 0.0;
     for j in 0..k {
