@@ -71,21 +71,23 @@ fn timeline_and_timings_plots() {
     let frames: Vec<Vec<u64>> = (0..30)
         .map(|i| if i < 20 { vec![1, 2, 3] } else { vec![1, 4] })
         .collect();
-    let tl = render::timeline(&frames, 400, 240).unwrap();
+    let tl = render::timeline(&frames, 0, 400, 240).unwrap();
     for id in [1, 2, 3, 4] {
         assert!(
             count(&tl, render::track_color(id)) > 20,
             "track {id} missing"
         );
     }
-    assert!(render::timeline(&[], 100, 100).is_err());
+    assert!(render::timeline(&[], 0, 100, 100).is_err());
     let t = StageTimings {
+        first_frame: 0,
         names: vec!["load".into(), "eigen".into()],
         frames: (0..10).map(|i| vec![2.0, 10.0 + i as f64]).collect(),
     };
     let img = render::stacked_timings(&t, 400, 260).unwrap();
     assert_eq!((img.width, img.height), (400, 260));
     let bad = StageTimings {
+        first_frame: 0,
         names: vec!["a".into()],
         frames: vec![vec![1.0, 2.0]],
     };

@@ -146,7 +146,7 @@ pub fn run_timeline(out: &Path, width: usize, height: usize) -> Result<RgbImage,
         .iter()
         .map(|r| r.features.iter().map(|f| f.track).collect())
         .collect();
-    timeline(&frames, width, height)
+    timeline(&frames, recs[0].frame, width, height)
 }
 
 /// Stacked stage timings of a run folder.
@@ -163,6 +163,7 @@ pub fn run_timings(out: &Path, width: usize, height: usize) -> Result<RgbImage, 
         "export",
     ];
     let t = StageTimings {
+        first_frame: recs[0].frame,
         names: names.iter().map(|s| s.to_string()).collect(),
         frames: recs
             .iter()

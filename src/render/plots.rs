@@ -6,11 +6,26 @@ use super::{font, track_color, RenderError, RgbImage};
 const INK: [u8; 3] = [40, 40, 48];
 const GRID: [u8; 3] = [225, 225, 232];
 const WHITE: [u8; 3] = [255, 255, 255];
+/// Distinct stage colours (the "tab10" palette).
+const PALETTE: [[u8; 3]; 10] = [
+    [31, 119, 180],
+    [255, 127, 14],
+    [44, 160, 44],
+    [214, 39, 40],
+    [148, 103, 189],
+    [140, 86, 75],
+    [227, 119, 194],
+    [127, 127, 127],
+    [188, 189, 34],
+    [23, 190, 207],
+];
 
-/// Stage timings of a run: `frames[i][s]` is the time of stage `names[s]` on frame `i`,
-/// in milliseconds.
+/// Stage timings of a run: `frames[i][s]` is the time of stage `names[s]` on frame
+/// `first_frame + i`, in milliseconds.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct StageTimings {
+    /// Number of the first frame (axis labels).
+    pub first_frame: u64,
     /// Stage names, bottom of the stack first.
     pub names: Vec<String>,
     /// Per frame, one time per stage (milliseconds).
@@ -58,7 +73,9 @@ fn axes(img: &mut RgbImage, title: &str, xlabel: &str, ylabel: &str, legend_rows
     let (wd, ht) = (img.width as i64, img.height as i64);
     img.text(10, 8, title, s, INK);
     let left = 12 + font::width("00000", s) + 8;
-    let top = 8 + font::HEIGHT * s + 10 + legend_rows * (font::HEIGHT * s + 6);
+    // Title, legend rows, then the y-axis label on its own row above the plot.
+    let top =
+        8 + font::HEIGHT * s + 10 + legend_rows * (font::HEIGHT * s + 6) + font::HEIGHT * s + 8;
     let bottom = ht - (font::HEIGHT * s * 2 + 22);
     let right = wd - 16;
     img.text(
@@ -77,13 +94,15 @@ fn axes(img: &mut RgbImage, title: &str, xlabel: &str, ylabel: &str, legend_rows
     }
 }
 
-fn x_ticks(img: &mut RgbImage, fr: &Frame, n: usize) {
-    let step = nice_step(n as f64, 8.0).max(1.0);
-    let mut v = 0.0;
-    while v <= n as f64 {
-        let x = fr.x0 + (v / n.max(1) as f64 * fr.w as f64) as i64;
+/// Ticks under the centres of frame columns, labelled with frame numbers.
+fn x_ticks(img: &mut RgbImage, fr: &Frame, n: usize, first_frame: u64) {
+    let step = nice_step(n as f64, 8.0).max(1.0) as u64;
+    let mut f = first_frame.div_ceil(step) * step;
+    while f < first_frame + n as u64 {
+        let i = (f - first_frame) as f64 + 0.5;
+        let x = fr.x0 + 1 + (i / n.max(1) as f64 * fr.w as f64) as i64;
         img.fill_rect(x, fr.y0 + fr.h, 1, 5, INK);
-        let label = fmt_tick(v, step);
+        let label = f.to_string();
         img.text(
             x - font::width(&label, 2) / 2,
             fr.y0 + fr.h + 8,
@@ -91,7 +110,7 @@ fn x_ticks(img: &mut RgbImage, fr: &Frame, n: usize) {
             2,
             INK,
         );
-        v += step;
+        f += step;
     }
 }
 
@@ -119,10 +138,15 @@ fn border(img: &mut RgbImage, fr: &Frame) {
     img.fill_rect(fr.x0, fr.y0, 1, fr.h, INK);
 }
 
-/// Timeline of tracks: `frames[i]` lists the track ids alive (observed) in frame `i`. Each
-/// track is a row (ordered by first appearance) coloured by its id; a gap in a row is a
-/// frame where the track was not seen.
-pub fn timeline(frames: &[Vec<u64>], width: usize, height: usize) -> Result<RgbImage, RenderError> {
+/// Timeline of tracks: `frames[i]` lists the track ids observed in frame `first_frame + i`.
+/// Each track is a row (ordered by first appearance) coloured by its id; a gap in a row is
+/// a frame where the track was not seen.
+pub fn timeline(
+    frames: &[Vec<u64>],
+    first_frame: u64,
+    width: usize,
+    height: usize,
+) -> Result<RgbImage, RenderError> {
     if frames.is_empty() {
         return Err(RenderError::Input("timeline of zero frames".into()));
     }
@@ -156,7 +180,7 @@ pub fn timeline(frames: &[Vec<u64>], width: usize, height: usize) -> Result<RgbI
         }
     }
     border(&mut img, &fr);
-    x_ticks(&mut img, &fr, n);
+    x_ticks(&mut img, &fr, n, first_frame);
     Ok(img)
 }
 
@@ -204,10 +228,10 @@ pub fn stacked_timings(
     }
     let fr = axes(&mut img, &title, "FRAME", "MS", legend.len() as i64);
     let colors: Vec<[u8; 3]> = (0..t.names.len())
-        .map(|k| track_color(k as u64 * 3 + 1))
+        .map(|k| PALETTE[k % PALETTE.len()])
         .collect();
     for (r, row) in legend.iter().enumerate() {
-        let y = 8 + font::HEIGHT * s + 8 + r as i64 * (font::HEIGHT * s + 6);
+        let y = 8 + font::HEIGHT * s + 10 + r as i64 * (font::HEIGHT * s + 6);
         let mut x = 10;
         for &k in row {
             img.fill_rect(x, y, 14, 14, colors[k]);
@@ -230,6 +254,6 @@ pub fn stacked_timings(
         }
     }
     border(&mut img, &fr);
-    x_ticks(&mut img, &fr, n);
+    x_ticks(&mut img, &fr, n, t.first_frame);
     Ok(img)
 }

@@ -301,13 +301,12 @@ impl Body {
     }
 }
 
+/// Compressed weight rows: row starts, bone per entry, weight per entry.
+type WeightRows = (Vec<u32>, Vec<u16>, Vec<f64>);
+
 /// `weights.bin`: `b"HKTW"`, u32 version (1), u32 vertex count, u32 bone count, then per
 /// vertex a u8 count and that many (u8 bone index, u16 weight * 65535), little-endian.
-fn parse_weights(
-    bytes: &[u8],
-    nv: usize,
-    nb: usize,
-) -> Result<(Vec<u32>, Vec<u16>, Vec<f64>), SimError> {
+fn parse_weights(bytes: &[u8], nv: usize, nb: usize) -> Result<WeightRows, SimError> {
     let err = |detail: &str| SimError::Data {
         what: "data/makehuman/weights.bin".into(),
         detail: detail.to_string(),

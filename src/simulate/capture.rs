@@ -41,7 +41,7 @@ impl Default for CaptureParams {
             noise_depth: 0.0,
             holes: 0,
             hole_radius: (0.01, 0.03),
-            max_jump_px: 6.0,
+            max_jump_px: 3.5,
             min_component: 30,
             scale: 1.0,
         }
@@ -168,8 +168,8 @@ pub fn capture(posed: &Mesh, camera: &Camera, params: &CaptureParams, seed: u64)
         }
     }
     let mut size = vec![0usize; w * h];
-    for p in 0..w * h {
-        if used[p] {
+    for (p, &u) in used.iter().enumerate() {
+        if u {
             let r = find(&mut parent, p);
             size[r] += 1;
         }

@@ -24,7 +24,7 @@
 //! ```
 
 mod body;
-mod capture;
+pub mod capture;
 mod motion;
 pub mod rig;
 pub mod truth;
@@ -164,7 +164,7 @@ impl SimParams {
         if !(p.noise_edge >= 0.0 && p.noise_depth >= 0.0) {
             return bad("noise must be >= 0");
         }
-        if !(self.camera_distance > 0.5) {
+        if self.camera_distance.is_nan() || self.camera_distance <= 0.5 {
             return bad("camera distance must exceed 0.5 m");
         }
         Ok(())

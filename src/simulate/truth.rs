@@ -43,10 +43,10 @@ impl SurfacePoint {
     pub fn on(&self, body: &Mesh) -> [f64; 3] {
         let f = body.faces[self.triangle as usize];
         let mut p = [0.0; 3];
-        for k in 0..3 {
-            let q = body.positions[f[k] as usize];
+        for (&v, &b) in f.iter().zip(&self.bary) {
+            let q = body.positions[v as usize];
             for d in 0..3 {
-                p[d] += self.bary[k] * q[d];
+                p[d] += b * q[d];
             }
         }
         p
