@@ -6,7 +6,8 @@
 //! cargo run --release --example mesh_load_bench [-- FILE ...]
 //! ```
 //! Without arguments it uses the real meshes in `../shared/data` and PLY copies of
-//! `cgal/man.off` (binary and ASCII) written to a temporary folder.
+//! `cgal/man.off` (binary and ASCII) written to a temporary folder (`$HKT_SHARED_DATA`
+//! overrides the data folder).
 
 use hkt_track::mesh::io::{load, save_ply};
 use std::path::PathBuf;
@@ -16,7 +17,16 @@ fn main() {
     let mut files: Vec<PathBuf> = std::env::args().skip(1).map(PathBuf::from).collect();
     let tmp = std::env::temp_dir().join(format!("hkt_mesh_bench_{}", std::process::id()));
     if files.is_empty() {
-        let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+        let root = std::env::var("HKT_SHARED_DATA")
+            .map(PathBuf::from)
+            .unwrap_or_else(|_| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"));
+        if !root.is_dir() {
+            eprintln!(
+                "no data folder {} (set HKT_SHARED_DATA or pass files)",
+                root.display()
+            );
+            std::process::exit(2);
+        }
         for f in [
             "cgal/man.off",
             "cgal/armadillo.off",
