@@ -9,7 +9,8 @@
 //! use hkt_track::mesh::{shapes, Mesh};
 //! let sphere: Mesh = shapes::icosphere(2);
 //! assert_eq!(sphere.vertex_count(), 162);
-//! assert!((sphere.total_area() - 4.0 * std::f64::consts::PI).abs() < 0.2);
+//! // The inscribed polyhedron has slightly less area than the sphere (about 0.3 less).
+//! assert!((sphere.total_area() - 4.0 * std::f64::consts::PI).abs() < 0.5);
 //! ```
 
 pub mod clean;
