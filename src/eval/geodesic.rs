@@ -256,8 +256,10 @@ impl GeodesicSolver {
     /// to vertex `v`.
     pub fn distances_from_points(&self, sources: &[SurfacePoint]) -> Vec<Vec<f64>> {
         let mut out = Vec::with_capacity(sources.len());
-        // Batches bound the memory of the dense right-hand sides.
-        const BATCH: usize = 64;
+        // Narrow batches: the solves are memory-bound, and on the 12k body 64 columns at
+        // once cost ~3.5 ms per source against ~2.4 ms in batches of 8
+        // (examples/eval_table.rs).
+        const BATCH: usize = 8;
         for chunk in sources.chunks(BATCH) {
             let phi = self.solve_batch(chunk);
             for (s, src) in chunk.iter().enumerate() {
