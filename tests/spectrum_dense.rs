@@ -2,6 +2,8 @@
 //! (`M^{-1/2} L M^{-1/2}`): every eigenvalue of the lowest k must match, none missed,
 //! none doubled, and the vectors must span the same eigenspaces.
 
+#![allow(clippy::needless_range_loop)] // index loops over parallel arrays read best here
+
 use faer::Mat;
 use hkt_track::mesh::{shapes, Mesh};
 use hkt_track::operators::{self, MassKind, OperatorKind};

@@ -5,7 +5,9 @@
 //! `C = L + s M` is factorised once with faer's sparse Cholesky (fill-reducing ordering;
 //! the symbolic analysis is cached and reused while the connectivity stays the same), and
 //! a block Krylov–Schur method ([`krylov`]) finds the largest eigenvalues
-//! `theta = 1/(lambda + s)` of `M^{1/2} C^{-1} M^{1/2}`.
+//! `theta = 1/(lambda + s)` of `C^{-1} M`, working in the M-inner product. The null space
+//! (constants on each connected component, one zero eigenvalue each) is known exactly and
+//! deflated before the iteration, so its huge `theta = 1/s` cannot pollute close pairs.
 //!
 //! Every solve checks itself before it returns ([`verify`]):
 //!
@@ -154,7 +156,8 @@ pub struct Spectrum {
 /// What a solve did and how well it checks out.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct SolveReport {
-    /// max_i ||L phi_i - lambda_i M phi_i|| / (max(|lambda_i|, 1) ||M phi_i||)  (see docs).
+    /// max_i ||L phi_i - lambda_i M phi_i|| / (max(|lambda_i|, 1e-3 lambda_{k+g}) ||M phi_i||)
+    /// over the k returned pairs (see the module docs for the floor at zero eigenvalues).
     pub max_rel_residual: f64,
     /// max |Phi^T M Phi - I|.
     pub orthogonality_error: f64,
@@ -180,7 +183,7 @@ pub struct SolveReport {
     pub guard_max_rel_residual: f64,
     /// The shift s in C = L + s M.
     pub shift: f64,
-    /// Eigenvalues below `1e-8 * lambda_{k-1}` (one per connected component).
+    /// Eigenvalues below `1e-8 * lambda_{k+g}` (one per connected component).
     pub zero_eigenvalues: usize,
     /// Strategy that produced the answer (e.g. "krylov-schur", "krylov-schur-retry", "dense").
     pub strategy: String,
