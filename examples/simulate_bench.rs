@@ -81,7 +81,7 @@ fn main() -> anyhow::Result<()> {
             capture: CaptureParams::default(),
             ..Default::default()
         })?;
-        let (mut pose_s, mut cap_s, mut verts) = (vec![], vec![], vec![]);
+        let (mut pose_s, mut cap_s, mut verts, mut edge) = (vec![], vec![], vec![], vec![]);
         for i in 0..15 {
             let t0 = Instant::now();
             let posed = sim.body.pose(&sim.params.motion, sim.params.time_of(i));
@@ -91,10 +91,12 @@ fn main() -> anyhow::Result<()> {
             pose_s.push((t1 - t0).as_secs_f64());
             cap_s.push((t2 - t1).as_secs_f64());
             verts.push(c.mesh.vertex_count() as f64);
+            edge.push(c.mesh.mean_edge_length());
         }
         out.push(serde_json::json!({
             "motion": name, "frames": 15, "resolution": sim.params.capture.resolution,
             "median_pose_ms": 1e3 * median(pose_s), "median_capture_ms": 1e3 * median(cap_s),
+            "median_mean_edge_mm": 1e3 * median(edge),
             "vertices_min": verts.iter().cloned().fold(f64::INFINITY, f64::min),
             "vertices_max": verts.iter().cloned().fold(0.0, f64::max),
         }));

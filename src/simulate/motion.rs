@@ -356,3 +356,60 @@ impl DanceAngles {
 pub(crate) fn channel_rotation(c: &Channels) -> Mat3 {
     euler_xyz(c.rot)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const WALK: &str = include_str!("../../data/makehuman/walk.json");
+
+    #[test]
+    fn bezier_curves_pass_through_their_keys_and_stay_in_the_handle_hull() {
+        let w = WalkCycle::from_json(WALK).unwrap();
+        let mut checked = 0;
+        for t in &w.tracks {
+            for c in t.location.iter().chain(&t.rotation).flatten() {
+                for k in &c.keys {
+                    if k.x < w.period {
+                        assert!(
+                            (c.eval(k.x, w.period) - k.y).abs() < 1e-9,
+                            "{} at {}",
+                            t.name,
+                            k.x
+                        );
+                        checked += 1;
+                    }
+                }
+                for pair in c.keys.windows(2) {
+                    let (a, b) = (pair[0], pair[1]);
+                    let lo = a.y.min(b.y).min(a.hr[1]).min(b.hl[1]) - 1e-9;
+                    let hi = a.y.max(b.y).max(a.hr[1]).max(b.hl[1]) + 1e-9;
+                    for s in 1..10 {
+                        let v = c.eval(a.x + (b.x - a.x) * s as f64 / 10.0, w.period);
+                        assert!(v >= lo && v <= hi, "{}: {v} outside [{lo}, {hi}]", t.name);
+                    }
+                }
+            }
+        }
+        assert!(checked > 300);
+    }
+
+    #[test]
+    fn a_straight_bezier_is_linear() {
+        let a = Key {
+            x: 0.0,
+            y: 0.0,
+            hl: [-1.0, -1.0],
+            hr: [1.0, 1.0],
+        };
+        let b = Key {
+            x: 3.0,
+            y: 3.0,
+            hl: [2.0, 2.0],
+            hr: [4.0, 4.0],
+        };
+        for f in [0.3, 1.5, 2.9] {
+            assert!((bezier(&a, &b, f) - f).abs() < 1e-9);
+        }
+    }
+}
