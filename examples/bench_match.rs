@@ -6,8 +6,9 @@
 //! ```
 //!
 //! MESH defaults to `/work/shared/data/makehuman/notoes.obj` (12.3k vertices); the second
-//! scan is its single-view partial from the evaluation's depth camera
-//! (`eval::perturb::visible_part`, looking along -z), about half of it.
+//! scan is (1) its single-view partial from the evaluation's depth camera
+//! (`eval::perturb::visible_part`, looking along -z, ~5.9k vertices) and (2) a clean cut
+//! across the height (~9.9k vertices). One JSON line per partial.
 
 use std::time::Instant;
 
@@ -33,20 +34,51 @@ fn main() -> anyhow::Result<()> {
         }
     }
     let full = hkt_track::mesh::io::load(std::path::Path::new(&path))?.mesh;
-    let (part, _) = visible_part(
+    let (camera, _) = visible_part(
         &full,
         &ViewParams {
-            direction: [0.0, 0.0, -1.0],
+            direction: Some([0.0, 0.0, -1.0]),
             ..Default::default()
         },
     );
+    // A clean-boundary partial too: the faces above the middle of the height axis (y),
+    // which keeps about half of the vertices and many features.
+    let (lo, hi) = full.bounding_box().expect("non-empty mesh");
+    let mid = 0.5 * (lo[1] + hi[1]) - 0.1 * (hi[1] - lo[1]);
+    let faces: Vec<[u32; 3]> = full
+        .faces
+        .iter()
+        .filter(|f| {
+            f.iter()
+                .map(|&v| full.positions[v as usize][1])
+                .sum::<f64>()
+                / 3.0
+                >= mid
+        })
+        .copied()
+        .collect();
+    let (cut, _) = hkt_track::eval::perturb::compact(&full, &faces);
+    for (label, part) in [("camera", camera), ("half_cut", cut)] {
+        bench(&path, label, &full, &part, k, runs)?;
+    }
+    Ok(())
+}
+
+fn bench(
+    path: &str,
+    label: &str,
+    full: &hkt_track::mesh::Mesh,
+    part: &hkt_track::mesh::Mesh,
+    k: usize,
+    runs: usize,
+) -> anyhow::Result<()> {
     let ep = EigenParams {
         k,
         ..EigenParams::default()
     };
     let t = Instant::now();
-    let (spec_a, _) = spectrum::solve(&full, &ep, None)?;
-    let (spec_b, _) = spectrum::solve(&part, &ep, None)?;
+    let (spec_a, _) = spectrum::solve(full, &ep, None)?;
+    let (spec_b, _) = spectrum::solve(part, &ep, None)?;
     let eigs_ms = t.elapsed().as_secs_f64() * 1e3;
     let mut out = serde_json::Map::new();
     for (name, method, one_level) in [
@@ -104,6 +136,7 @@ fn main() -> anyhow::Result<()> {
     }
     let json = serde_json::json!({
         "mesh": path,
+        "partial": label,
         "vertices": [full.vertex_count(), part.vertex_count()],
         "k": k,
         "runs": runs,
@@ -111,6 +144,6 @@ fn main() -> anyhow::Result<()> {
         "eigensolve_ms_both_once": eigs_ms,
         "methods": out,
     });
-    println!("{}", serde_json::to_string_pretty(&json)?);
+    println!("{}", serde_json::to_string(&json)?);
     Ok(())
 }

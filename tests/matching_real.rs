@@ -155,7 +155,7 @@ fn hks_boundary_distortion() {
     let ua = full.total_area();
     for (i, &tau) in taus.iter().enumerate() {
         let st = (tau * ua).sqrt();
-        let mut buckets = vec![(0.0, 0usize); 8];
+        let mut buckets = [(0.0, 0usize); 8];
         for v in 0..part.vertex_count() {
             let r = bd[v] / st;
             let b = ((r / 0.5) as usize).min(7);
@@ -300,4 +300,23 @@ fn make_part(full: &hkt_track::mesh::Mesh, view: [f64; 3]) -> hkt_track::mesh::M
         single_view(full, view)
     };
     shuffled(&scaled(&p, 1.7), 7)
+}
+
+/// Where `prepare_shape`'s time goes (prints; asserts only that the pieces ran).
+#[test]
+#[ignore]
+fn prepare_profile() {
+    let full = load(&format!("{DATA}/makehuman/notoes.obj"));
+    let spec = spectrum_of(&full, 200);
+    for _ in 0..3 {
+        let t = std::time::Instant::now();
+        let ns = hkt_track::features::NormalSpectrum::new(&full, &spec);
+        let t1 = t.elapsed().as_secs_f64() * 1e3;
+        let (taus, _) = hkt_track::features::extended_times(&Default::default());
+        let t = std::time::Instant::now();
+        let h = hkt_track::features::hks(&ns, &taus);
+        let t2 = t.elapsed().as_secs_f64() * 1e3;
+        println!("normalise {t1:.1} ms, hks {t2:.1} ms ({} values)", h.len());
+        assert_eq!(h.len(), full.vertex_count() * taus.len());
+    }
 }

@@ -125,21 +125,32 @@ impl NormalSpectrum {
             .min(spectrum.eigenvalues.len());
         let s = area.sqrt();
         let mut phi = vec![0.0; n * k];
-        for l in 0..k {
-            let col = spectrum
-                .eigenvectors
-                .col(l)
-                .try_as_col_major()
-                .map(|c| c.as_slice());
-            match col {
-                Some(c) => {
-                    for (x, &v) in c.iter().enumerate().take(n) {
-                        phi[x * k + l] = v * s;
-                    }
-                }
-                None => {
-                    for x in 0..n {
-                        phi[x * k + l] = spectrum.eigenvectors[(x, l)] * s;
+        // Blocked transpose (column-major eigenvectors -> rows): tiles keep both the reads
+        // and the writes in cache.
+        let cols: Vec<Option<&[f64]>> = (0..k)
+            .map(|l| {
+                spectrum
+                    .eigenvectors
+                    .col(l)
+                    .try_as_col_major()
+                    .map(|c| c.as_slice())
+            })
+            .collect();
+        const T: usize = 64;
+        for x0 in (0..n).step_by(T) {
+            for l0 in (0..k).step_by(T) {
+                for l in l0..(l0 + T).min(k) {
+                    match cols[l] {
+                        Some(col) => {
+                            for x in x0..(x0 + T).min(n) {
+                                phi[x * k + l] = col[x] * s;
+                            }
+                        }
+                        None => {
+                            for x in x0..(x0 + T).min(n) {
+                                phi[x * k + l] = spectrum.eigenvectors[(x, l)] * s;
+                            }
+                        }
                     }
                 }
             }
@@ -216,12 +227,34 @@ pub fn hks(ns: &NormalSpectrum, taus: &[f64]) -> Vec<f64> {
                     sq[l] = row[l] * row[l];
                 }
                 for (i, oi) in o.iter_mut().enumerate() {
-                    let wi = &w[i * k..(i + 1) * k];
-                    *oi = wi.iter().zip(sq.iter()).map(|(a, b)| a * b).sum();
+                    *oi = dot4(&w[i * k..(i + 1) * k], sq);
                 }
             },
         );
     out
+}
+
+/// Dot product with four independent accumulators (lets the compiler vectorise; a plain
+/// `sum()` is a serial dependency chain).
+#[inline]
+pub fn dot4(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    let ca = a.chunks_exact(4);
+    let cb = b.chunks_exact(4);
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        acc[0] += x[0] * y[0];
+        acc[1] += x[1] * y[1];
+        acc[2] += x[2] * y[2];
+        acc[3] += x[3] * y[3];
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
 }
 
 /// Vertex adjacency with edge lengths (CSR), the graph for Dijkstra distances.
@@ -519,6 +552,7 @@ pub fn extended_times(p: &FeatureParams) -> (Vec<f64>, std::ops::Range<usize>) {
 /// Multi-scale HKS maxima (see the module docs). `hks` is from [`hks`] at `taus`;
 /// maxima are searched at the times in `core`. `bdist` from [`boundary_distance`] in
 /// the mesh's own units.
+#[allow(clippy::needless_range_loop)] // v indexes several per-vertex tables
 pub fn detect(
     mesh: &Mesh,
     g: &Graph,

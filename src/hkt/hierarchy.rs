@@ -11,6 +11,7 @@
 use crate::features::{Dijkstra, Graph, NormalSpectrum};
 
 /// Cluster centres (vertices), strongest first.
+#[allow(clippy::needless_range_loop)] // v indexes several per-vertex tables
 pub fn centres(
     ns: &NormalSpectrum,
     g: &Graph,

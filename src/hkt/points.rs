@@ -43,6 +43,7 @@ pub struct PointSet {
 impl PointSet {
     /// Build for `vertices`; `hks` is the shape's `n x nt` HKS table. Distances are
     /// filled in by [`Self::set_time`].
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         ns: &NormalSpectrum,
         positions: &[[f64; 3]],

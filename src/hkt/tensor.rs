@@ -139,6 +139,10 @@ pub struct TensorParams {
 /// allocation-free).
 pub const MAX_KEEP: usize = 16;
 
+/// The nearest candidate triangles of one sampled triangle: `(variables, d^2)` sorted,
+/// and how many are filled.
+type Nearest = ([([u32; 3], f64); MAX_KEEP], usize);
+
 /// The sparse symmetric third-order tensor: one entry per unordered variable triple.
 #[derive(Clone, Debug, Default)]
 pub struct Tensor {
@@ -232,7 +236,7 @@ pub fn build(
 ) -> Tensor {
     let keep = p.keep.clamp(1, MAX_KEEP);
     let wo = p.orientation_weight;
-    let per_tri: Vec<([([u32; 3], f64); MAX_KEEP], usize)> = triangles
+    let per_tri: Vec<Nearest> = triangles
         .par_iter()
         .map(|&[i, j, k]| {
             let mut best = [([0u32; 3], f64::INFINITY); MAX_KEEP];

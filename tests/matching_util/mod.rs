@@ -152,8 +152,8 @@ pub fn largest_component(m: &Mesh) -> Mesh {
     }
     for f in &m.faces {
         let a = find(&mut parent, f[0] as usize);
-        for c in 1..3 {
-            let b = find(&mut parent, f[c] as usize);
+        for &fc in &f[1..] {
+            let b = find(&mut parent, fc as usize);
             if a != b {
                 parent[b] = a;
             }
@@ -183,11 +183,11 @@ pub fn largest_component(m: &Mesh) -> Mesh {
 }
 
 /// A single-view scan of `m` seen along `view` (the evaluation's z-buffer depth camera,
-/// `hkt_track::eval::perturb::visible_part`), largest component; `source_index` refers to
+/// `hkt_track::eval::perturb::visible_part`), components under 2 % dropped; `source_index` refers to
 /// `m`'s numbering.
 pub fn single_view(m: &Mesh, view: [f64; 3]) -> Mesh {
     let vp = hkt_track::eval::perturb::ViewParams {
-        direction: view,
+        direction: Some(view),
         ..Default::default()
     };
     let (part, old) = hkt_track::eval::perturb::visible_part(m, &vp);
@@ -211,8 +211,8 @@ pub fn drop_small_components(m: &Mesh, min_frac: f64) -> Mesh {
     }
     for f in &m.faces {
         let a = find(&mut parent, f[0] as usize);
-        for c in 1..3 {
-            let b = find(&mut parent, f[c] as usize);
+        for &fc in &f[1..] {
+            let b = find(&mut parent, fc as usize);
             if a != b {
                 parent[b] = a;
             }
