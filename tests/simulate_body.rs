@@ -145,3 +145,20 @@ fn posing_is_deterministic_and_the_dance_seed_matters() {
     let c = body.pose(&Motion::Dance { seed: 2 }, 1.0);
     assert!(max_dev(&a, &c) > 0.05);
 }
+
+#[test]
+fn template_numbering_matches_the_mesh_loader() {
+    // Truth triangles index the template; anyone loading notoes.obj with mesh::io gets the
+    // same vertices and the same fan triangles.
+    let bytes = include_bytes!("../data/makehuman/notoes.obj");
+    let loaded = hkt_track::mesh::io::load_bytes(
+        bytes,
+        "notoes.obj".as_ref(),
+        &hkt_track::mesh::io::LoadOptions::default(),
+    )
+    .unwrap();
+    let body = Body::default_body();
+    assert_eq!(loaded.mesh.faces, body.template().faces);
+    assert_eq!(loaded.mesh.source_index, body.template().source_index);
+    assert!(max_dev(&loaded.mesh, body.template()) < 1e-12);
+}
