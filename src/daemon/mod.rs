@@ -581,6 +581,19 @@ pub fn run<P: FrameProcessor>(
     }
     let run_start = Instant::now();
 
+    // A kill -9 between writing and renaming leaves `.NAME.PID.tmp` files: they were never
+    // committed, so remove them before anything else looks at the output folder.
+    let stale: usize = ["frames", "failed", "ply", "state", "."]
+        .iter()
+        .map(|sub| crate::export::remove_stale_temp_files(&out.join(sub)))
+        .sum();
+    if stale > 0 {
+        tracing::info!(
+            files = stale,
+            "removed temporary files of an interrupted run"
+        );
+    }
+
     let (mut store, saved, processed) = StateStore::open(&out)?;
     let fingerprint = cfg.output_fingerprint();
     let mut st = match saved {

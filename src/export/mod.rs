@@ -289,6 +289,29 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
     })
 }
 
+/// Remove the temporary files that [`write_atomic`] leaves behind when the process is
+/// killed between writing and renaming (`.NAME.PID.tmp` in `dir`). Only names of that
+/// form are touched; returns how many were removed.
+pub fn remove_stale_temp_files(dir: &Path) -> usize {
+    let Ok(entries) = fs::read_dir(dir) else {
+        return 0;
+    };
+    let mut removed = 0;
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let name = name.to_string_lossy();
+        let ours = name.starts_with('.')
+            && name
+                .strip_suffix(".tmp")
+                .and_then(|rest| rest.rsplit_once('.'))
+                .is_some_and(|(_, pid)| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()));
+        if ours && e.file_type().is_ok_and(|t| t.is_file()) && fs::remove_file(e.path()).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
+}
+
 /// Serialise to pretty JSON and write atomically.
 pub fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<(), ExportError> {
     let mut text = serde_json::to_string_pretty(value).map_err(|e| ExportError {
@@ -586,6 +609,27 @@ impl Sink for PlyFrames {
 mod tests {
     use super::*;
     use crate::mesh::shapes;
+
+    #[test]
+    fn stale_temp_files_of_a_killed_writer_are_removed_and_nothing_else() {
+        let d = tempfile::tempdir().unwrap();
+        for name in [
+            ".frame_0002.tracks.json.10062.tmp", // ours: removed
+            "frame_0002.tracks.json",            // committed output: kept
+            ".notes.tmp",                        // no pid: not ours, kept
+            "x.123.tmp",                         // not hidden: kept
+        ] {
+            fs::write(d.path().join(name), b"x").unwrap();
+        }
+        assert_eq!(remove_stale_temp_files(d.path()), 1);
+        let mut left: Vec<String> = fs::read_dir(d.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        left.sort();
+        assert_eq!(left, [".notes.tmp", "frame_0002.tracks.json", "x.123.tmp"]);
+        assert_eq!(remove_stale_temp_files(&d.path().join("missing")), 0);
+    }
 
     fn record(frame: u64, n: usize) -> FrameRecord {
         FrameRecord {
