@@ -21,12 +21,10 @@
 //! assert!(q.mean < 1e-12); // identical shapes, identity matches
 //! ```
 
-use std::cmp::{Ordering, Reverse};
-use std::collections::BinaryHeap;
-
 use serde::{Deserialize, Serialize};
 
-use crate::mesh::{dist, Mesh};
+use crate::features::{Dijkstra, Graph};
+use crate::mesh::Mesh;
 
 /// The Eq. 8 figure for one set of matches.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -38,65 +36,25 @@ pub struct Eq8 {
     pub pairs: usize,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Item(f64, u32);
-impl Eq for Item {}
-impl PartialOrd for Item {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-impl Ord for Item {
-    fn cmp(&self, other: &Self) -> Ordering {
-        self.0.total_cmp(&other.0).then(self.1.cmp(&other.1))
-    }
-}
-
-/// Edge graph of a mesh plus reusable Dijkstra buffers (no allocation per search).
+/// Edge graph of a mesh plus reusable Dijkstra buffers (no allocation per search). The
+/// graph and the search are the feature detector's ([`crate::features::Graph`],
+/// [`crate::features::Dijkstra`]); this adds the mean edge length Eq. 8 divides by.
 #[derive(Clone, Debug)]
 pub struct Geodesics {
-    offsets: Vec<usize>,
-    neighbours: Vec<u32>,
-    lengths: Vec<f64>,
+    graph: Graph,
+    search: Dijkstra,
     mean_edge: f64,
-    dist: Vec<f64>,
-    touched: Vec<u32>,
-    heap: BinaryHeap<Reverse<Item>>,
 }
 
 impl Geodesics {
     /// Build the edge graph of `mesh`.
     pub fn new(mesh: &Mesh) -> Self {
-        let n = mesh.vertex_count();
-        let mut edges: Vec<(u32, u32)> = Vec::with_capacity(mesh.face_count() * 6);
-        for f in &mesh.faces {
-            for (a, b) in [(f[0], f[1]), (f[1], f[2]), (f[2], f[0])] {
-                edges.push((a, b));
-                edges.push((b, a));
-            }
-        }
-        edges.sort_unstable();
-        edges.dedup();
-        let mut offsets = vec![0usize; n + 1];
-        for &(a, _) in &edges {
-            offsets[a as usize + 1] += 1;
-        }
-        for i in 0..n {
-            offsets[i + 1] += offsets[i];
-        }
-        let neighbours: Vec<u32> = edges.iter().map(|&(_, b)| b).collect();
-        let lengths: Vec<f64> = edges
-            .iter()
-            .map(|&(a, b)| dist(mesh.positions[a as usize], mesh.positions[b as usize]))
-            .collect();
+        let graph = Graph::new(mesh);
+        let search = Dijkstra::new(graph.vertex_count());
         Self {
-            offsets,
-            neighbours,
-            lengths,
+            graph,
+            search,
             mean_edge: mesh.mean_edge_length(),
-            dist: vec![f64::INFINITY; n],
-            touched: Vec::new(),
-            heap: BinaryHeap::new(),
         }
     }
 
@@ -105,12 +63,9 @@ impl Geodesics {
         self.mean_edge
     }
 
-    fn reset(&mut self) {
-        for &v in &self.touched {
-            self.dist[v as usize] = f64::INFINITY;
-        }
-        self.touched.clear();
-        self.heap.clear();
+    /// Number of vertices of the graph.
+    pub fn vertex_count(&self) -> usize {
+        self.graph.vertex_count()
     }
 
     /// Dijkstra from `source`, settling vertices in order of distance until `stop`
@@ -120,34 +75,19 @@ impl Geodesics {
         source: usize,
         mut stop: impl FnMut(usize) -> bool,
     ) -> Option<(usize, f64)> {
-        self.reset();
-        if source >= self.dist.len() {
+        if source >= self.graph.vertex_count() {
             return None;
         }
-        self.dist[source] = 0.0;
-        self.touched.push(source as u32);
-        self.heap.push(Reverse(Item(0.0, source as u32)));
-        while let Some(Reverse(Item(d, v))) = self.heap.pop() {
-            let v = v as usize;
-            if d > self.dist[v] {
-                continue; // stale entry
-            }
-            if v != source && stop(v) {
-                return Some((v, d));
-            }
-            for e in self.offsets[v]..self.offsets[v + 1] {
-                let w = self.neighbours[e] as usize;
-                let nd = d + self.lengths[e];
-                if nd < self.dist[w] {
-                    if self.dist[w].is_infinite() {
-                        self.touched.push(w as u32);
-                    }
-                    self.dist[w] = nd;
-                    self.heap.push(Reverse(Item(nd, w as u32)));
+        let mut found = None;
+        self.search
+            .run(&self.graph, &[source], f64::INFINITY, |v, d| {
+                if v != source && stop(v) {
+                    found = Some((v, d));
+                    return false;
                 }
-            }
-        }
-        None
+                true
+            });
+        found
     }
 }
 
@@ -157,7 +97,7 @@ pub fn eq8_error(a: &mut Geodesics, b: &mut Geodesics, pairs: &[(usize, usize)])
     if pairs.len() < 2 {
         return None;
     }
-    let n_a = a.dist.len();
+    let n_a = a.vertex_count();
     // Vertex of A -> index of its pair (one per vertex; later duplicates ignored).
     let mut pair_of = vec![u32::MAX; n_a];
     for (k, &(i1, _)) in pairs.iter().enumerate() {
@@ -165,7 +105,7 @@ pub fn eq8_error(a: &mut Geodesics, b: &mut Geodesics, pairs: &[(usize, usize)])
             pair_of[i1] = k as u32;
         }
     }
-    let ebar = 0.5 * (a.mean_edge + b.mean_edge);
+    let ebar = 0.5 * (a.mean_edge_length() + b.mean_edge_length());
     if ebar.is_nan() || ebar <= 0.0 {
         return None;
     }
