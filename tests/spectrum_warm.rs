@@ -1,0 +1,125 @@
+//! Warm starts: a previous frame's basis (same or different connectivity) must give the
+//! cold eigenvalues, and a garbage start (random, all zero, NaN) must still give a
+//! verified answer with the cold eigenvalues (the Krylov start block is re-randomised
+//! where it is degenerate); a warm attempt that does not converge within its budget must
+//! fall back to the cold solve and say so.
+
+use faer::Mat;
+use hkt_track::mesh::{shapes, Mesh};
+use hkt_track::operators::{self, MassKind, OperatorKind};
+use hkt_track::spectrum::solver::{solve_pencil, SolverTuning};
+use hkt_track::spectrum::{solve, verify, EigenParams, WarmStart};
+use rand::Rng;
+use rand_chacha::rand_core::SeedableRng;
+
+fn bumpy_sphere(s: u32, amp: f64) -> Mesh {
+    let mut m = shapes::icosphere(s);
+    for p in &mut m.positions {
+        let f = 1.0 + amp * (3.0 * p[0]).sin() * (2.0 * p[1]).cos() + 0.1 * p[2] * p[2];
+        for c in p.iter_mut() {
+            *c *= f;
+        }
+    }
+    m
+}
+
+fn params() -> EigenParams {
+    EigenParams {
+        k: 30,
+        ..Default::default()
+    }
+}
+
+fn assert_same(cold: &[f64], warm: &[f64]) {
+    let top = cold[cold.len() - 1];
+    for (i, (c, w)) in cold.iter().zip(warm).enumerate() {
+        assert!((c - w).abs() <= 1e-8 * top, "{i}: cold {c} warm {w}");
+    }
+}
+
+#[test]
+fn warm_start_across_connectivity_gives_the_cold_eigenvalues() {
+    // Previous frame: coarser mesh of a slightly different shape (nearest-vertex transfer).
+    let prev = bumpy_sphere(3, 0.14);
+    let next = bumpy_sphere(4, 0.15);
+    let p = params();
+    let (sp, _) = solve(&prev, &p, None).unwrap();
+    let (cold, rc) = solve(&next, &p, None).unwrap();
+    let (warm, rw) = solve(
+        &next,
+        &p,
+        Some(WarmStart {
+            mesh: &prev,
+            spectrum: &sp,
+        }),
+    )
+    .unwrap();
+    assert!(!rw.same_connectivity);
+    assert!(rw.max_rel_residual <= p.tol && rc.max_rel_residual <= p.tol);
+    assert!(rw.orthogonality_error <= 1e-8);
+    assert_same(&cold.eigenvalues, &warm.eigenvalues);
+}
+
+/// Solve `next`'s pencil from a given start block; the answer must verify and match cold.
+fn check_garbage_start(start: &Mat<f64>, tuning: &SolverTuning, expect_fallback: bool) {
+    let mesh = bumpy_sphere(4, 0.15);
+    let ops = operators::build(&mesh, OperatorKind::Cotan, MassKind::Barycentric);
+    let p = params();
+    let (cold, _) = solve_pencil(&ops.stiffness, &ops.mass, &p, None, tuning).unwrap();
+    let (warm, rep) =
+        solve_pencil(&ops.stiffness, &ops.mass, &p, Some(start.as_ref()), tuning).unwrap();
+    assert!(rep.max_rel_residual <= p.tol, "{rep:?}");
+    assert!(verify::m_orthogonality_error(warm.eigenvectors.as_ref(), &ops.mass) <= 1e-8);
+    // Either the warm attempt verified on its own or it fell back, and says which.
+    assert!(rep.warm != rep.fallback_to_cold, "{rep:?}");
+    if expect_fallback {
+        assert!(rep.fallback_to_cold, "{rep:?}");
+        assert!(!rep.rejected.is_empty());
+    }
+    assert_same(&cold.eigenvalues, &warm.eigenvalues);
+}
+
+#[test]
+fn random_start_block_still_gives_the_cold_eigenvalues() {
+    check_garbage_start(&random_block(), &SolverTuning::default(), false);
+}
+
+fn random_block() -> Mat<f64> {
+    let n = bumpy_sphere(4, 0.15).vertex_count();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let mut s = Mat::<f64>::zeros(n, 30);
+    for j in 0..30 {
+        for i in 0..n {
+            s[(i, j)] = rng.gen_range(-1.0..1.0);
+        }
+    }
+    s
+}
+
+#[test]
+fn warm_attempt_out_of_budget_falls_back_to_cold() {
+    // No restarts allowed for the warm attempt: it cannot verify, so the cold solve runs.
+    let tuning = SolverTuning {
+        warm_restarts: 0,
+        ..SolverTuning::default()
+    };
+    check_garbage_start(&random_block(), &tuning, true);
+}
+
+#[test]
+fn nan_start_block_gives_a_verified_answer() {
+    let n = bumpy_sphere(4, 0.15).vertex_count();
+    let mut s = Mat::<f64>::zeros(n, 30);
+    for j in 0..30 {
+        for i in 0..n {
+            s[(i, j)] = f64::NAN;
+        }
+    }
+    check_garbage_start(&s, &SolverTuning::default(), false);
+}
+
+#[test]
+fn zero_start_block_gives_a_verified_answer() {
+    let n = bumpy_sphere(4, 0.15).vertex_count();
+    check_garbage_start(&Mat::<f64>::zeros(n, 30), &SolverTuning::default(), false);
+}
