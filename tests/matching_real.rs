@@ -182,13 +182,19 @@ fn hks_boundary_distortion() {
             s.join(" ")
         );
         // At tau = 0.002 (resolved by k = 300): right at the boundary the HKS is off by a
-        // factor ~e, at >= 1.5 sqrt(t) by a few percent -- hence the feature margin.
+        // factor of about e (measured |ln| 0.96 on man.off seen from above), and the
+        // distortion falls with the distance: 0.62 at 0.5 sqrt(t), 0.32 at 1, 0.16 at 1.5,
+        // 0.10 at 2 -- hence the feature margin of 1.5 sqrt(t). (An earlier claim of "a few
+        // percent at 1.5 sqrt(t)" did not hold on this view: it is about 15 %.)
         if tau == 0.002 {
-            let near = buckets[0].0 / buckets[0].1.max(1) as f64;
-            let far = buckets[3].0 / buckets[3].1.max(1) as f64;
+            let mean = |b: usize| buckets[b].0 / buckets[b].1.max(1) as f64;
+            let near = mean(0);
+            assert!(buckets[3].1 > 0 && near > 0.3, "{s:?}");
+            assert!(mean(3) < near / 5.0 && mean(3) < 0.2, "{s:?}");
+            // Monotone decay over the populated buckets out to 2 sqrt(t).
             assert!(
-                buckets[3].1 > 0 && near > 0.3 && far < 0.1 && far < near / 5.0,
-                "{s:?}"
+                (0..4).all(|b| mean(b + 1) < mean(b)),
+                "distortion does not fall with boundary distance: {s:?}"
             );
         }
     }
