@@ -207,6 +207,7 @@ fn planted_matching_is_recovered() {
             nt: 8,
             core: 0..8,
             limit: vec![8; m],
+            slide: false,
             phi: Vec::new(),
             lambda: Vec::new(),
             pos: p.to_vec(),

@@ -72,6 +72,14 @@ pub struct FeatureParams {
     /// matcher can compare descriptors of scans whose areas differ (a partial scan and a
     /// full one) under a log-time shift of up to this many steps.
     pub shift_steps: usize,
+    /// Local maxima are searched among the vertices whose HKS is trusted at each time
+    /// only (farther than `boundary_margin * sqrt(tau)` from the boundary), instead of
+    /// among all vertices. Off: inflated values right at the boundary block every point
+    /// near it, so a single-view capture (one long ragged silhouette) keeps ~12
+    /// features. On: ~60 features on such captures, but some of them sit on the edge of
+    /// the trusted region, where the boundary's HKS gradient alone makes a maximum, which
+    /// costs precision on clean half-cut scans (hence opt-in).
+    pub trusted_maxima: bool,
 }
 
 impl Default for FeatureParams {
@@ -86,6 +94,7 @@ impl Default for FeatureParams {
             min_strength: 0.002,
             max_features: 160,
             shift_steps: 3,
+            trusted_maxima: false,
         }
     }
 }
@@ -572,27 +581,35 @@ pub fn detect(
         let r = (p.radius * tau.sqrt() * len_unit).max(1e-300);
         let margin = p.boundary_margin * tau.sqrt() * len_unit;
         let val = |v: usize| hks[v * nt + i];
+        // Only vertices far enough from the boundary at this scale take part: their HKS
+        // is trusted. Comparing against the inflated values right at the boundary would
+        // stop every point near a long ragged silhouette from ever being a maximum.
+        let only = p.trusted_maxima;
+        let trusted = |u: usize| !only || bdist[u] >= margin;
         for v in 0..n {
             if bdist[v] < margin {
                 continue;
             }
             let hv = val(v);
             // Cheap 1-ring test first; most vertices fail it.
-            if g.neighbors(v).any(|(u, _)| val(u) >= hv) || g.neighbors(v).next().is_none() {
+            if g.neighbors(v).any(|(u, _)| trusted(u) && val(u) >= hv)
+                || g.neighbors(v).next().is_none()
+            {
                 continue;
             }
             let mut is_max = true;
             let mut sum = 0.0;
             let mut cnt = 0usize;
-            let mut hops_ok = 0usize;
             dj.run(g, &[v], r, |u, _| {
+                if !trusted(u) {
+                    return true;
+                }
                 if u != v && val(u) >= hv {
                     is_max = false;
                     return false;
                 }
                 sum += val(u);
                 cnt += 1;
-                hops_ok += 1;
                 true
             });
             if !is_max {
@@ -603,6 +620,9 @@ pub fn detect(
                 let mut ok = true;
                 'outer: for (u, _) in g.neighbors(v) {
                     for (w, _) in g.neighbors(u) {
+                        if !trusted(w) {
+                            continue;
+                        }
                         if w != v && val(w) >= hv {
                             ok = false;
                             break 'outer;
@@ -611,7 +631,7 @@ pub fn detect(
                         cnt += 1;
                     }
                 }
-                if !ok {
+                if !ok || cnt < 4 {
                     continue;
                 }
             }

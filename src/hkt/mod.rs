@@ -373,7 +373,7 @@ pub fn prepare_shape(
             .take_while(|&&t| fp.boundary_margin * (t.sqrt() * len_unit) <= bdist[v])
             .count()
     };
-    let points = PointSet::new(
+    let mut points = PointSet::new(
         &ns,
         &mesh.positions,
         &normals,
@@ -383,6 +383,7 @@ pub fn prepare_shape(
         &feats,
         feats.iter().map(|&v| limit_of(v)).collect(),
     );
+    points.slide = fp.trusted_maxima;
     let (centres, cluster) = if params.one_level || params.method == Method::HksNn {
         (PointSet::default(), Vec::new())
     } else {

@@ -26,6 +26,10 @@ pub struct PointSet {
     /// (`boundary_margin * sqrt(t) <= distance to boundary`); later ones are ignored in
     /// descriptor comparisons.
     pub limit: Vec<usize>,
+    /// Descriptor comparisons of points cut short by `limit` slide down into the
+    /// small-time margin (see [`shifted_sqdist`]); set with
+    /// [`crate::features::FeatureParams::trusted_maxima`], whose features lie near the boundary.
+    pub slide: bool,
     /// Row-major `len x k`: area-normalised eigenvector rows (for heat kernels).
     pub phi: Vec<f64>,
     /// Area-normalised eigenvalues.
@@ -80,6 +84,7 @@ impl PointSet {
             nt,
             core,
             limit,
+            slide: false,
             phi,
             lambda: ns.lambda.clone(),
             pos,
@@ -180,11 +185,15 @@ impl PointSet {
     }
 }
 
-/// Squared distance of the core of descriptor row `a` to row `b` shifted by `half`
-/// half-steps of log-time (B's time index `t + half / 2`, interpolated linearly in
-/// log-HKS for odd `half`). `|half| <= 2 * margin` keeps every index inside the row.
-/// Only times below both trust limits (`lim_a` on A's index, `lim_b` on B's) count; the
-/// sum is rescaled to the full core length, and fewer than 3 usable times give infinity.
+/// Squared distance of descriptor row `a` to row `b` shifted by `half` half-steps of
+/// log-time (B's time index `t + half / 2`, interpolated linearly in log-HKS for odd
+/// `half`), over a window of `core.len()` consecutive times. Only times below both trust
+/// limits (`lim_a` on A's index, `lim_b` on B's) count. The window is the core when the
+/// limits allow it; for a point near the scan boundary (whose larger times are not
+/// trusted) it slides down into the small-time margin of the row, so such points are
+/// still compared on as many trusted scales as possible (only with `slide`; without it
+/// the window starts at the core and just ends early). The sum is rescaled to the
+/// full core length, and fewer than 3 usable times give infinity.
 #[inline]
 pub fn shifted_sqdist(
     a: &[f64],
@@ -193,22 +202,33 @@ pub fn shifted_sqdist(
     half: i32,
     lim_a: usize,
     lim_b: usize,
+    slide: bool,
 ) -> f64 {
+    let nt = a.len().min(b.len()) as i64;
+    // B's index of A's time t is (2t + half) / 2: t < (2 lim_b - half) / 2 (rounded up)
+    // keeps its upper interpolation index below lim_b, t >= -half / 2 keeps the lower
+    // one >= 0.
+    let h = half as i64;
+    let lb = (lim_b as i64).min(nt);
+    let end_b = (2 * lb - h).div_euclid(2);
+    let end = (core.end as i64).min(lim_a as i64).min(end_b).min(nt);
+    let lo_b = (-h + 1).div_euclid(2).max(0); // smallest t with B's lower index >= 0
+    let start = if slide {
+        (end - core.len() as i64).max(lo_b).max(0)
+    } else {
+        (core.start as i64).max(lo_b)
+    };
     let mut s = 0.0;
     let mut n = 0usize;
-    for t in core.clone() {
-        let p2 = 2 * t as i64 + half as i64;
-        let hi_b = ((p2 + 1) / 2) as usize;
-        if t >= lim_a || hi_b >= lim_b {
-            break;
-        }
+    for t in start..end {
+        let p2 = 2 * t + h;
         let bv = if p2 % 2 == 0 {
             b[(p2 / 2) as usize]
         } else {
             let lo = ((p2 - 1) / 2) as usize;
             0.5 * (b[lo] + b[lo + 1])
         };
-        let d = a[t] - bv;
+        let d = a[t as usize] - bv;
         s += d * d;
         n += 1;
     }
@@ -229,6 +249,7 @@ pub fn point_sqdist(a: &PointSet, i: usize, b: &PointSet, j: usize, half: i32) -
         half,
         a.limit[i],
         b.limit[j],
+        a.slide || b.slide,
     )
 }
 
@@ -265,5 +286,24 @@ mod tests {
         assert!((r[2] - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         assert!(angles(1.0, 1.0, 2.5).is_none());
         assert!(angles(1.0, f64::NAN, 1.0).is_none());
+    }
+
+    #[test]
+    fn shifted_window_stays_in_range_and_slides_below_limits() {
+        // Rows of 10 times, core 3..7; B = A shifted by one whole step (half = 2).
+        let a: Vec<f64> = (0..10).map(|i| (i as f64).sin()).collect();
+        let b: Vec<f64> = (0..10).map(|i| ((i as f64) - 1.0).sin()).collect();
+        let core = 3..7;
+        assert!(shifted_sqdist(&a, &b, &core, 2, 10, 10, true) < 1e-24);
+        // Limits cut the core: the window slides down and still matches exactly.
+        assert!(shifted_sqdist(&a, &b, &core, 2, 4, 5, true) < 1e-24);
+        // A wrong shift is far, every shift in range is finite, too few times is infinite.
+        assert!(shifted_sqdist(&a, &b, &core, 0, 10, 10, false) > 0.1);
+        for half in -6..=6 {
+            assert!(shifted_sqdist(&a, &b, &core, half, 10, 10, false).is_finite());
+        }
+        assert!(shifted_sqdist(&a, &b, &core, 0, 2, 10, true).is_infinite());
+        // Without sliding, a cut core compares only the core times left (here 1).
+        assert!(shifted_sqdist(&a, &b, &core, 2, 4, 5, false).is_infinite());
     }
 }
