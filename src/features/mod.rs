@@ -722,4 +722,44 @@ mod tests {
         assert!(d.iter().all(|x| x.is_finite()));
         assert!(d.iter().any(|&x| x > 0.0));
     }
+
+    #[test]
+    fn trusted_maxima_finds_a_bump_next_to_an_inflated_boundary() {
+        // A 40 x 40 grid whose "HKS" rises steeply towards the boundary (like the
+        // Neumann inflation) and has one interior bump, 6 cells from the edge.
+        let m = shapes::grid(40, 40);
+        let g = Graph::new(&m);
+        let bd = boundary_distance(&m, &g);
+        let bump = [6.0, 20.0, 0.0];
+        let hks: Vec<f64> = (0..m.vertex_count())
+            .map(|v| {
+                let d2 = crate::mesh::dist(m.positions[v], bump).powi(2);
+                1.0 + 2.0 * (-bd[v] / 2.0).exp() + 0.3 * (-d2 / 4.0).exp()
+            })
+            .collect();
+        // One time: sqrt(A) = 40 cells, so the margin is 4 cells and the ball 3 cells.
+        let len = m.total_area().sqrt();
+        let tau = (4.0 / (2.0 * len)).powi(2);
+        let base = FeatureParams {
+            boundary_margin: 2.0,
+            radius: 1.5,
+            ..FeatureParams::default()
+        };
+        let at_bump = |f: &[Feature]| {
+            f.iter()
+                .any(|x| crate::mesh::dist(m.positions[x.vertex], bump) <= 1.5)
+        };
+        let off = detect(&m, &g, &hks, &[tau], 0..1, &bd, &base);
+        let on_p = FeatureParams {
+            trusted_maxima: true,
+            ..base.clone()
+        };
+        let on = detect(&m, &g, &hks, &[tau], 0..1, &bd, &on_p);
+        // Off: the inflated values within the ball block the bump. On: it is found,
+        // and every feature respects the margin.
+        assert!(!at_bump(&off), "{off:?}");
+        assert!(at_bump(&on), "{on:?}");
+        let margin = 2.0 * tau.sqrt() * len;
+        assert!(on.iter().all(|f| bd[f.vertex] >= margin));
+    }
 }
