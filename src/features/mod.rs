@@ -79,6 +79,13 @@ pub struct FeatureParams {
     /// features. On: ~60 features on such captures, but some of them sit on the edge of
     /// the trusted region, where the boundary's HKS gradient alone makes a maximum, which
     /// costs precision on clean half-cut scans (hence opt-in).
+    ///
+    /// Capture profile, measured on a 12-frame simulated dance (`hkt-track simulate
+    /// --fast`, then `run` + `score`): `[match.features] trusted_maxima = true,
+    /// boundary_margin = 2.0` with `[match] min_support = 0.2, candidates = 12,
+    /// max_candidates = 16` gives 57 features per frame, 40 correct, mean accuracy 69.9 %
+    /// and 100 % of reference matches within radius, against 13 features, 8 correct and
+    /// 63.7 % with the defaults.
     pub trusted_maxima: bool,
 }
 
