@@ -419,29 +419,10 @@ impl Dijkstra {
     }
 }
 
-/// Vertices on an edge used by exactly one face (the scan boundary).
+/// Vertices on an edge used by exactly one face (the scan boundary), ascending; the list
+/// form of [`crate::mesh::topology::boundary_vertices`].
 pub fn boundary_vertices(mesh: &Mesh) -> Vec<usize> {
-    let mut edges: Vec<(u32, u32)> = Vec::with_capacity(mesh.face_count() * 3);
-    for f in &mesh.faces {
-        for e in 0..3 {
-            let (a, b) = (f[e], f[(e + 1) % 3]);
-            edges.push((a.min(b), a.max(b)));
-        }
-    }
-    edges.sort_unstable();
-    let mut on = vec![false; mesh.vertex_count()];
-    let mut i = 0;
-    while i < edges.len() {
-        let mut j = i + 1;
-        while j < edges.len() && edges[j] == edges[i] {
-            j += 1;
-        }
-        if j - i == 1 {
-            on[edges[i].0 as usize] = true;
-            on[edges[i].1 as usize] = true;
-        }
-        i = j;
-    }
+    let on = crate::mesh::topology::boundary_vertices(mesh);
     (0..on.len()).filter(|&v| on[v]).collect()
 }
 
