@@ -394,34 +394,8 @@ impl GeodesicSolver {
 }
 
 /// Connected components of the face graph; vertices used by no face are their own.
+/// Labels in order of each component's lowest vertex ([`crate::mesh::topology::components`]).
 pub fn components(n: usize, faces: &[[u32; 3]]) -> Vec<usize> {
-    let mut parent: Vec<usize> = (0..n).collect();
-    fn find(p: &mut [usize], mut x: usize) -> usize {
-        while p[x] != x {
-            p[x] = p[p[x]];
-            x = p[x];
-        }
-        x
-    }
-    for f in faces {
-        let a = f[0] as usize;
-        for &b in &f[1..] {
-            let (ra, rb) = (find(&mut parent, a), find(&mut parent, b as usize));
-            if ra != rb {
-                parent[ra.max(rb)] = ra.min(rb);
-            }
-        }
-    }
-    let mut label = vec![usize::MAX; n];
-    let mut out = vec![0; n];
-    let mut next = 0;
-    for v in 0..n {
-        let r = find(&mut parent, v);
-        if label[r] == usize::MAX {
-            label[r] = next;
-            next += 1;
-        }
-        out[v] = label[r];
-    }
-    out
+    let (_, labels) = crate::mesh::topology::component_labels(n, faces);
+    labels.into_iter().map(|l| l as usize).collect()
 }

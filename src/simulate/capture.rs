@@ -145,20 +145,10 @@ pub fn capture(posed: &Mesh, camera: &Camera, params: &CaptureParams, seed: u64)
     }
 
     // Keep pixels that are in a large enough connected piece.
-    let mut parent: Vec<usize> = (0..w * h).collect();
-    fn find(p: &mut [usize], mut x: usize) -> usize {
-        while p[x] != x {
-            p[x] = p[p[x]];
-            x = p[x];
-        }
-        x
-    }
+    let mut uf = crate::mesh::topology::UnionFind::new(w * h);
     for t in &tris {
         for k in 1..3 {
-            let (ra, rb) = (find(&mut parent, t[0]), find(&mut parent, t[k]));
-            if ra != rb {
-                parent[ra.max(rb)] = ra.min(rb);
-            }
+            uf.union(t[0] as u32, t[k] as u32);
         }
     }
     let mut used = vec![false; w * h];
@@ -170,12 +160,12 @@ pub fn capture(posed: &Mesh, camera: &Camera, params: &CaptureParams, seed: u64)
     let mut size = vec![0usize; w * h];
     for (p, &u) in used.iter().enumerate() {
         if u {
-            let r = find(&mut parent, p);
+            let r = uf.find(p as u32) as usize;
             size[r] += 1;
         }
     }
     let keep: Vec<bool> = (0..w * h)
-        .map(|p| used[p] && size[find(&mut parent, p)] >= params.min_component)
+        .map(|p| used[p] && size[uf.find(p as u32) as usize] >= params.min_component)
         .collect();
 
     // Number the kept pixels in scan order.

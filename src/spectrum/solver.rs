@@ -351,27 +351,17 @@ pub fn solve(
 /// `(count, label per row)`, labels in order of each component's lowest row.
 pub fn pattern_components(l: &SparseColMat<usize, f64>) -> (usize, Vec<usize>) {
     let n = l.nrows();
-    let mut parent: Vec<usize> = (0..n).collect();
-    fn find(p: &mut [usize], mut x: usize) -> usize {
-        while p[x] != x {
-            p[x] = p[p[x]];
-            x = p[x];
-        }
-        x
-    }
+    let mut uf = crate::mesh::topology::UnionFind::new(n);
     let rows = l.symbolic().row_idx();
     for j in 0..n {
         for p in l.as_ref().col_range(j) {
-            let (a, b) = (find(&mut parent, rows[p]), find(&mut parent, j));
-            if a != b {
-                parent[a.max(b)] = a.min(b);
-            }
+            uf.union(rows[p] as u32, j as u32);
         }
     }
     let mut label = vec![usize::MAX; n];
     let mut count = 0;
     for v in 0..n {
-        let r = find(&mut parent, v);
+        let r = uf.find(v as u32) as usize;
         if label[r] == usize::MAX {
             label[r] = count;
             count += 1;

@@ -141,44 +141,29 @@ pub fn submesh(m: &Mesh, keep_face: &[bool]) -> Mesh {
 
 /// Largest connected component (by faces sharing vertices).
 pub fn largest_component(m: &Mesh) -> Mesh {
-    let n = m.vertex_count();
-    let mut parent: Vec<usize> = (0..n).collect();
-    fn find(p: &mut [usize], mut x: usize) -> usize {
-        while p[x] != x {
-            p[x] = p[p[x]];
-            x = p[x];
-        }
-        x
+    let (count, label) = hkt_track::mesh::topology::components(m);
+    let mut size = vec![0usize; count];
+    for &l in &label {
+        size[l as usize] += 1;
     }
-    for f in &m.faces {
-        let a = find(&mut parent, f[0] as usize);
-        for &fc in &f[1..] {
-            let b = find(&mut parent, fc as usize);
-            if a != b {
-                parent[b] = a;
-            }
-        }
-    }
-    let mut size = vec![0usize; n];
-    for v in 0..n {
-        let r = find(&mut parent, v);
-        size[r] += 1;
-    }
-    let big = (0..n).max_by_key(|&v| size[v]).unwrap();
+    let big = (0..count).max_by_key(|&c| size[c]).unwrap();
     let keep: Vec<bool> = m
         .faces
         .iter()
-        .map(|f| find(&mut parent, f[0] as usize) == big)
+        .map(|f| label[f[0] as usize] as usize == big)
         .collect();
-    let sub_m = submesh(m, &keep);
-    // Compose source indices.
+    compose_sources(m, submesh(m, &keep))
+}
+
+/// `sub`'s source indices point into `m`; make them point into `m`'s own source.
+fn compose_sources(m: &Mesh, sub: Mesh) -> Mesh {
     Mesh {
-        source_index: sub_m
+        source_index: sub
             .source_index
             .iter()
             .map(|&s| m.source_index[s as usize])
             .collect(),
-        ..sub_m
+        ..sub
     }
 }
 
@@ -201,42 +186,17 @@ pub fn single_view(m: &Mesh, view: [f64; 3]) -> Mesh {
 /// Drop connected components with fewer than `min_frac` of the vertices.
 pub fn drop_small_components(m: &Mesh, min_frac: f64) -> Mesh {
     let n = m.vertex_count();
-    let mut parent: Vec<usize> = (0..n).collect();
-    fn find(p: &mut [usize], mut x: usize) -> usize {
-        while p[x] != x {
-            p[x] = p[p[x]];
-            x = p[x];
-        }
-        x
-    }
-    for f in &m.faces {
-        let a = find(&mut parent, f[0] as usize);
-        for &fc in &f[1..] {
-            let b = find(&mut parent, fc as usize);
-            if a != b {
-                parent[b] = a;
-            }
-        }
-    }
-    let mut size = vec![0usize; n];
-    for v in 0..n {
-        let r = find(&mut parent, v);
-        size[r] += 1;
+    let (count, label) = hkt_track::mesh::topology::components(m);
+    let mut size = vec![0usize; count];
+    for &l in &label {
+        size[l as usize] += 1;
     }
     let keep: Vec<bool> = m
         .faces
         .iter()
-        .map(|f| size[find(&mut parent, f[0] as usize)] as f64 >= min_frac * n as f64)
+        .map(|f| size[label[f[0] as usize] as usize] as f64 >= min_frac * n as f64)
         .collect();
-    let s = submesh(m, &keep);
-    Mesh {
-        source_index: s
-            .source_index
-            .iter()
-            .map(|&x| m.source_index[x as usize])
-            .collect(),
-        ..s
-    }
+    compose_sources(m, submesh(m, &keep))
 }
 
 /// A single-view scan of `m` seen along `view` (orthographic depth camera with a
