@@ -8,7 +8,7 @@
 //! the mean over all pairs.
 //!
 //! Geodesics are approximated by shortest paths along mesh edges (Dijkstra), which
-//! overestimates true geodesics by a few percent but does so consistently on both shapes;
+//! overestimates true geodesics (edge paths zig-zag; not measured here) but does so alike on both shapes;
 //! the searches stop as soon as the wanted vertex is settled, so they stay local.
 //!
 //! ```
