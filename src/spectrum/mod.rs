@@ -6,8 +6,11 @@
 //! the symbolic analysis is cached and reused while the connectivity stays the same), and
 //! a block Krylov–Schur method ([`krylov`]) finds the largest eigenvalues
 //! `theta = 1/(lambda + s)` of `C^{-1} M`, working in the M-inner product. The null space
-//! (constants on each connected component, one zero eigenvalue each) is known exactly and
-//! deflated before the iteration, so its huge `theta = 1/s` cannot pollute close pairs.
+//! (constants on each connected component whose rows of `L` sum to zero, one zero
+//! eigenvalue each) is known exactly and deflated before the iteration, so its huge
+//! `theta = 1/s` cannot pollute close pairs; a component where `|L 1|` is not at rounding
+//! level (e.g. Dirichlet conditions: `L` restricted to interior vertices, positive
+//! definite) keeps its constant in the iteration and has no zero eigenvalue.
 //!
 //! Every solve checks itself before it returns ([`verify`]):
 //!

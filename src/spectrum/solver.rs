@@ -371,6 +371,37 @@ pub fn pattern_components(l: &SparseColMat<usize, f64>) -> (usize, Vec<usize>) {
     (count, label)
 }
 
+/// Which components of `L`'s pattern have the constant as an exact null vector:
+/// `max |(L 1)_i| <= 1e-10 * max L_ii` over the component (cotangent rows sum to zero up
+/// to rounding, ~1e-16 of the diagonal; a row with a Dirichlet neighbour removed misses a
+/// whole off-diagonal weight, O(1) of the diagonal).
+pub fn null_components(l: &SparseColMat<usize, f64>, ncomp: usize, labels: &[usize]) -> Vec<bool> {
+    let n = l.nrows();
+    let rows = l.symbolic().row_idx();
+    let vals = l.val();
+    // L is symmetric: column sums equal row sums.
+    let mut rowsum = vec![0.0f64; n];
+    let mut diag = vec![0.0f64; n];
+    for j in 0..n {
+        for p in l.as_ref().col_range(j) {
+            rowsum[j] += vals[p];
+            if rows[p] == j {
+                diag[j] += vals[p];
+            }
+        }
+    }
+    let mut worst = vec![0.0f64; ncomp];
+    let mut scale = vec![0.0f64; ncomp];
+    for i in 0..n {
+        let c = labels[i];
+        worst[c] = worst[c].max(rowsum[i].abs());
+        scale[c] = scale[c].max(diag[i].abs());
+    }
+    (0..ncomp)
+        .map(|c| worst[c] <= 1e-10 * scale[c] || scale[c] == 0.0)
+        .collect()
+}
+
 /// Outcome of one strategy.
 struct Attempt {
     /// Eigenvalues of the last checked pairs (ascending).
@@ -422,22 +453,38 @@ pub fn solve_pencil(
 
     let t_solve = Instant::now();
 
-    // The null space is known exactly: constants on each connected component (rows of
-    // L sum to zero). Deflating it keeps the huge theta = 1/s of those pairs out of the
-    // Krylov space, whose rounding (~eps/s in H) would otherwise mix close pairs.
+    // The null space is known where L's rows sum to zero on a whole connected component
+    // (a free surface, Neumann or no boundary): its constant is an exact null vector.
+    // Deflating it keeps the huge theta = 1/s of those pairs out of the Krylov space,
+    // whose rounding (~eps/s in H) would otherwise mix close pairs. Components where
+    // that does not hold (Dirichlet rows restricted away, a positive definite block) have
+    // no zero eigenvalue and are left to the iteration.
     let (ncomp, labels) = pattern_components(l);
+    let null_comp = null_components(l, ncomp, &labels);
+    // column of the null basis for each deflated component (in order), else usize::MAX
+    let mut zcol = vec![usize::MAX; ncomp];
+    let mut ndefl = 0;
+    for c in 0..ncomp {
+        if null_comp[c] {
+            zcol[c] = ndefl;
+            ndefl += 1;
+        }
+    }
     let mut comp_area = vec![0.0; ncomp];
     for (i, &c) in labels.iter().enumerate() {
         comp_area[c] += mass[i];
     }
-    let nz = ncomp.min(nev);
+    let nz = ndefl.min(nev);
     let mut zbasis = Mat::<f64>::zeros(n, nz);
     for (i, &c) in labels.iter().enumerate() {
-        if c < nz {
-            zbasis[(i, c)] = 1.0 / comp_area[c].sqrt();
+        if zcol[c] < nz {
+            zbasis[(i, zcol[c])] = 1.0 / comp_area[c].sqrt();
         }
     }
     let project = |mut x: MatMut<'_, f64>| {
+        if ndefl == 0 {
+            return;
+        }
         let mut sums = vec![0.0; ncomp];
         for j in 0..x.ncols() {
             sums.iter_mut().for_each(|v| *v = 0.0);
@@ -451,11 +498,13 @@ pub fn solve_pencil(
                 sums[lab] += m * v;
             }
             for (v, &lab) in c.iter_mut().zip(&labels) {
-                *v -= sums[lab] / comp_area[lab];
+                if null_comp[lab] {
+                    *v -= sums[lab] / comp_area[lab];
+                }
             }
         }
     };
-    report.zero_eigenvalues = ncomp;
+    report.zero_eigenvalues = ndefl;
     if nz >= k {
         // Only zero eigenvalues wanted: the indicator vectors are the answer.
         let lam = vec![0.0; nz];
