@@ -4,6 +4,8 @@
 //! cargo run --release --example bench_eigs -- one MESH [--subdiv S] [--k K] [--runs R] [--scipy]
 //! cargo run --release --example bench_eigs -- table [--runs R] [--scipy]
 //! cargo run --release --example bench_eigs -- warm [--runs R]
+//! cargo run --release --example bench_eigs -- seq [--runs R] [--k K] [--fps F] [--frame I]
+//! cargo run --release --example bench_eigs -- probe [--k K] [--p P] [--dt S]
 //! ```
 //!
 //! * `one`: cold solves of one mesh (Loop-subdivided S times), medians of R runs, peak
@@ -16,6 +18,16 @@
 //! * `warm`: a deforming sequence (man.off bent a little more each frame): cold vs warm on
 //!   the next frame with the same connectivity, and with different connectivity (the next
 //!   frame cropped like a partial scan).
+//! * `seq`: cold vs warm on consecutive frames I, I+1 of the simulated dance at F fps
+//!   (default 30): the full posed MakeHuman body (same faces) and the single-view
+//!   captures of it (own vertices and components each frame, nearest-vertex transfer);
+//!   wall and CPU medians, solves and Rayleigh–Ritz passes of both.
+//! * `probe`: how close a previous frame's basis is to the next frame's eigenspace
+//!   (posed body, frames dt apart): max / median relative residual of the k lowest Ritz
+//!   pairs after Rayleigh–Ritz of (L, M) on the previous P-vector basis, on the span of
+//!   the two previous bases, after steps on [Y, T Y] (T the shift-inverted operator),
+//!   and with Krylov blocks grown from a sketch of the residuals. This is the evidence
+//!   that the previous frame is worth only one or two of the eight decades a solve needs.
 //!
 //! Data: /work/shared/data/cgal (override with HKT_DATA).
 
@@ -499,9 +511,300 @@ fn main() {
         Some("one") => run_one(&args),
         Some("table") => run_table(&args),
         Some("warm") => run_warm(&args),
+        Some("probe") => run_probe(&args),
+        Some("seq") => run_seq(&args),
         _ => {
-            eprintln!("usage: bench_eigs one MESH [--subdiv S] [--k K] [--runs R] [--scipy] | table [--runs R] [--scipy] | warm [--runs R] [--k K]");
+            eprintln!("usage: bench_eigs one MESH [--subdiv S] [--k K] [--runs R] [--scipy] | table [--runs R] [--scipy] | warm [--runs R] [--k K] | seq [--runs R] [--k K] [--fps F] [--frame I] | probe [--k K] [--p P] [--dt S]");
             std::process::exit(2);
         }
+    }
+}
+
+/// M-orthonormalise columns (SVQB twice, dropping directions below 1e-10 of the largest).
+fn probe_svqb(v: &faer::Mat<f64>, m: &[f64]) -> faer::Mat<f64> {
+    use faer::Mat;
+    let mut x = v.clone();
+    for j in 0..x.ncols() {
+        let nrm: f64 = (0..x.nrows())
+            .map(|i| m[i] * x[(i, j)] * x[(i, j)])
+            .sum::<f64>()
+            .sqrt();
+        if nrm > 0.0 {
+            for i in 0..x.nrows() {
+                x[(i, j)] /= nrm;
+            }
+        }
+    }
+    for _ in 0..2 {
+        let n = x.nrows();
+        let p = x.ncols();
+        let mut mx = Mat::<f64>::zeros(n, p);
+        for j in 0..p {
+            for i in 0..n {
+                mx[(i, j)] = m[i] * x[(i, j)];
+            }
+        }
+        let g = x.transpose() * &mx;
+        let e = g.self_adjoint_eigen(faer::Side::Lower).unwrap();
+        let s = e.S().column_vector();
+        let smax = (0..p).map(|i| s[i]).fold(0.0, f64::max);
+        let keep: Vec<usize> = (0..p).filter(|&i| s[i] > 1e-10 * smax).collect();
+        let mut u = Mat::<f64>::zeros(p, keep.len());
+        for (c, &i) in keep.iter().enumerate() {
+            for r in 0..p {
+                u[(r, c)] = e.U()[(r, i)] / s[i].sqrt();
+            }
+        }
+        x = &x * &u;
+    }
+    x
+}
+
+/// Rayleigh–Ritz of (L, M) on span(v) (v M-orthonormal): ascending values, vectors.
+fn probe_rr(
+    l: &faer::sparse::SparseColMat<usize, f64>,
+    v: &faer::Mat<f64>,
+) -> (Vec<f64>, faer::Mat<f64>) {
+    let lv = l * v;
+    let g = v.transpose() * &lv;
+    let e = g.self_adjoint_eigen(faer::Side::Lower).unwrap();
+    let s = e.S().column_vector();
+    ((0..v.ncols()).map(|i| s[i]).collect(), v * e.U())
+}
+
+fn run_probe(args: &[String]) {
+    use hkt_track::simulate::{Body, Motion};
+    use hkt_track::spectrum::{solver, verify};
+    use rand_chacha::rand_core::SeedableRng;
+    let k: usize = arg(args, "--k", 100);
+    let p_cols: usize = arg(args, "--p", 120);
+    let dt: f64 = arg(args, "--dt", 1.0 / 30.0);
+    let body = Body::default_body();
+    let pose = |t: f64| {
+        let m = body.pose(&Motion::Dance { seed: 0 }, t);
+        Mesh::new(m.positions, m.faces)
+    };
+    let f0 = pose(1.0);
+    let f1 = pose(1.0 + dt);
+    let mut p0 = params(p_cols);
+    p0.tol = 1e-8;
+    let (s0, _) = solve(&f0, &p0, None).expect("frame 0");
+    let ops = operators::build(&f1, OperatorKind::Cotan, MassKind::Voronoi);
+    let (l, m) = (&ops.stiffness, &ops.mass);
+    let report = |label: &str, lam: &[f64], y: &faer::Mat<f64>| {
+        let r = verify::residuals(l, m, lam, y.as_ref(), k, 1e-8);
+        let mut v = r.per_pair[..k].to_vec();
+        println!(
+            "{}",
+            serde_json::json!({
+                "mode": "probe", "step": label, "vertices": y.nrows(), "columns": y.ncols(),
+                "k": k, "dt_s": dt, "max_rel_residual": r.max_rel_residual,
+                "median_rel_residual": median(&mut v),
+                "guard_max_rel_residual": r.guard_max_rel_residual,
+            })
+        );
+    };
+    let y0 = probe_svqb(&s0.eigenvectors, m);
+    let (lam, y) = probe_rr(l, &y0);
+    report("RR on previous basis", &lam, &y);
+    // two previous frames
+    let fm1 = pose(1.0 - dt);
+    let (sm1, _) = solve(&fm1, &p0, None).expect("frame -1");
+    let mut two = faer::Mat::<f64>::zeros(y.nrows(), 2 * p_cols);
+    two.as_mut()
+        .subcols_mut(0, p_cols)
+        .copy_from(&s0.eigenvectors);
+    two.as_mut()
+        .subcols_mut(p_cols, p_cols)
+        .copy_from(&sm1.eigenvectors);
+    let v2 = probe_svqb(&two, m);
+    let (lam2, y2) = probe_rr(l, &v2);
+    report(
+        "RR on two previous bases",
+        &lam2[..p_cols],
+        &y2.subcols(0, p_cols).to_owned(),
+    );
+    let shift = solver::default_shift(l, m);
+    let (op, _, _, _) = solver::factorise(l, m, shift, false).unwrap();
+    // Block steps with the whole basis as block: RR on [Y, T Y] (P solves each).
+    let mut yy = y.clone();
+    for step in 0..3 {
+        let mut z = yy.clone();
+        op.apply(z.as_mut());
+        let mut both = faer::Mat::<f64>::zeros(yy.nrows(), 2 * yy.ncols());
+        both.as_mut().subcols_mut(0, yy.ncols()).copy_from(&yy);
+        both.as_mut()
+            .subcols_mut(yy.ncols(), yy.ncols())
+            .copy_from(&z);
+        let v = probe_svqb(&both, m);
+        let (lv, yv) = probe_rr(l, &v);
+        let keep = yy.ncols();
+        yy = yv.subcols(0, keep).to_owned();
+        report(
+            &format!(
+                "RR on [Y, T Y], step {} ({} solves)",
+                step + 1,
+                (step + 1) * keep
+            ),
+            &lv[..keep],
+            &yy,
+        );
+    }
+    let b: usize = arg(args, "--b", 8);
+    let total: usize = arg(args, "--cols", 360);
+    for (name, base) in [
+        ("prev", y.clone()),
+        ("two", y2.subcols(0, p_cols).to_owned()),
+    ] {
+        // Augmented Krylov: V = [Y, K(T, T R Omega)], exact L-RR every 40 columns.
+        let lam_y: Vec<f64> = {
+            let (l0, _) = probe_rr(l, &base);
+            l0
+        };
+        let mut r = l * &base;
+        for j in 0..base.ncols() {
+            for i in 0..base.nrows() {
+                r[(i, j)] -= lam_y[j] * m[i] * base[(i, j)];
+            }
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut om = faer::Mat::<f64>::zeros(base.ncols(), b);
+        for j in 0..b {
+            for i in 0..base.ncols() {
+                om[(i, j)] = rand::Rng::gen_range(&mut rng, -1.0..1.0);
+            }
+        }
+        let mut blk = &r * &om;
+        // r is an L-residual: C^{-1} r is the direction (apply divides by M first)
+        for j in 0..b {
+            for i in 0..blk.nrows() {
+                blk[(i, j)] /= m[i];
+            }
+        }
+        let mut v = base.clone();
+        let mut solves = 0;
+        while v.ncols() < total {
+            op.apply(blk.as_mut());
+            solves += b;
+            for _ in 0..2 {
+                let mut mb = blk.clone();
+                for j in 0..b {
+                    for i in 0..mb.nrows() {
+                        mb[(i, j)] *= m[i];
+                    }
+                }
+                let c = v.transpose() * &mb;
+                blk = &blk - &v * &c;
+            }
+            blk = probe_svqb(&blk, m);
+            let mut both = faer::Mat::<f64>::zeros(v.nrows(), v.ncols() + blk.ncols());
+            both.as_mut().subcols_mut(0, v.ncols()).copy_from(&v);
+            both.as_mut()
+                .subcols_mut(v.ncols(), blk.ncols())
+                .copy_from(&blk);
+            v = both;
+            if solves % 40 == 0 {
+                let (lv, yv) = probe_rr(l, &v);
+                report(
+                    &format!("{name} + Krylov({b}) {solves} solves"),
+                    &lv[..p_cols],
+                    &yv.subcols(0, p_cols).to_owned(),
+                );
+            }
+        }
+    }
+}
+
+fn run_seq(args: &[String]) {
+    use hkt_track::simulate::{SimParams, Simulator};
+    let runs: usize = arg(args, "--runs", 3);
+    let k: usize = arg(args, "--k", 100);
+    let fps: f64 = arg(args, "--fps", 30.0);
+    let first: usize = arg(args, "--frame", 30);
+    let sim = Simulator::new(SimParams {
+        fps,
+        ..SimParams::default()
+    })
+    .expect("simulator");
+    let a = sim.frame(first);
+    let b = sim.frame(first + 1);
+    let clean = |m: &Mesh| Mesh::new(m.positions.clone(), m.faces.clone());
+    let cases = [
+        ("body (same connectivity)", clean(&a.posed), clean(&b.posed)),
+        (
+            "capture (different connectivity)",
+            clean(&a.capture.mesh),
+            clean(&b.capture.mesh),
+        ),
+    ];
+    let which: String = arg(args, "--case", "all".to_string());
+    let p = params(k);
+    for (ci, (label, f0, f1)) in cases.iter().enumerate() {
+        if which != "all" && which != ci.to_string() {
+            continue;
+        }
+        let (s0, _) = solve(f0, &p, None).expect("frame 0");
+        let mut cold = Vec::new();
+        let mut warm = Vec::new();
+        let mut cold_tot = Vec::new();
+        let mut warm_tot = Vec::new();
+        let mut max_diff: f64 = 0.0;
+        let mut last = None;
+        let mut cold_cpu = Vec::new();
+        let mut warm_cpu = Vec::new();
+        for _ in 0..runs {
+            let t = Instant::now();
+            let c0 = cpu_ms();
+            let (sc, rc) = solve(f1, &p, None).expect("cold");
+            cold_cpu.push(cpu_ms() - c0);
+            cold_tot.push(t.elapsed().as_secs_f64() * 1e3);
+            let t = Instant::now();
+            let c0 = cpu_ms();
+            let (sw, rw) = solve(
+                f1,
+                &p,
+                Some(WarmStart {
+                    mesh: f0,
+                    spectrum: &s0,
+                }),
+            )
+            .expect("warm");
+            warm_cpu.push(cpu_ms() - c0);
+            warm_tot.push(t.elapsed().as_secs_f64() * 1e3);
+            cold.push(rc.solve_ms);
+            warm.push(rw.solve_ms);
+            for i in 0..k {
+                max_diff = max_diff
+                    .max((sc.eigenvalues[i] - sw.eigenvalues[i]).abs() / sc.eigenvalues[k - 1]);
+            }
+            last = Some((rc, rw));
+        }
+        let (rc, rw) = last.unwrap();
+        let mc = median(&mut cold);
+        let mw = median(&mut warm);
+        let mct = median(&mut cold_tot);
+        let mwt = median(&mut warm_tot);
+        let mcc = median(&mut cold_cpu);
+        let mwc = median(&mut warm_cpu);
+        println!(
+            "{}",
+            serde_json::json!({
+                "mode": "seq", "case": label, "fps": fps, "frames": [first, first + 1],
+                "vertices": f1.vertex_count(), "prev_vertices": f0.vertex_count(), "k": k,
+                "runs": runs,
+                "cold_solve_ms": mc, "warm_solve_ms": mw, "solve_speedup": mc / mw,
+                "cold_total_ms": mct, "warm_total_ms": mwt, "total_speedup": mct / mwt,
+                "cold_total_cpu_ms": mcc, "warm_total_cpu_ms": mwc, "cpu_speedup": mcc / mwc,
+                "cold_iterations": rc.iterations, "warm_iterations": rw.iterations,
+                "cold_solves": rc.solves, "warm_solves": rw.solves,
+                "cold_breakdown_ms": [rc.apply_ms, rc.orthogonalise_ms, rc.rayleigh_ritz_ms, rc.check_ms],
+                "warm_breakdown_ms": [rw.apply_ms, rw.orthogonalise_ms, rw.rayleigh_ritz_ms, rw.check_ms],
+                "warm_strategy": rw.strategy,
+                "fallback_to_cold": rw.fallback_to_cold, "transfer_ms": rw.transfer_ms,
+                "max_eigenvalue_diff_rel_lambda_k": max_diff,
+                "cold_max_rel_residual": rc.max_rel_residual,
+                "warm_max_rel_residual": rw.max_rel_residual,
+            })
+        );
     }
 }

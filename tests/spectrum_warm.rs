@@ -123,3 +123,32 @@ fn zero_start_block_gives_a_verified_answer() {
     let n = bumpy_sphere(4, 0.15).vertex_count();
     check_garbage_start(&Mat::<f64>::zeros(n, 30), &SolverTuning::default(), false);
 }
+
+#[test]
+fn warm_first_fill_larger_than_later_cycles_still_verifies() {
+    // The warm attempt fills its basis further once (warm_first_basis_factor) and restarts
+    // at warm_basis_factor afterwards: from a random block the first Rayleigh–Ritz cannot
+    // verify, so the restarts at the smaller basis must take over and still give the cold
+    // eigenvalues within the warm budget (no fallback).
+    let tuning = SolverTuning {
+        warm_first_basis_factor: 2.6,
+        warm_basis_factor: 2.0,
+        warm_restarts: 60,
+        ..SolverTuning::default()
+    };
+    let mesh = bumpy_sphere(4, 0.15);
+    let ops = operators::build(&mesh, OperatorKind::Cotan, MassKind::Barycentric);
+    let p = params();
+    let (cold, _) = solve_pencil(&ops.stiffness, &ops.mass, &p, None, &tuning).unwrap();
+    let start = random_block();
+    let (warm, rep) =
+        solve_pencil(&ops.stiffness, &ops.mass, &p, Some(start.as_ref()), &tuning).unwrap();
+    assert!(rep.warm && !rep.fallback_to_cold, "{rep:?}");
+    assert!(
+        rep.warm_iterations >= 2,
+        "first fill alone verified: {rep:?}"
+    );
+    assert!(rep.max_rel_residual <= p.tol, "{rep:?}");
+    assert!(verify::m_orthogonality_error(warm.eigenvectors.as_ref(), &ops.mass) <= 1e-8);
+    assert_same(&cold.eigenvalues, &warm.eigenvalues);
+}

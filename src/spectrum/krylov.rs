@@ -43,6 +43,10 @@ pub struct KrylovParams {
     pub block: usize,
     /// Largest basis size before a restart.
     pub max_basis: usize,
+    /// Basis size of the first fill (before the first Rayleigh–Ritz); `0` or less than
+    /// `max_basis` means `max_basis`. A warm start fills further once (see
+    /// `SolverTuning::warm_first_basis_factor`), later cycles restart at `max_basis`.
+    pub first_basis: usize,
     /// Ritz vectors kept on restart (>= nev).
     pub keep: usize,
     /// Restart budget.
@@ -323,6 +327,8 @@ pub fn krylov_schur(
     let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
     let nev = params.nev.min(n);
     let m = params.max_basis.min(n).max(nev + 1);
+    // the first fill may go further than later cycles; allocate for the larger
+    let m_first = params.first_basis.min(n).max(m);
     // block width: the warm block's width, else the cold block
     let bw = match start {
         Some(s) => s.ncols().max(1),
@@ -332,15 +338,15 @@ pub fn krylov_schur(
     .min(n);
     let keep = params.keep.clamp(nev, m.saturating_sub(bw).max(nev));
 
-    let mut v = Mat::<f64>::zeros(n, m);
+    let mut v = Mat::<f64>::zeros(n, m_first);
     let mut w = Mat::<f64>::zeros(n, bw);
-    let mut h = Mat::<f64>::zeros(m, m);
-    let mut coef = Mat::<f64>::zeros(m, bw);
-    let mut tmp = Mat::<f64>::zeros(m, bw);
+    let mut h = Mat::<f64>::zeros(m_first, m_first);
+    let mut coef = Mat::<f64>::zeros(m_first, bw);
+    let mut tmp = Mat::<f64>::zeros(m_first, bw);
     let mut r = Mat::<f64>::zeros(bw, bw);
     let mut mw = Mat::<f64>::zeros(n, bw);
     let mut ybuf = Mat::<f64>::zeros(n, keep);
-    let mut s_sel = Mat::<f64>::zeros(m, keep);
+    let mut s_sel = Mat::<f64>::zeros(m_first, keep);
 
     // Start block.
     match start {
@@ -383,7 +389,9 @@ pub fn krylov_schur(
     let mut applications = 0;
     let mut iterations = 0;
     let mut theta = vec![0.0; nev];
-    let mut rows_done = vec![0usize; m];
+    let mut rows_done = vec![0usize; m_first];
+    // basis size that ends the current fill: m_first once, then m
+    let mut limit = m_first;
     let (mut apply_ms, mut orthogonalise_ms, mut rayleigh_ritz_ms, mut check_ms) =
         (0.0, 0.0, 0.0, 0.0);
     let mut arrow = 0usize; // kept Ritz vectors after a restart
@@ -426,7 +434,7 @@ pub fn krylov_schur(
                 }
                 rows_done[last + j] = cur;
             }
-            if cur + bw > m {
+            if cur + bw > limit {
                 break;
             }
             v.as_mut().subcols_mut(cur, bw).copy_from(w.as_ref());
@@ -508,6 +516,7 @@ pub fn krylov_schur(
                 check_ms,
             };
         }
+        limit = m;
         // Thick restart: V <- [Y_keep, W_pending]; H <- diag(theta_keep).
         v.as_mut()
             .subcols_mut(0, kk)

@@ -53,11 +53,18 @@ pub struct SolverTuning {
     pub warm_block: usize,
     /// Warm start: basis size as a multiple of nev.
     pub warm_basis_factor: f64,
+    /// Warm start: size of the first fill as a multiple of nev (later cycles restart at
+    /// `warm_basis_factor`). From a previous frame's basis the first Rayleigh–Ritz at
+    /// 3 nev verified in every case measured (352 solves, one Rayleigh–Ritz, vs 376–392
+    /// solves and three for cold; 2.75 nev missed, 3.5 nev cost more dense work), while
+    /// a cold start does not converge there (504 solves at a 3 nev basis).
+    pub warm_first_basis_factor: f64,
 }
 
 impl SolverTuning {
-    /// Defaults, overridden by `HKT_EIGS_TUNE="block,basis_factor,keep_fraction"` (a knob
-    /// for the benchmark's parameter sweeps).
+    /// Defaults, overridden by `HKT_EIGS_TUNE="block,basis_factor,keep_fraction,supernodal,
+    /// warm_block,warm_basis_factor,warm_first_basis_factor"` (a knob for the benchmark's
+    /// parameter sweeps; trailing entries may be left out).
     pub fn from_env() -> Self {
         let mut t = Self::default();
         if let Ok(s) = std::env::var("HKT_EIGS_TUNE") {
@@ -80,6 +87,9 @@ impl SolverTuning {
             if let Some(f) = v.get(5) {
                 t.warm_basis_factor = f.max(1.1);
             }
+            if let Some(f) = v.get(6) {
+                t.warm_first_basis_factor = f.max(1.1);
+            }
         }
         t
     }
@@ -96,6 +106,7 @@ impl Default for SolverTuning {
             supernodal: false,
             warm_block: 8,
             warm_basis_factor: 2.0,
+            warm_first_basis_factor: 3.0,
         }
     }
 }
@@ -630,6 +641,7 @@ pub fn solve_pencil(
             keep: nev_k + ((m - nev_k) as f64 * tuning.keep_fraction) as usize,
             max_restarts: tuning.max_restarts,
             seed,
+            first_basis: 0,
         }
     };
 
@@ -648,8 +660,7 @@ pub fn solve_pencil(
         let mut g = Mat::<f64>::zeros(s.ncols(), width);
         for j in 0..width {
             for i in 0..s.ncols() {
-                // weights decay with the index so the low modes dominate, as in the
-                // converged space; a plain Gaussian mix works too but converges slower
+                // uniform weights: every previous direction enters every column
                 g[(i, j)] = rng.gen_range(-1.0..1.0);
             }
         }
@@ -665,6 +676,9 @@ pub fn solve_pencil(
         let mut kp = cold_params(tuning.warm_basis_factor, params.seed ^ 0x77a7);
         kp.block = width;
         kp.max_restarts = tuning.warm_restarts;
+        kp.first_basis = ((nev_k as f64 * tuning.warm_first_basis_factor) as usize)
+            .max(kp.max_basis)
+            .min(n - nz);
         let a = run(Some(sb.as_ref()), &kp, params.tol, &mut solves);
         report.warm_iterations = a.iterations;
         report.warm_solve_ms = ms(tw);
