@@ -127,7 +127,10 @@ fn mirror_images_are_rejected_with_orientation() {
     let s_aware = score(&full, &sa, &sb, &m_aware);
     let (sa, sb, m_copy) = run_pair(&full, &copy, K, &aware);
     let s_copy = score(&full, &sa, &sb, &m_copy);
-    println!("plain on mirror {s_plain:?}\naware on mirror {s_aware:?}\naware on copy {s_copy:?}");
+    println!(
+        "plain on mirror {s_plain:?}\naware on mirror {s_aware:?} {:?}\naware on copy {s_copy:?}",
+        m_aware.stats
+    );
     // Plain HKT matches the mirror image as if it were the shape (a flip).
     assert!(
         s_plain.matches >= 20 && s_plain.precision5 >= 0.9,

@@ -31,6 +31,9 @@ pub struct Args {
     /// Seed for noise, holes, shuffles and the matcher's sampling.
     #[arg(long, default_value_t = 0x5eed)]
     pub seed: u64,
+    /// Matcher parameters from this config file's `[match]` section (the seed flag wins).
+    #[arg(long)]
+    pub config: Option<std::path::PathBuf>,
 }
 
 /// Run the subcommand.
@@ -63,7 +66,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         },
         methods: MethodSpec::standard(&MatchParams {
             seed: args.seed,
-            ..MatchParams::default()
+            ..match args.config.as_deref() {
+                Some(path) => crate::config::Config::load(path)?.matching.params(),
+                None => MatchParams::default(),
+            }
         }),
     };
     let report = runner::evaluate_all(&built, &params);

@@ -105,7 +105,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         let (spec, report) = spectrum::solve(&mesh, &ep, None)
             .with_context(|| format!("eigensolve of {}", path.display()))?;
         timings.insert(format!("eigs_{tag}"), json!(ms(t)));
-        let shape = hkt::prepare_shape(mesh, spec, &mp)
+        let t = Instant::now();
+        let dirichlet = hkt::boundary_spectrum(&mesh, &ep, &mp)
+            .with_context(|| format!("Dirichlet eigensolve of {}", path.display()))?
+            .map(|d| d.0);
+        timings.insert(format!("eigs_dirichlet_{tag}"), json!(ms(t)));
+        let shape = hkt::prepare_shape_mixed(mesh, spec, dirichlet, &mp)
             .with_context(|| format!("features of {}", path.display()))?;
         timings.insert(format!("hks_{tag}"), json!(shape.timings.hks_ms));
         timings.insert(format!("features_{tag}"), json!(shape.timings.features_ms));

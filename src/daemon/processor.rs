@@ -165,15 +165,23 @@ impl FrameProcessor for HktProcessor {
                 .map_err(|e| FrameError::new(Stage::Spectrum, e.to_string()))?,
             Err(e) => return Err(FrameError::new(Stage::Spectrum, e.to_string())),
         };
+        // Open frames (every capture) also get their Dirichlet spectrum, which corrects
+        // the heat kernels at the scan boundary (features::boundary).
+        let dirichlet = hkt::boundary_spectrum(&mesh, &self.eigen, &self.matching)
+            .map_err(|e| FrameError::new(Stage::Spectrum, format!("Dirichlet: {e}")))?;
+        let (dir_spec, dir_operator_ms, dir_solve_ms) = match dirichlet {
+            Some((d, r)) => (Some(d), r.operator_ms + r.factor_ms, r.solve_ms),
+            None => (None, 0.0, 0.0),
+        };
         let t = Instant::now();
-        let shape = hkt::prepare_shape(mesh, spec, &self.matching)
+        let shape = hkt::prepare_shape_mixed(mesh, spec, dir_spec, &self.matching)
             .map_err(|e| FrameError::new(Stage::Features, e.to_string()))?;
         let features_ms = t.elapsed().as_secs_f64() * 1e3;
         Ok((
             shape,
             AnalyseReport {
-                operator_ms: rep.operator_ms + rep.factor_ms,
-                eigen_ms: rep.solve_ms,
+                operator_ms: rep.operator_ms + rep.factor_ms + dir_operator_ms,
+                eigen_ms: rep.solve_ms + dir_solve_ms,
                 features_ms,
                 warm: rep.warm,
                 iterations: rep.iterations,
@@ -198,14 +206,31 @@ impl FrameProcessor for HktProcessor {
 
     fn save(&self, shape: &hkt::Shape, w: &mut dyn Write) -> io::Result<()> {
         write_mesh(w, &shape.mesh)?;
-        write_spectrum(w, &shape.spectrum)
+        write_spectrum(w, &shape.spectrum)?;
+        match &shape.dirichlet {
+            Some(d) => {
+                put_u64(w, 1)?;
+                write_spectrum(w, d)
+            }
+            None => put_u64(w, 0),
+        }
     }
 
     fn restore(&self, r: &mut dyn Read) -> Result<hkt::Shape, FrameError> {
         let bad = |e: io::Error| FrameError::new(Stage::Load, format!("saved shape: {e}"));
         let mesh = read_mesh(r).map_err(bad)?;
         let spec = read_spectrum(r).map_err(bad)?;
-        hkt::prepare_shape(mesh, spec, &self.matching)
+        let dirichlet = match get_u64(r).map_err(bad)? {
+            0 => None,
+            1 => Some(read_spectrum(r).map_err(bad)?),
+            x => {
+                return Err(bad(io::Error::new(
+                    io::ErrorKind::InvalidData,
+                    format!("bad Dirichlet flag {x}"),
+                )))
+            }
+        };
+        hkt::prepare_shape_mixed(mesh, spec, dirichlet, &self.matching)
             .map_err(|e| FrameError::new(Stage::Features, e.to_string()))
     }
 }

@@ -144,6 +144,8 @@ pub struct EvalReport {
 #[derive(Default)]
 pub struct Evaluator {
     spectra: HashMap<String, Spectrum>,
+    /// Dirichlet spectra (boundary correction) by mesh key and number of pairs.
+    dirichlet: HashMap<(String, usize), Option<Spectrum>>,
     shapes: HashMap<(String, String), (Shape, f64)>,
     geodesics: HashMap<String, GeodesicSolver>,
     eigensolves: Vec<EigenEntry>,
@@ -172,6 +174,7 @@ impl Evaluator {
     /// Drop cached spectra and shapes of meshes not in `keep` (bounds memory over a run).
     pub fn retain(&mut self, keep: &std::collections::HashSet<String>) {
         self.spectra.retain(|k, _| keep.contains(k));
+        self.dirichlet.retain(|(k, _), _| keep.contains(k));
         self.shapes.retain(|(k, _), _| keep.contains(k));
     }
 
@@ -219,13 +222,37 @@ impl Evaluator {
         if let Some((_, ms)) = self.shapes.get(&ck) {
             return Ok(*ms);
         }
+        let dk = (key.to_string(), method.params.features.dirichlet_pairs);
+        if !self.dirichlet.contains_key(&dk) {
+            let t0 = Instant::now();
+            let eigen = EigenParams {
+                k: spectrum.eigenvalues.len(),
+                ..EigenParams::default()
+            };
+            let d = crate::features::boundary::dirichlet_for(mesh, &eigen, &method.params.features)
+                .map_err(|e| EvalError::Pair {
+                    pair: key.into(),
+                    reason: format!("Dirichlet eigensolve: {e}"),
+                })?;
+            if let Some((_, rep)) = &d {
+                let ms = ms_since(t0);
+                tracing::info!(mesh = key, ms, "Dirichlet eigensolve");
+                self.eigensolves.push(EigenEntry {
+                    mesh: format!("{key}/dirichlet"),
+                    vertices: mesh.vertex_count(),
+                    ms,
+                    max_rel_residual: rep.max_rel_residual,
+                });
+            }
+            self.dirichlet.insert(dk.clone(), d.map(|x| x.0));
+        }
+        let dirichlet = self.dirichlet.get(&dk).cloned().flatten();
         let t0 = Instant::now();
-        let shape = hkt::prepare_shape(mesh.clone(), spectrum, &method.params).map_err(|e| {
-            EvalError::Pair {
+        let shape = hkt::prepare_shape_mixed(mesh.clone(), spectrum, dirichlet, &method.params)
+            .map_err(|e| EvalError::Pair {
                 pair: key.into(),
                 reason: format!("prepare ({}): {e}", method.label),
-            }
-        })?;
+            })?;
         let ms = ms_since(t0);
         self.shapes.insert(ck, (shape, ms));
         Ok(ms)

@@ -41,6 +41,8 @@
 //! assert_eq!(g.vertex_count(), 42);
 //! ```
 
+pub mod boundary;
+
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
@@ -87,6 +89,13 @@ pub struct FeatureParams {
     /// and 100 % of reference matches within radius, against 13 features, 8 correct and
     /// 63.7 % with the defaults.
     pub trusted_maxima: bool,
+    /// `boundary_margin` used instead when the heat kernels are boundary-corrected (a
+    /// mixed Neumann/Dirichlet spectrum, [`boundary`]): the corrected HKS is within ~10 %
+    /// of the complete surface's from about half a diffusion length off the boundary.
+    pub mixed_boundary_margin: f64,
+    /// Dirichlet eigenpairs computed for open scans to correct the heat kernels at the
+    /// boundary ([`boundary`]); 0 = no correction (Neumann only, one eigensolve per scan).
+    pub dirichlet_pairs: usize,
 }
 
 impl Default for FeatureParams {
@@ -102,6 +111,8 @@ impl Default for FeatureParams {
             max_features: 160,
             shift_steps: 3,
             trusted_maxima: false,
+            mixed_boundary_margin: 0.6,
+            dirichlet_pairs: 100,
         }
     }
 }
@@ -128,6 +139,9 @@ pub struct NormalSpectrum {
     pub k: usize,
     /// Row-major `n x k`: `phi~_l(x)` at `[x * k + l]`.
     pub phi: Vec<f64>,
+    /// Columns `0..neumann_k` are the (Neumann) eigenpairs of the mesh; a mixed spectrum
+    /// ([`boundary`]) appends its Dirichlet pairs after them. `== k` otherwise.
+    pub neumann_k: usize,
 }
 
 impl NormalSpectrum {
@@ -180,6 +194,7 @@ impl NormalSpectrum {
             lambda,
             k,
             phi,
+            neumann_k: k,
         }
     }
 
@@ -213,7 +228,15 @@ impl NormalSpectrum {
     /// Relative truncation of the heat kernel at time `tau`: `exp(-lambda~_k tau)`, the
     /// weight of the first eigenpair left out (small means the k pairs resolve `tau`).
     pub fn truncation(&self, tau: f64) -> f64 {
-        self.lambda.last().map_or(1.0, |&l| (-l * tau).exp())
+        // The last pair of each part (Neumann, then Dirichlet if mixed).
+        let ends = [
+            self.neumann_k.min(self.k).checked_sub(1),
+            self.k.checked_sub(1),
+        ];
+        ends.iter()
+            .flatten()
+            .map(|&i| (-self.lambda[i] * tau).exp())
+            .fold(if self.k == 0 { 1.0 } else { 0.0 }, f64::max)
     }
 }
 

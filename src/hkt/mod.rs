@@ -35,6 +35,7 @@
 //! assert!(p.tau_two < p.tau_one && p.relax == 0.8);
 //! ```
 
+pub mod grow;
 pub mod hierarchy;
 pub mod points;
 pub mod tensor;
@@ -120,6 +121,26 @@ pub struct MatchParams {
     pub centre_separation: f64,
     /// Centre candidates scoring at least `relax * best` stay allowed (the paper: 0.8).
     pub relax: f64,
+    /// Rounds of growing the verified matches from landmark distances ([`grow`]); 0 = off.
+    pub grow_rounds: usize,
+    /// Diffusion time of the landmark distances.
+    pub grow_tau: f64,
+    /// Verified tensor matches needed before growing (a handful of matches may all be
+    /// wrong together; growing from them would only multiply the error).
+    pub grow_min_seeds: usize,
+    /// ... and at least this share of the smaller scan's features (a handful of seeds
+    /// on scans with many features is more likely a consistent mistake, such as pieces of
+    /// a mirror image, than a small overlap).
+    pub grow_min_seed_share: f64,
+    /// Agreement width of a landmark distance (units of `sqrt(A)` of the second scan).
+    pub grow_sigma: f64,
+    /// Landmarks seen from both scans needed to propose a match.
+    pub grow_min_anchors: usize,
+    /// Share of those landmarks that must agree.
+    pub grow_min_fraction: f64,
+    /// A proposal's mean triangle affinity with pairs of landmarks (orientation
+    /// included) must be at least this.
+    pub grow_min_support: f64,
 }
 
 impl Default for MatchParams {
@@ -146,6 +167,14 @@ impl Default for MatchParams {
             centre_radius: 0.15,
             centre_separation: 0.15,
             relax: 0.8,
+            grow_rounds: 3,
+            grow_tau: 0.02,
+            grow_min_seeds: 6,
+            grow_min_seed_share: 0.2,
+            grow_sigma: 0.035,
+            grow_min_anchors: 3,
+            grow_min_fraction: 0.5,
+            grow_min_support: 0.3,
         }
     }
 }
@@ -168,6 +197,9 @@ pub struct Shape {
     pub mesh: Mesh,
     /// Its spectrum.
     pub spectrum: Spectrum,
+    /// Its Dirichlet spectrum (open scans with boundary correction on), see
+    /// [`features::boundary`].
+    pub dirichlet: Option<Spectrum>,
     /// Feature vertices (internal indices).
     pub features: Vec<usize>,
     /// Detection details of each feature (same order as `features`).
@@ -224,6 +256,8 @@ pub struct MatchStats {
     pub iterations: usize,
     /// Matches after discretisation, before the consistency check.
     pub discretised: usize,
+    /// Matches added by growing from landmarks ([`grow`]).
+    pub grown: usize,
     /// Milliseconds: upper level.
     pub upper_ms: f64,
     /// Milliseconds: candidates and tensor construction.
@@ -281,6 +315,8 @@ fn check_params(p: &MatchParams) -> Result<(), MatchError> {
     pos("tau_one", p.tau_one)?;
     pos("tau_two", p.tau_two)?;
     pos("tau_upper", p.tau_upper)?;
+    pos("grow_tau", p.grow_tau)?;
+    pos("grow_sigma", p.grow_sigma)?;
     pos("eps_h", p.eps_h)?;
     if f.times == 0 || f.tau_max < f.tau_min {
         return Err(MatchError::BadParam(
@@ -308,9 +344,24 @@ fn check_params(p: &MatchParams) -> Result<(), MatchError> {
 }
 
 /// Compute features (and whatever else matching needs) for one mesh and its spectrum.
+/// Open scans match better with [`prepare_shape_mixed`] (boundary-corrected heat kernels).
 pub fn prepare_shape(
     mesh: Mesh,
     spectrum: Spectrum,
+    params: &MatchParams,
+) -> Result<Shape, MatchError> {
+    prepare_shape_mixed(mesh, spectrum, None, params)
+}
+
+/// [`prepare_shape`] with the mesh's Dirichlet spectrum for open scans
+/// ([`features::boundary::solve_dirichlet`]): HKS, heat kernels and diffusion distances
+/// then use the mean of the Neumann and Dirichlet kernels, which cancels the scan
+/// boundary's reflection ([`features::boundary`]). `None` (or a closed mesh) = Neumann
+/// only, as [`prepare_shape`].
+pub fn prepare_shape_mixed(
+    mesh: Mesh,
+    spectrum: Spectrum,
+    dirichlet: Option<Spectrum>,
     params: &MatchParams,
 ) -> Result<Shape, MatchError> {
     check_params(params)?;
@@ -341,8 +392,28 @@ pub fn prepare_shape(
         return Err(MatchError::BadMesh(format!("surface area {area}")));
     }
     let t0 = Instant::now();
-    let ns = NormalSpectrum::new(&mesh, &spectrum);
-    let fp = &params.features;
+    if let Some(d) = &dirichlet {
+        if d.eigenvectors.nrows() != n || d.eigenvalues.len() < d.eigenvectors.ncols() {
+            return Err(MatchError::BadSpectrum(format!(
+                "Dirichlet spectrum has {} rows for {n} vertices",
+                d.eigenvectors.nrows()
+            )));
+        }
+    }
+    let ns = match &dirichlet {
+        Some(d) => NormalSpectrum::mixed(&mesh, &spectrum, d),
+        None => NormalSpectrum::new(&mesh, &spectrum),
+    };
+    let mixed = dirichlet.is_some();
+    let fp_eff = FeatureParams {
+        boundary_margin: if mixed {
+            params.features.mixed_boundary_margin
+        } else {
+            params.features.boundary_margin
+        },
+        ..params.features.clone()
+    };
+    let fp = &fp_eff;
     let (taus, core) = features::extended_times(fp);
     let trunc = ns.truncation(taus[core.start]);
     if trunc > 1e-2 {
@@ -413,6 +484,7 @@ pub fn prepare_shape(
     Ok(Shape {
         mesh,
         spectrum,
+        dirichlet,
         features: feats,
         feature_info: info,
         area,
@@ -427,6 +499,18 @@ pub fn prepare_shape(
         },
         params: params.clone(),
     })
+}
+
+/// The Dirichlet spectrum `params` asks for on `mesh`, for [`prepare_shape_mixed`] (see
+/// [`features::boundary::dirichlet_for`]): `None` for closed meshes or with
+/// `features.dirichlet_pairs = 0`. The baseline (`hks-nn`) gets the same correction, so
+/// both methods compare the same features.
+pub fn boundary_spectrum(
+    mesh: &Mesh,
+    eigen: &crate::spectrum::EigenParams,
+    params: &MatchParams,
+) -> Result<Option<(Spectrum, crate::spectrum::SolveReport)>, crate::spectrum::SpectrumError> {
+    features::boundary::dirichlet_for(mesh, eigen, &params.features)
 }
 
 fn tensor_params(p: &MatchParams) -> TensorParams {
@@ -570,7 +654,30 @@ fn match_directed(a: &Shape, b: &Shape, params: &MatchParams) -> Result<Matching
             let disc = tensor::discretise(&v, &cand, params.min_assignment);
             stats.discretised = disc.len();
             let ver = Verifier::new(&pa, &pb, t.sigma, params.orientation_weight);
-            let kept = ver.prune(&disc, params.min_support, params.min_support_triangles);
+            let mut kept = ver.prune(&disc, params.min_support, params.min_support_triangles);
+            let min_seeds = params
+                .grow_min_seeds
+                .max(3)
+                .max((params.grow_min_seed_share * pa.len().min(pb.len()) as f64).ceil() as usize);
+            if params.grow_rounds > 0 && kept.len() >= min_seeds {
+                let gp = grow::GrowParams {
+                    rounds: params.grow_rounds,
+                    sigma: params.grow_sigma,
+                    min_anchors: params.grow_min_anchors,
+                    min_fraction: params.grow_min_fraction,
+                };
+                let ga = a.points.at_time(params.grow_tau, params.eps_h);
+                let gb = b
+                    .points
+                    .at_time(params.grow_tau * shift.exp(), params.eps_h);
+                let accept = |m: (usize, usize), anchors: &[(usize, usize, f64)]| {
+                    let (s, c) = ver.support_against(m, anchors);
+                    s >= params.grow_min_support && c >= params.min_support_triangles
+                };
+                let (grown, added) = grow::grow(&ga, &gb, &kept, &gp, accept);
+                stats.grown = added;
+                kept = grown;
+            }
             stats.discretise_ms = ms(t3);
             let matches = kept
                 .into_iter()

@@ -437,10 +437,20 @@ pub fn score(full: &Mesh, a: &Shape, b: &Shape, m: &Matching) -> Score {
     }
 }
 
+/// Spectrum (k pairs), the Dirichlet spectrum the parameters ask for, features.
+pub fn prepare(m: &Mesh, k: usize, p: &MatchParams) -> Shape {
+    let eigen = hkt_track::spectrum::EigenParams {
+        k,
+        ..Default::default()
+    };
+    let d = hkt::boundary_spectrum(m, &eigen, p).unwrap().map(|x| x.0);
+    hkt::prepare_shape_mixed(m.clone(), spectrum_of(m, k), d, p).unwrap()
+}
+
 /// Prepare both shapes and match them.
 pub fn run_pair(a: &Mesh, b: &Mesh, k: usize, p: &MatchParams) -> (Shape, Shape, Matching) {
-    let sa = hkt::prepare_shape(a.clone(), spectrum_of(a, k), p).unwrap();
-    let sb = hkt::prepare_shape(b.clone(), spectrum_of(b, k), p).unwrap();
+    let sa = prepare(a, k, p);
+    let sb = prepare(b, k, p);
     let m = hkt::match_shapes(&sa, &sb, p).unwrap();
     (sa, sb, m)
 }

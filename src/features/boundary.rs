@@ -1,0 +1,174 @@
+//! Boundary-corrected heat kernels for open scans: the mixed Neumann/Dirichlet spectrum.
+//!
+//! The cotangent Laplacian of an open mesh carries Neumann (insulating) conditions at the
+//! scan boundary: heat is reflected, so near the boundary `h_t(x, x)` is too large (twice
+//! the free-surface value right at a straight edge). Dirichlet (absorbing) conditions,
+//! `L` restricted to the interior vertices, make it too small by the same image term. For
+//! a straight boundary the method of images gives
+//!
+//! ```text
+//! h_N(x, y) = G_t(x - y) + G_t(x - y*),   h_D(x, y) = G_t(x - y) - G_t(x - y*)
+//! ```
+//!
+//! (`y*` the mirror image of `y`), so the mean `(h_N + h_D) / 2` is the heat kernel of the
+//! surface as if it went on beyond the cut, on and off the diagonal. On a curved, ragged
+//! scan boundary the cancellation is no longer exact but the leading term still goes.
+//! Measured on a single-view depth capture of the MakeHuman body against the complete
+//! body (`scratch` study, k = 200 / 100, mean |ln(hks_part / hks_full)|, by distance to the
+//! boundary in units of `sqrt(t)`, t / A = 0.002 .. 0.02):
+//!
+//! | distance | Neumann | mixed |
+//! |---|---|---|
+//! | 0 - 0.5 | 0.87 - 1.09 | 0.25 - 0.40 |
+//! | 0.5 - 1 | 0.52 - 0.79 | 0.09 - 0.13 |
+//! | 1 - 1.5 | 0.19 - 0.36 | 0.03 - 0.05 |
+//!
+//! so features can come as close as `~0.5 sqrt(t)` to the boundary instead of `1.5 sqrt(t)`,
+//! which on a capture (half its vertices within 0.011 sqrt(A) of the silhouette) is the
+//! difference between a dozen features and a usable set.
+//!
+//! The mixed spectrum is handed to the features as one [`NormalSpectrum`] whose rows are
+//! `[phi_N / sqrt 2, phi_D / sqrt 2]` with eigenvalues `[lambda_N, lambda_D]`: every sum
+//! `sum_l w(lambda_l) phi_l(x) phi_l(y)` (HKS, heat kernels, diffusion distances) is then
+//! the mean of the two without any change to the code that evaluates it. The Neumann
+//! part comes first, so its low eigenfunctions (the hierarchy's clustering) are where
+//! they always were.
+//!
+//! ```
+//! use hkt_track::features::boundary::solve_dirichlet;
+//! use hkt_track::mesh::shapes;
+//! use hkt_track::spectrum::EigenParams;
+//! let grid = shapes::grid(30, 30); // open: boundary on all four sides
+//! let p = EigenParams { k: 6, ..Default::default() };
+//! let (d, report) = solve_dirichlet(&grid, &p).unwrap().expect("the grid is open");
+//! assert!(report.max_rel_residual <= p.tol);
+//! // Dirichlet: no zero eigenvalue; boundary rows are zero.
+//! assert!(d.eigenvalues[0] > 1e-3);
+//! assert_eq!(d.eigenvectors[(0, 0)], 0.0);
+//! ```
+
+use faer::sparse::{SparseColMat, Triplet};
+use faer::Mat;
+
+use super::{FeatureParams, NormalSpectrum};
+use crate::mesh::Mesh;
+use crate::operators;
+use crate::spectrum::solver::{solve_pencil, SolverTuning};
+use crate::spectrum::{EigenParams, SolveReport, Spectrum, SpectrumError};
+
+/// Interior vertices needed per wanted pair before a Dirichlet spectrum is attempted.
+const MIN_INTERIOR_PER_PAIR: usize = 4;
+
+/// The lowest `params.k` Dirichlet eigenpairs of `mesh` (`L` and `M` restricted to the
+/// vertices off the boundary), as a spectrum over all vertices (zero rows on the
+/// boundary). `None` when the mesh has no boundary (nothing to correct) or too few interior
+/// vertices. Verified like every solve ([`crate::spectrum`]).
+pub fn solve_dirichlet(
+    mesh: &Mesh,
+    params: &EigenParams,
+) -> Result<Option<(Spectrum, SolveReport)>, SpectrumError> {
+    let n = mesh.vertex_count();
+    let on_boundary = crate::mesh::topology::boundary_vertices(mesh);
+    if !on_boundary.iter().any(|&b| b) {
+        return Ok(None);
+    }
+    let t = std::time::Instant::now();
+    let ops = operators::build(mesh, params.operator, params.mass);
+    let operator_ms = t.elapsed().as_secs_f64() * 1e3;
+    // New index of each interior vertex.
+    let mut inner = vec![usize::MAX; n];
+    let mut interior = Vec::new();
+    for v in 0..n {
+        if !on_boundary[v] {
+            inner[v] = interior.len();
+            interior.push(v);
+        }
+    }
+    let m = interior.len();
+    if params.k == 0 || m < MIN_INTERIOR_PER_PAIR * params.k {
+        return Ok(None);
+    }
+    let l = &ops.stiffness;
+    let rows = l.symbolic().row_idx();
+    let vals = l.val();
+    let mut trip = Vec::with_capacity(vals.len());
+    for j in 0..n {
+        if inner[j] == usize::MAX {
+            continue;
+        }
+        for p in l.as_ref().col_range(j) {
+            let i = rows[p];
+            if inner[i] != usize::MAX {
+                trip.push(Triplet::new(inner[i], inner[j], vals[p]));
+            }
+        }
+    }
+    let li = SparseColMat::<usize, f64>::try_new_from_triplets(m, m, &trip)
+        .map_err(|e| SpectrumError::InvalidInput(format!("interior operator: {e:?}")))?;
+    let mass: Vec<f64> = interior.iter().map(|&v| ops.mass[v]).collect();
+    let (inner_spec, mut report) =
+        solve_pencil(&li, &mass, params, None, &SolverTuning::from_env())?;
+    report.operator_ms = operator_ms;
+    let k = inner_spec.eigenvectors.ncols();
+    let mut vecs = Mat::<f64>::zeros(n, k);
+    for j in 0..k {
+        let src = inner_spec.eigenvectors.col_as_slice(j);
+        let dst = vecs.col_as_slice_mut(j);
+        for (r, &v) in interior.iter().enumerate() {
+            dst[v] = src[r];
+        }
+    }
+    Ok(Some((
+        Spectrum {
+            eigenvalues: inner_spec.eigenvalues,
+            eigenvectors: vecs,
+            mass: ops.mass,
+        },
+        report,
+    )))
+}
+
+/// The Dirichlet spectrum the feature parameters ask for ([`FeatureParams::dirichlet_pairs`]
+/// pairs, the other settings from `eigen`), or `None` when they ask for none or the mesh is
+/// closed.
+pub fn dirichlet_for(
+    mesh: &Mesh,
+    eigen: &EigenParams,
+    features: &FeatureParams,
+) -> Result<Option<(Spectrum, SolveReport)>, SpectrumError> {
+    if features.dirichlet_pairs == 0 {
+        return Ok(None);
+    }
+    let p = EigenParams {
+        k: features.dirichlet_pairs,
+        ..eigen.clone()
+    };
+    solve_dirichlet(mesh, &p)
+}
+
+impl NormalSpectrum {
+    /// The mixed Neumann/Dirichlet spectrum (see the module docs): rows
+    /// `[phi_N / sqrt 2, phi_D / sqrt 2]`, eigenvalues `[lambda_N, lambda_D]`.
+    pub fn mixed(mesh: &Mesh, neumann: &Spectrum, dirichlet: &Spectrum) -> Self {
+        let a = NormalSpectrum::new(mesh, neumann);
+        let b = NormalSpectrum::new(mesh, dirichlet);
+        let n = a.vertex_count();
+        let k = a.k + b.k;
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        let mut phi = Vec::with_capacity(n * k);
+        for x in 0..n {
+            phi.extend(a.row(x).iter().map(|v| v * h));
+            phi.extend(b.row(x).iter().map(|v| v * h));
+        }
+        let mut lambda = a.lambda;
+        lambda.extend_from_slice(&b.lambda);
+        let neumann_k = a.k;
+        Self {
+            area: a.area,
+            lambda,
+            k,
+            phi,
+            neumann_k,
+        }
+    }
+}
