@@ -544,6 +544,37 @@ pub fn solve_pencil(
             phi.as_mut().subcols_mut(nz, y.ncols()).copy_from(y);
             let mut lam: Vec<f64> = vec![0.0; nz];
             lam.extend(theta.iter().map(|t| 1.0 / t - shift));
+            // The guard band converges last (the worst pair was in it in every run
+            // logged): check it alone first. Where it fails beyond what the refinement
+            // below may repair, the whole check would fail, so the k wanted pairs (5/6 of
+            // the check's sparse products) are not needed for this verdict.
+            let nev_all = phi.ncols();
+            if nev_all > k {
+                let pre = verify::residuals_into(
+                    l,
+                    mass,
+                    &lam[k..],
+                    phi.as_ref().subcols(k, nev_all - k),
+                    work.as_mut().subcols_mut(k, nev_all - k),
+                    0,
+                    tol,
+                );
+                let beyond = verify::guard_tol(tol).max(1e4 * tol);
+                if !(pre.guard_max_rel_residual <= beyond) {
+                    if debug {
+                        eprintln!(
+                            "restart: guard {:.2e} (wanted pairs not checked)",
+                            pre.guard_max_rel_residual
+                        );
+                    }
+                    lam_acc = lam;
+                    last = Some(Residuals {
+                        max_rel_residual: f64::NAN,
+                        ..pre
+                    });
+                    return Verdict::Continue;
+                }
+            }
             let mut r = verify::residuals_into(l, mass, &lam, phi.as_ref(), work.as_mut(), k, tol);
             if debug {
                 let worst = r
@@ -756,6 +787,10 @@ pub fn solve_pencil(
 
 fn describe(a: &Attempt) -> String {
     match &a.last {
+        Some(r) if r.max_rel_residual.is_nan() => format!(
+            "after {} restarts / {} solves, guard max rel residual {:.2e} (wanted pairs not checked)",
+            a.iterations, a.applications, r.guard_max_rel_residual
+        ),
         Some(r) => format!(
             "after {} restarts / {} solves, max rel residual {:.2e} (guard {:.2e})",
             a.iterations, a.applications, r.max_rel_residual, r.guard_max_rel_residual
