@@ -55,9 +55,12 @@ pub mod warm;
 use crate::mesh::Mesh;
 
 /// Parallelism of the eigensolver's dense and sparse kernels: `HKT_EIGS_THREADS`
-/// (default 1). Measured on the shared 2-core machine under load from other processes,
-/// one thread was 1.9x faster in wall time than two (faer's workers spin at barriers
-/// when their cores are taken); on an idle multi-core machine set it higher.
+/// (default 1, also for the standalone `eigs` command and the benchmark). Measured on the
+/// shared 2-core machine under load from other processes, one thread was 1.9x faster in
+/// wall time than two, and at 104k vertices (k = 100, load average 4-5) 10.3 s against
+/// 57 s (CPU 6.8 s against 8.7 s): faer's workers spin at barriers when their cores are
+/// taken. The daemon runs its stages in a pipeline, which keeps the cores busy anyway.
+/// On an idle multi-core machine set it higher.
 pub fn par() -> faer::Par {
     static PAR: std::sync::OnceLock<faer::Par> = std::sync::OnceLock::new();
     *PAR.get_or_init(|| {
