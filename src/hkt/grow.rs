@@ -255,7 +255,7 @@ mod tests {
         b.dist = vec![0.0; m * m];
         for i in 0..m {
             for j in 0..m {
-                let d = (xs[i] - xs[j]) as f64;
+                let d: f64 = xs[i] - xs[j];
                 a.dist[i * m + j] = d.abs();
                 b.dist[perm[i] * m + perm[j]] = 2.0 * d.abs();
             }

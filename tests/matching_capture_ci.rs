@@ -1,0 +1,43 @@
+//! The matcher on two single-view depth captures (CI; the body ships with the binary, so
+//! no ../shared is needed): the rest pose seen from the front against the dance pose seen
+//! 35 degrees aside, with ground truth from the simulator. Guards the boundary-corrected
+//! heat kernels and the growth from landmarks: before them this pair gave 5 matches.
+
+use hkt_track::eval::pairs::{build_pair, Library, PairParams};
+use hkt_track::eval::runner::{EvalParams, Evaluator, MethodSpec};
+use hkt_track::hkt::MatchParams;
+
+#[test]
+fn capture_pair_meets_precision_with_enough_matches() {
+    let mut lib = Library::new(std::path::Path::new("/nonexistent: the body is embedded"));
+    let pair = build_pair("partial-partial", &mut lib, &PairParams::default()).unwrap();
+    let params = EvalParams {
+        methods: MethodSpec::standard(&MatchParams::default()),
+        ..EvalParams::default()
+    };
+    let mut ev = Evaluator::new();
+    let r = ev.evaluate(&pair, &params).unwrap();
+    let by = |label: &str| {
+        r.results
+            .iter()
+            .find(|m| m.method == label)
+            .unwrap_or_else(|| panic!("no {label} result"))
+    };
+    let hkt = by("hkt");
+    let nn = by("hks-nn");
+    println!(
+        "hkt {:?}\nhks-nn {:?}",
+        (
+            hkt.score.matches,
+            hkt.score.precision_5,
+            hkt.score.hallucinated_share
+        ),
+        (nn.score.matches, nn.score.precision_5)
+    );
+    assert!(hkt.error.is_none(), "{:?}", hkt.error);
+    // Measured (2026-12-14): 24 matches, precision@5 % 1.00, none hallucinated; hks-nn 0.20.
+    assert!(hkt.score.matches >= 18, "{:?}", hkt.score.matches);
+    assert!(hkt.score.precision_5 >= 0.9, "{}", hkt.score.precision_5);
+    assert!(hkt.score.hallucinated_share <= 0.05);
+    assert!(nn.score.precision_5 < 0.5, "{}", nn.score.precision_5);
+}
