@@ -249,6 +249,7 @@ fn run_one(args: &[String]) {
         "breakdown_ms": {"apply": rep.apply_ms, "orthogonalise": rep.orthogonalise_ms,
                          "rayleigh_ritz": rep.rayleigh_ritz_ms, "check": rep.check_ms},
         "solves": rep.solves,
+        "factor_nnz": rep.factor_nnz,
         "strategy": rep.strategy,
         "max_rel_residual": rep.max_rel_residual,
         "orthogonality_error": rep.orthogonality_error,

@@ -181,6 +181,8 @@ pub struct SolveReport {
     pub symbolic_ms: f64,
     /// True when a cached symbolic factorisation (same connectivity) was reused.
     pub symbolic_reused: bool,
+    /// Stored entries of the Cholesky factor of `L + sM` (its fill; 0 for a dense solve).
+    pub factor_nnz: usize,
     /// Columns passed through the shift-inverted operator (sparse triangular solves).
     pub solves: usize,
     /// Guard-band pairs computed beyond k.

@@ -460,6 +460,7 @@ pub fn solve_pencil(
     report.symbolic_ms = symbolic_ms;
     report.factor_ms = factor_ms + symbolic_ms;
     report.symbolic_reused = reused;
+    report.factor_nnz = op.factor_nnz();
     let _ = t;
 
     let t_solve = Instant::now();
