@@ -626,6 +626,7 @@ pub fn run<P: FrameProcessor>(
             tracks: TrackState::new(TrackParams {
                 max_gap: cfg.tracks.max_gap,
                 min_confidence: cfg.tracks.min_confidence,
+                ..TrackParams::default()
             }),
             reference: None,
             previous: None,
@@ -1049,6 +1050,9 @@ fn commit_good<P: FrameProcessor>(
         *c.reference = Some(shape.clone());
         *c.ref_geo = Some(Geodesics::new(mesh));
     }
+    // Feature positions let the tracker carry a feature that neither match covers by
+    // where its track was last seen.
+    let positions: Vec<[f64; 3]> = feats.iter().map(|&v| mesh.positions[v]).collect();
     let input = if is_reference {
         FrameInput::reference(job.index, feats)
     } else {
@@ -1058,8 +1062,10 @@ fn commit_good<P: FrameProcessor>(
             ref_matches: &ref_matches,
             prev_matches: &prev_matches,
             is_reference: false,
+            positions: &[],
         }
-    };
+    }
+    .with_positions(&positions);
     let out = c.st.tracks.update(&input);
     let mut geo = Geodesics::new(mesh);
     let pairs = |ms: &[Match]| -> Vec<(usize, usize)> { ms.iter().map(|m| (m.a, m.b)).collect() };

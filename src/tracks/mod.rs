@@ -9,10 +9,19 @@
 //!   to the reference, so it does not drift however long the sequence is);
 //! * a match to previous-frame vertex `p` proposes the track `p` carried (this keeps tracks
 //!   alive through frames where the reference match fails, e.g. under large deformation);
-//! * when both propose the same track the evidence is combined (`1 - (1-s_r)(1-s_p)`);
-//!   when they disagree that counts as a *disagreement* (a quality figure) and the more
-//!   confident proposal wins;
-//! * proposals are granted greedily by confidence, each track to at most one feature per
+//! * when positions are given, a feature and a live track's last seen position that are
+//!   each other's nearest, clearly nearer than the runner-up (ratio test), propose that
+//!   track too. On the simulated single-view dance this carries most features that
+//!   neither match covers: the matcher leaves about a third of the features unmatched,
+//!   and at 10 frames/s the nearest previous feature is the same surface point for ~92 %
+//!   of them;
+//! * each feature's proposals are *votes*: weight x score per source (`ref_weight`,
+//!   `prev_weight`, `position_weight`), summed where sources name the same track. When
+//!   the reference disagrees with what the previous frame carries, that counts as a
+//!   *disagreement* (a quality figure) and the larger vote wins. The defaults let two
+//!   agreeing carried sources outvote a lone reference match: measured on the simulated
+//!   dance, previous-frame matches were 97 % right and reference matches 71 %;
+//! * proposals are granted greedily by vote, each track to at most one feature per
 //!   frame; a feature that gets nothing starts a new track;
 //! * a track not seen for more than `max_gap` good frames ends. If its reference feature
 //!   is matched again later, that starts a new track anchored at the same feature.
@@ -23,14 +32,15 @@
 //! ```
 //! use hkt_track::hkt::Match;
 //! use hkt_track::tracks::{FrameInput, TrackParams, TrackState};
-//! let mut st = TrackState::new(TrackParams { max_gap: 2, min_confidence: 0.0 });
+//! let mut st = TrackState::new(TrackParams { max_gap: 2, ..TrackParams::default() });
 //! // The reference frame: its features 10, 20 start two anchored tracks.
 //! let first = st.update(&FrameInput::reference(0, &[10, 20]));
 //! // Next frame: feature 7 matches reference 20 and previous 20; feature 8 matches nothing.
 //! let ref_m = [Match { a: 7, b: 20, score: 0.9 }];
 //! let prev_m = [Match { a: 7, b: 20, score: 0.8 }];
 //! let out = st.update(&FrameInput { frame: 1, features: &[7, 8], ref_matches: &ref_m,
-//!                                   prev_matches: &prev_m, is_reference: false });
+//!                                   prev_matches: &prev_m, is_reference: false,
+//!                                   positions: &[] });
 //! assert_eq!(out.assignments[0].track, first.assignments[1].track);
 //! assert_eq!(out.stats.new_tracks, 1);
 //! ```
@@ -50,6 +60,33 @@ pub struct TrackParams {
     pub max_gap: u32,
     /// Matches below this score are ignored.
     pub min_confidence: f64,
+    /// Weight of a previous-frame match's score in a feature's vote for a track.
+    #[serde(default = "default_prev_weight")]
+    pub prev_weight: f64,
+    /// Weight of a reference match's score in the vote.
+    #[serde(default = "default_ref_weight")]
+    pub ref_weight: f64,
+    /// Weight of the position evidence (a feature and a track's last position are each
+    /// other's nearest, clearly nearer than the runner-up); 0 turns it off.
+    #[serde(default = "default_position_weight")]
+    pub position_weight: f64,
+    /// Position evidence needs the nearest track within this share of the distance to
+    /// the second nearest (a ratio test, so it needs no length scale).
+    #[serde(default = "default_position_ratio")]
+    pub position_ratio: f64,
+}
+
+fn default_prev_weight() -> f64 {
+    TrackParams::default().prev_weight
+}
+fn default_ref_weight() -> f64 {
+    TrackParams::default().ref_weight
+}
+fn default_position_weight() -> f64 {
+    TrackParams::default().position_weight
+}
+fn default_position_ratio() -> f64 {
+    TrackParams::default().position_ratio
 }
 
 impl Default for TrackParams {
@@ -57,6 +94,15 @@ impl Default for TrackParams {
         Self {
             max_gap: 5,
             min_confidence: 0.0,
+            prev_weight: 1.0,
+            ref_weight: 1.0,
+            // Measured on three simulated 24-30 frame dances at 10k vertices (the tracker
+            // replayed over the same cached features and matches, matcher of 98e9902):
+            // weight 1 / 2 / 5 gave mean accuracy 68.1 / 74.1 / 77.6 % at ratio 0.6 and
+            // 0.9; ratio 0.5 / 0.75 / 0.9 / 1.0 gave 68.4 / 76.3 / 76.6 / 76.5 % at
+            // weight 2 (0 = off: 55.5 %).
+            position_weight: 2.0,
+            position_ratio: 0.9,
         }
     }
 }
@@ -75,6 +121,9 @@ pub struct FrameInput<'a> {
     pub prev_matches: &'a [Match],
     /// This frame *is* the reference: every feature anchors a new track at itself.
     pub is_reference: bool,
+    /// Positions of the features (same order as `features`), or empty when unknown
+    /// (then there is no position evidence).
+    pub positions: &'a [[f64; 3]],
 }
 
 impl<'a> FrameInput<'a> {
@@ -86,7 +135,13 @@ impl<'a> FrameInput<'a> {
             ref_matches: &[],
             prev_matches: &[],
             is_reference: true,
+            positions: &[],
         }
+    }
+
+    /// The same input with feature positions (same order as `features`).
+    pub fn with_positions(self, positions: &'a [[f64; 3]]) -> Self {
+        Self { positions, ..self }
     }
 }
 
@@ -162,6 +217,17 @@ pub struct TrackInfo {
     pub observations: u64,
     /// The reference feature it is anchored at, if any.
     pub anchor: Option<usize>,
+    /// Where it was last seen (`f64::to_bits` of x, y, z, so that the saved state restores
+    /// bit-exactly), if positions were given.
+    #[serde(default)]
+    pub position: Option<[u64; 3]>,
+}
+
+impl TrackInfo {
+    /// Where it was last seen, if known.
+    pub fn last_position(&self) -> Option<[f64; 3]> {
+        self.position.map(|b| b.map(f64::from_bits))
+    }
 }
 
 /// Totals over the run, kept small (ended tracks are folded in, not stored).
@@ -213,8 +279,67 @@ enum Key {
 struct Proposal {
     feature: usize,
     key: Key,
+    /// Weighted evidence for the key (what the greedy grant sorts by).
+    vote: f64,
+    /// Combined confidence `1 - prod(1 - s)` of the evidence (what is reported).
     confidence: f64,
     source: Source,
+}
+
+/// Position evidence between `feats` (feature index, position) and `tracks` (id, last
+/// position): pairs that are each other's nearest and pass the ratio test (nearest
+/// distance <= `ratio` x second nearest), with strength `1 - d1 / d2` in [0, 1]. Scale-free:
+/// no length threshold, only relative distances. Ties go to the earlier entry.
+fn mutual_nearest(
+    feats: &[(usize, [f64; 3])],
+    tracks: &[(u64, [f64; 3])],
+    ratio: f64,
+) -> Vec<(usize, u64, f64)> {
+    let d2 = |a: &[f64; 3], b: &[f64; 3]| {
+        let d = crate::mesh::sub(*a, *b);
+        crate::mesh::dot(d, d)
+    };
+    let mut out = Vec::new();
+    if tracks.is_empty() {
+        return out;
+    }
+    // Nearest feature of every track.
+    let mut nearest_feature = vec![(usize::MAX, f64::INFINITY); tracks.len()];
+    for (k, (_, x)) in feats.iter().enumerate() {
+        for (ci, (_, p)) in tracks.iter().enumerate() {
+            let d = d2(x, p);
+            if d < nearest_feature[ci].1 {
+                nearest_feature[ci] = (k, d);
+            }
+        }
+    }
+    let ratio2 = ratio * ratio;
+    for (k, &(fi, x)) in feats.iter().enumerate() {
+        let (mut best, mut b1, mut b2) = (usize::MAX, f64::INFINITY, f64::INFINITY);
+        for (ci, (_, p)) in tracks.iter().enumerate() {
+            let d = d2(&x, p);
+            if d < b1 {
+                b2 = b1;
+                b1 = d;
+                best = ci;
+            } else if d < b2 {
+                b2 = d;
+            }
+        }
+        if best == usize::MAX || !b1.is_finite() || nearest_feature[best].0 != k {
+            continue;
+        }
+        if b1 > ratio2 * b2 {
+            continue;
+        }
+        let strength = if b2.is_finite() && b2 > 0.0 {
+            (1.0 - (b1 / b2).sqrt()).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        out.push((fi, tracks[best].0, strength));
+    }
+    out
 }
 
 impl TrackState {
@@ -236,8 +361,25 @@ impl TrackState {
         self.tracks.len()
     }
 
+    /// Live tracks with a known last position, in id order.
+    fn positioned_tracks(&self) -> Vec<(u64, [f64; 3])> {
+        self.tracks
+            .iter()
+            .filter_map(|(&id, t)| t.last_position().map(|p| (id, p)))
+            .collect()
+    }
+
+    /// Whether this frame brings position evidence.
+    fn uses_positions(&self, input: &FrameInput<'_>) -> bool {
+        self.params.position_weight > 0.0
+            && !input.is_reference
+            && input.positions.len() == input.features.len()
+    }
     /// Give every feature of a good frame its track, then end tracks past the gap.
     pub fn update(&mut self, input: &FrameInput<'_>) -> FrameTracks {
+        const REF: u8 = 1;
+        const PREV: u8 = 2;
+        const POS: u8 = 4;
         let min_conf = self.params.min_confidence;
         let lookup = |ms: &[Match]| -> BTreeMap<usize, (usize, f64)> {
             // Keep the best match per vertex (the matcher is one-to-one, but do not rely on it).
@@ -255,24 +397,44 @@ impl TrackState {
         };
         let ref_of = lookup(input.ref_matches);
         let prev_of = lookup(input.prev_matches);
+        let p = self.params;
+        let use_pos = self.uses_positions(input);
+        let positioned = if use_pos {
+            self.positioned_tracks()
+        } else {
+            Vec::new()
+        };
+        let pos_of: BTreeMap<usize, (u64, f64)> = if use_pos {
+            let feats: Vec<(usize, [f64; 3])> =
+                input.positions.iter().copied().enumerate().collect();
+            mutual_nearest(&feats, &positioned, p.position_ratio)
+                .into_iter()
+                .map(|(fi, t, s)| (fi, (t, s)))
+                .collect()
+        } else {
+            BTreeMap::new()
+        };
 
         let mut stats = FrameStats::default();
-        let mut proposals: Vec<Proposal> = Vec::with_capacity(2 * input.features.len());
+        let mut proposals: Vec<Proposal> = Vec::with_capacity(3 * input.features.len());
         let mut raw: Vec<(Option<usize>, Option<usize>)> = Vec::with_capacity(input.features.len());
+        // Per feature: (key, vote, 1 - confidence product, sources) of each distinct key.
+        let mut votes: Vec<(Key, f64, f64, u8)> = Vec::with_capacity(3);
         for (fi, &v) in input.features.iter().enumerate() {
             if input.is_reference {
                 raw.push((Some(v), None));
                 proposals.push(Proposal {
                     feature: fi,
                     key: Key::NewAnchor(v),
+                    vote: 1.0,
                     confidence: 1.0,
                     source: Source::Reference,
                 });
                 continue;
             }
             let r = ref_of.get(&v).copied();
-            let p = prev_of.get(&v).copied();
-            raw.push((r.map(|x| x.0), p.map(|x| x.0)));
+            let pm = prev_of.get(&v).copied();
+            raw.push((r.map(|x| x.0), pm.map(|x| x.0)));
             let rk = r.map(|(rv, s)| {
                 let key = match self.anchors.get(&rv) {
                     Some(&t) => Key::Track(t),
@@ -280,54 +442,54 @@ impl TrackState {
                 };
                 (key, s)
             });
-            let pk = p.and_then(|(pv, s)| self.previous.get(&pv).map(|&t| (Key::Track(t), s)));
-            match (rk, pk) {
-                (Some((kr, sr)), Some((kp, sp))) => {
-                    stats.both_proposed += 1;
-                    if kr == kp {
-                        proposals.push(Proposal {
-                            feature: fi,
-                            key: kr,
-                            confidence: 1.0 - (1.0 - sr) * (1.0 - sp),
-                            source: Source::Both,
-                        });
-                    } else {
-                        stats.disagreements += 1;
-                        proposals.push(Proposal {
-                            feature: fi,
-                            key: kr,
-                            confidence: sr,
-                            source: Source::Reference,
-                        });
-                        proposals.push(Proposal {
-                            feature: fi,
-                            key: kp,
-                            confidence: sp,
-                            source: Source::Previous,
-                        });
-                    }
+            let pk = pm.and_then(|(pv, s)| self.previous.get(&pv).map(|&t| (Key::Track(t), s)));
+            let gk = pos_of.get(&fi).map(|&(t, s)| (Key::Track(t), s));
+            // The quality figure: reference against what the previous frame carries.
+            if let (Some((kr, _)), Some((kc, _))) = (rk, pk.or(gk)) {
+                stats.both_proposed += 1;
+                if kr != kc {
+                    stats.disagreements += 1;
                 }
-                (Some((k, s)), None) => proposals.push(Proposal {
+            }
+            votes.clear();
+            for (ev, w, flag) in [
+                (rk, p.ref_weight, REF),
+                (pk, p.prev_weight, PREV),
+                (gk, p.position_weight, POS),
+            ] {
+                let Some((key, s)) = ev else { continue };
+                match votes.iter_mut().find(|x| x.0 == key) {
+                    Some(x) => {
+                        x.1 += w * s;
+                        x.2 *= 1.0 - s.clamp(0.0, 1.0);
+                        x.3 |= flag;
+                    }
+                    None => votes.push((key, w * s, 1.0 - s.clamp(0.0, 1.0), flag)),
+                }
+            }
+            for &(key, vote, miss, flags) in &votes {
+                let source = if flags & REF != 0 && flags & (PREV | POS) != 0 {
+                    Source::Both
+                } else if flags & REF != 0 {
+                    Source::Reference
+                } else {
+                    Source::Previous
+                };
+                proposals.push(Proposal {
                     feature: fi,
-                    key: k,
-                    confidence: s,
-                    source: Source::Reference,
-                }),
-                (None, Some((k, s))) => proposals.push(Proposal {
-                    feature: fi,
-                    key: k,
-                    confidence: s,
-                    source: Source::Previous,
-                }),
-                (None, None) => {}
+                    key,
+                    vote,
+                    confidence: 1.0 - miss,
+                    source,
+                });
             }
         }
 
-        // Greedy by confidence; ties by feature order then key, so the result is
-        // independent of map iteration order and of float noise in equal scores.
+        // Greedy by vote; ties by feature order then key, so the result is independent of
+        // map iteration order and of float noise in equal scores.
         proposals.sort_by(|x, y| {
-            y.confidence
-                .total_cmp(&x.confidence)
+            y.vote
+                .total_cmp(&x.vote)
                 .then(x.feature.cmp(&y.feature))
                 .then(x.key.cmp(&y.key))
         });
@@ -340,11 +502,15 @@ impl TrackState {
             taken.insert(pr.key);
             granted[pr.feature] = Some((pr.key, pr.confidence, pr.source));
         }
+        // (A second round that gave features left with nothing their nearest *free*
+        // track was tried and dropped: on the simulated dance it cut mean accuracy from
+        // 76.6 to 62.6 % — what is left over is mostly surface seen for the first time.)
 
         self.good_frames += 1;
         let now = self.good_frames;
         let mut assignments = Vec::with_capacity(input.features.len());
         let mut previous = BTreeMap::new();
+        let with_pos = input.positions.len() == input.features.len();
         for (fi, &v) in input.features.iter().enumerate() {
             let (track, confidence, source) = match granted[fi] {
                 Some((Key::Track(t), c, s)) => {
@@ -369,6 +535,9 @@ impl TrackState {
             info.last_frame = input.frame;
             info.last_good = now;
             info.observations += 1;
+            if with_pos {
+                info.position = Some(input.positions[fi].map(f64::to_bits));
+            }
             self.totals.longest = self.totals.longest.max(info.observations);
             previous.insert(v, track);
             assignments.push(Assignment {
@@ -400,9 +569,8 @@ impl TrackState {
             self.totals.ended += 1;
             self.totals.ended_observations += info.observations;
         }
-        // A track carried only by the previous frame that was not seen now can never be
-        // proposed again through `previous`; it stays live (reference may bring it back)
-        // until the gap ends it.
+        // A track not seen now can no longer be proposed through `previous`; it stays live
+        // (the reference or its last position may bring it back) until the gap ends it.
         stats.ended_tracks = ended.len();
         stats.live_tracks = self.tracks.len();
         stats.disagreement_rate = if stats.both_proposed > 0 {
@@ -427,6 +595,7 @@ impl TrackState {
                 last_good: self.good_frames,
                 observations: 0,
                 anchor,
+                position: None,
             },
         );
         if let Some(r) = anchor {
@@ -456,6 +625,7 @@ mod tests {
             ref_matches: r,
             prev_matches: p,
             is_reference: false,
+            positions: &[],
         }
     }
 
@@ -463,6 +633,7 @@ mod tests {
         TrackParams {
             max_gap,
             min_confidence: 0.0,
+            ..TrackParams::default()
         }
     }
 
@@ -589,6 +760,7 @@ mod tests {
         let mut st = TrackState::new(TrackParams {
             max_gap: 5,
             min_confidence: 0.5,
+            ..TrackParams::default()
         });
         st.update(&FrameInput::reference(0, &[0]));
         let out = st.update(&input(1, &[3], &[m(3, 0, 0.4)], &[]));
@@ -610,5 +782,114 @@ mod tests {
         let ob = b.update(&input(2, &[8, 9], &r, &p));
         assert_eq!(oa, ob);
         assert_eq!(a, b);
+    }
+
+    fn at(x: f64) -> [f64; 3] {
+        [x, 0.0, 0.0]
+    }
+
+    #[test]
+    fn position_carries_a_feature_no_match_covers() {
+        let mut st = TrackState::new(params(5));
+        let pos0 = [at(0.0), at(1.0), at(2.0)];
+        st.update(&FrameInput::reference(0, &[0, 1, 2]).with_positions(&pos0));
+        // Next frame: no matches at all; features moved a little and are listed in
+        // another order. Each is nearest its own track's last position.
+        let pos1 = [at(2.1), at(0.1), at(1.05)];
+        let out = st.update(&input(1, &[7, 8, 9], &[], &[]).with_positions(&pos1));
+        let ids: Vec<u64> = out.assignments.iter().map(|a| a.track).collect();
+        assert_eq!(ids, vec![2, 0, 1]);
+        assert!(out.assignments.iter().all(|a| a.source == Source::Previous));
+        assert!(out.assignments.iter().all(|a| a.confidence > 0.8));
+        assert_eq!(out.stats.new_tracks, 0);
+        // Without positions the same frame starts three new tracks.
+        let mut st2 = TrackState::new(params(5));
+        st2.update(&FrameInput::reference(0, &[0, 1, 2]));
+        let out2 = st2.update(&input(1, &[7, 8, 9], &[], &[]));
+        assert_eq!(out2.stats.new_tracks, 3);
+    }
+
+    #[test]
+    fn ambiguous_or_non_mutual_positions_give_no_evidence() {
+        let mut st = TrackState::new(params(5));
+        st.update(&FrameInput::reference(0, &[0, 1]).with_positions(&[at(0.0), at(1.0)]));
+        // Halfway between the two tracks: fails the ratio test.
+        let out = st.update(&input(1, &[5], &[], &[]).with_positions(&[at(0.52)]));
+        assert_eq!(out.assignments[0].source, Source::New);
+        // Two features near track 0's last position: only the nearer gets it (mutual
+        // nearest), the other is not pushed onto track 1.
+        let mut st = TrackState::new(params(5));
+        st.update(&FrameInput::reference(0, &[0, 1]).with_positions(&[at(0.0), at(10.0)]));
+        let out = st.update(&input(1, &[5, 6], &[], &[]).with_positions(&[at(0.3), at(0.1)]));
+        assert_eq!(out.assignments[1].track, 0);
+        assert_eq!(out.assignments[0].source, Source::New);
+    }
+
+    #[test]
+    fn agreeing_carried_evidence_outvotes_a_lone_reference_match() {
+        let mut st = TrackState::new(params(5));
+        st.update(&FrameInput::reference(0, &[0, 1]).with_positions(&[at(0.0), at(5.0)]));
+        // Feature 10 sits on track 0's position and its previous match says track 0;
+        // the reference claims anchor 1 with a higher score than either alone.
+        let out = st.update(
+            &input(1, &[10], &[m(10, 1, 0.95)], &[m(10, 0, 0.6)]).with_positions(&[at(0.1)]),
+        );
+        assert_eq!(out.assignments[0].track, 0);
+        assert_eq!(out.assignments[0].source, Source::Previous);
+        assert_eq!(out.stats.disagreements, 1);
+        // A reference match that agrees with the position makes it Both.
+        let out = st.update(&input(2, &[11], &[m(11, 0, 0.5)], &[]).with_positions(&[at(0.15)]));
+        assert_eq!(out.assignments[0].track, 0);
+        assert_eq!(out.assignments[0].source, Source::Both);
+    }
+
+    #[test]
+    fn unseen_track_is_picked_up_again_at_its_last_position() {
+        let mut st = TrackState::new(params(3));
+        st.update(&FrameInput::reference(0, &[0, 1]).with_positions(&[at(0.0), at(4.0)]));
+        // Frame 1: only track 1's feature is seen.
+        st.update(&input(1, &[20], &[], &[]).with_positions(&[at(4.1)]));
+        // Frame 2: a feature near where track 0 was last seen (two frames ago).
+        let out = st.update(&input(2, &[30, 31], &[], &[]).with_positions(&[at(4.2), at(0.2)]));
+        let ids: Vec<u64> = out.assignments.iter().map(|a| a.track).collect();
+        assert_eq!(ids, vec![1, 0]);
+    }
+
+    #[test]
+    fn positions_round_trip_bit_exactly_through_the_saved_state() {
+        let mut a = TrackState::new(params(3));
+        let p0 = [[0.1, 0.2, 0.3], [1.0 / 3.0, 2.0f64.sqrt(), -1e-300]];
+        a.update(&FrameInput::reference(0, &[0, 1]).with_positions(&p0));
+        let text = serde_json::to_string(&a).unwrap();
+        let mut b: TrackState = serde_json::from_str(&text).unwrap();
+        assert_eq!(a, b);
+        for (t, want) in b.tracks.values().zip(&p0) {
+            assert_eq!(
+                t.last_position().unwrap().map(f64::to_bits),
+                want.map(f64::to_bits)
+            );
+        }
+        let p1 = [[0.31, 2.0f64.sqrt() * 0.999, 0.0]];
+        let oa = a.update(&input(1, &[9], &[], &[]).with_positions(&p1));
+        let ob = b.update(&input(1, &[9], &[], &[]).with_positions(&p1));
+        assert_eq!(oa, ob);
+        assert_eq!(a, b);
+        // A state saved before positions existed still loads (no position, no evidence).
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        for t in v["tracks"].as_object_mut().unwrap().values_mut() {
+            t.as_object_mut().unwrap().remove("position");
+        }
+        let p = v["params"].as_object_mut().unwrap();
+        for k in [
+            "prev_weight",
+            "ref_weight",
+            "position_weight",
+            "position_ratio",
+        ] {
+            p.remove(k);
+        }
+        let old: TrackState = serde_json::from_value(v).unwrap();
+        assert_eq!(old.params, a.params);
+        assert!(old.tracks.values().all(|t| t.position.is_none()));
     }
 }

@@ -1,0 +1,195 @@
+//! Track accuracy against ground truth on a short seeded simulated capture, in CI.
+//!
+//! The whole pipeline runs in-process, as `hkt-track demo` does: the shipped MakeHuman body
+//! (`data/makehuman/`, embedded in the library, so no `../shared` is needed) dances in front
+//! of a simulated single-view depth camera with 1 % depth noise; [`daemon::run`] tracks
+//! the frames with the real eigensolver and HKT matcher; [`score_run`] scores the tracks
+//! against the simulator's per-vertex truth (5 % of sqrt(area), geodesic on the template).
+//!
+//! Kept small (16 frames at 256 x 256 pixels, about 6k vertices a frame) so the file runs
+//! in 15-40 s on two cores (optimised test profile). Everything is seeded (dance, noise, matcher), so the
+//! numbers are the same on every run; the thresholds are what was measured minus a stated
+//! margin, so a matcher or tracker change that loses accuracy fails here, and an
+//! improvement should raise them.
+//!
+//! A second run feeds the tracker garbage (every match redirected to another feature of the
+//! other frame, deterministically): a tracker that still scored as well would not be using
+//! its matches, so its accuracy must fall well below the real run's. (Not to zero: the
+//! tracker also carries features by where their tracks were last seen.)
+
+use std::path::Path;
+use std::sync::Arc;
+
+use hkt_track::config::Config;
+use hkt_track::daemon::processor::LoadedFrame;
+use hkt_track::daemon::processor::{AnalyseReport, FrameError, FrameProcessor, HktProcessor};
+use hkt_track::daemon::{self, DaemonOptions, Mode, StopToken};
+use hkt_track::eval::score::{score_run, ScoreParams, TrackScore};
+use hkt_track::hkt::{self, Match};
+use hkt_track::mesh::Mesh;
+use hkt_track::simulate::{self, CaptureParams, Motion, SimParams};
+
+/// Frames simulated.
+const FRAMES: usize = 16;
+/// Depth image width = height (about 6k vertices a frame; 328 gives the paper's 10k).
+const RESOLUTION: usize = 256;
+
+// Measured twice, because the matcher is being reworked while this test is written:
+// (A) with the matcher committed at 98e9902 and (B) with the lead's uncommitted matcher work
+// of 18:30 UTC 2026-12-14 (many more features: 225 tracks instead of 34), both with this
+// commit's tracker. Re-measure and tighten when the matcher settles.
+
+/// Mean track accuracy (share of features on a correct track, reference frame left out).
+/// Measured (A) 69.7 %, (B) 66.6 %; margin about 11 points below the lower.
+/// (The tracker before position evidence scored 46-61 % on 24-30 frame dances at 10k
+/// vertices with matcher A, where this one scores 71-84 %.)
+const MIN_MEAN_ACCURACY: f64 = 0.55;
+/// Identity switches per 100 object-frames of coverage. Measured (A) 37.9, (B) 56.1 (more
+/// features near each reference point, so the nearest one changes more often); margin 14
+/// above the higher.
+const MAX_SWITCHES_PER_100: f64 = 70.0;
+/// Garbage matches must cost at least this much mean accuracy. Measured (A) 69.7 -> 40.8 %
+/// (29 points), (B) 66.6 -> 33.7 % (33 points); positions alone still carry some tracks,
+/// which is what they are for. Margin 14 points below the lower.
+const MIN_GARBAGE_LOSS: f64 = 0.15;
+
+fn sim_params() -> SimParams {
+    SimParams {
+        frames: FRAMES,
+        fps: 10.0,
+        realtime: false,
+        motion: Motion::Dance { seed: 0 },
+        capture: CaptureParams {
+            resolution: RESOLUTION,
+            // 1 % of the camera's sampling step, as in the demo.
+            noise_edge: 0.01,
+            ..CaptureParams::default()
+        },
+        seed: 0,
+        ..SimParams::default()
+    }
+}
+
+fn processor() -> (Config, HktProcessor) {
+    let cfg = Config::default();
+    cfg.validate("tracking_ci")
+        .expect("default config is valid");
+    let p = HktProcessor {
+        eigen: cfg.eigen.params(),
+        warm_start: cfg.eigen.warm_start,
+        matching: cfg.matching.params(),
+    };
+    (cfg, p)
+}
+
+/// The real processor, but every match points at the feature of the other frame that
+/// comes `len / 2` places after the true target in the other frame's feature list: the
+/// same number of matches with the same scores, all wrong.
+struct Garbage(HktProcessor);
+
+impl FrameProcessor for Garbage {
+    type Shape = hkt::Shape;
+    fn load(&self, path: &Path, max_vertices: usize) -> Result<LoadedFrame, FrameError> {
+        self.0.load(path, max_vertices)
+    }
+    fn analyse(
+        &self,
+        mesh: Mesh,
+        warm: Option<&hkt::Shape>,
+    ) -> Result<(hkt::Shape, AnalyseReport), FrameError> {
+        self.0.analyse(mesh, warm)
+    }
+    fn mesh<'a>(&self, shape: &'a hkt::Shape) -> &'a Mesh {
+        self.0.mesh(shape)
+    }
+    fn features<'a>(&self, shape: &'a hkt::Shape) -> &'a [usize] {
+        self.0.features(shape)
+    }
+    fn match_to(&self, current: &hkt::Shape, other: &hkt::Shape) -> Result<Vec<Match>, FrameError> {
+        let f = &other.features;
+        let n = f.len();
+        Ok(self
+            .0
+            .match_to(current, other)?
+            .into_iter()
+            .map(|m| {
+                let i = f.iter().position(|&v| v == m.b).unwrap_or(0);
+                Match {
+                    b: f[(i + n / 2) % n],
+                    ..m
+                }
+            })
+            .collect())
+    }
+    fn save(&self, shape: &hkt::Shape, w: &mut dyn std::io::Write) -> std::io::Result<()> {
+        self.0.save(shape, w)
+    }
+    fn restore(&self, r: &mut dyn std::io::Read) -> Result<hkt::Shape, FrameError> {
+        self.0.restore(r)
+    }
+}
+
+fn track<P: FrameProcessor>(capture: &Path, out: &Path, cfg: Config, proc: P) -> TrackScore {
+    let opts = DaemonOptions {
+        input: capture.to_path_buf(),
+        out: out.to_path_buf(),
+        config: cfg,
+        reference: None,
+        mode: Mode::Batch,
+        print: false,
+    };
+    let summary = daemon::run(&opts, Arc::new(proc), StopToken::new()).expect("tracker runs");
+    assert_eq!(
+        summary.good_frames, FRAMES as u64,
+        "every simulated frame is good: {:?}",
+        summary.failed
+    );
+    score_run(out, capture, &ScoreParams::default()).expect("scoring works")
+}
+
+#[test]
+fn seeded_dance_is_tracked_accurately_and_garbage_matches_are_not() {
+    let dir = tempfile::tempdir().unwrap();
+    let capture = dir.path().join("capture");
+    let written = simulate::write_sequence(&capture, &sim_params()).expect("simulates");
+    assert_eq!(written.len(), FRAMES);
+
+    let (cfg, p) = processor();
+    let real = track(&capture, &dir.path().join("real"), cfg.clone(), p.clone());
+    eprintln!(
+        "real matches: mean accuracy {:.1} %, median {:.1} %, reference matches {:.1} %, \
+         {} switches ({:.2} per 100 object-frames), drift {:+.1} points, {} tracks",
+        100.0 * real.mean_accuracy,
+        100.0 * real.median_accuracy,
+        100.0 * real.ref_match_accuracy,
+        real.identity_switches,
+        real.switches_per_100_frames,
+        real.drift.points,
+        real.track_length.tracks
+    );
+    let garbage = track(&capture, &dir.path().join("garbage"), cfg, Garbage(p));
+    eprintln!(
+        "garbage matches: mean accuracy {:.1} %, {} switches ({:.2} per 100)",
+        100.0 * garbage.mean_accuracy,
+        garbage.identity_switches,
+        garbage.switches_per_100_frames
+    );
+
+    assert_eq!(real.scored_frames, FRAMES - 1, "reference frame left out");
+    assert!(
+        real.mean_accuracy >= MIN_MEAN_ACCURACY,
+        "mean track accuracy {:.3} < {MIN_MEAN_ACCURACY}",
+        real.mean_accuracy
+    );
+    assert!(
+        real.switches_per_100_frames <= MAX_SWITCHES_PER_100,
+        "{:.2} identity switches per 100 object-frames > {MAX_SWITCHES_PER_100}",
+        real.switches_per_100_frames
+    );
+    assert!(
+        garbage.mean_accuracy <= real.mean_accuracy - MIN_GARBAGE_LOSS,
+        "garbage matches still give {:.3} accuracy (real {:.3})",
+        garbage.mean_accuracy,
+        real.mean_accuracy
+    );
+}
