@@ -7,8 +7,8 @@
 //! against the simulator's per-vertex truth (5 % of sqrt(area), geodesic on the template).
 //!
 //! Kept small (16 frames at 256 x 256 pixels, about 6k vertices a frame) so the file runs
-//! in 15-40 s on two cores (optimised test profile). Everything is seeded (dance, noise, matcher), so the
-//! numbers are the same on every run; the thresholds are what was measured minus a stated
+//! in 15-65 s on two busy cores (optimised test profile). Everything is seeded (dance,
+//! noise, matcher), so the numbers are the same on every run; the thresholds are what was measured minus a stated
 //! margin, so a matcher or tracker change that loses accuracy fails here, and an
 //! improvement should raise them.
 //!
@@ -34,15 +34,15 @@ const FRAMES: usize = 16;
 /// Depth image width = height (about 6k vertices a frame; 328 gives the paper's 10k).
 const RESOLUTION: usize = 256;
 
-// Measured twice, because the matcher is being reworked while this test is written:
-// (A) with the matcher committed at 98e9902 and (B) with the lead's uncommitted matcher work
-// of 18:30 UTC 2026-12-14 (many more features: 225 tracks instead of 34), both with this
-// commit's tracker. Re-measure and tighten when the matcher settles.
+// Measured twice, because the matcher was reworked while this test was written: (A) with
+// the matcher of 98e9902 and (B) with that of 60490eb (many more features: 225 tracks
+// instead of 34), both with the tracker of 42a5f4c. Re-measure and tighten when the matcher
+// settles.
 
 /// Mean track accuracy (share of features on a correct track, reference frame left out).
 /// Measured (A) 69.7 %, (B) 66.6 %; margin about 11 points below the lower.
-/// (The tracker before position evidence scored 46-61 % on 24-30 frame dances at 10k
-/// vertices with matcher A, where this one scores 71-84 %.)
+/// (On 24-30 frame dances at 10k vertices the chaining without position evidence scored
+/// 46-61 % with matcher A and 47-55 % with B, where this one scores 71-84 % and 69-75 %.)
 const MIN_MEAN_ACCURACY: f64 = 0.55;
 /// Identity switches per 100 object-frames of coverage. Measured (A) 37.9, (B) 56.1 (more
 /// features near each reference point, so the nearest one changes more often); margin 14
