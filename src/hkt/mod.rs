@@ -174,7 +174,7 @@ impl Default for MatchParams {
             grow_sigma: 0.035,
             grow_min_anchors: 3,
             grow_min_fraction: 0.5,
-            grow_min_support: 0.3,
+            grow_min_support: 0.2,
         }
     }
 }
