@@ -199,13 +199,40 @@ pub struct TracksSection {
     pub max_gap: u32,
     /// Matches with a score below this are ignored.
     pub min_confidence: f64,
+    /// Weight of a previous-frame match's score in a feature's vote for a track.
+    pub prev_weight: f64,
+    /// Weight of a reference match's score in the vote.
+    pub ref_weight: f64,
+    /// Weight of the position evidence (0 = off).
+    pub position_weight: f64,
+    /// Ratio test of the position evidence, in (0, 1].
+    pub position_ratio: f64,
 }
 
 impl Default for TracksSection {
     fn default() -> Self {
+        let t = crate::tracks::TrackParams::default();
         Self {
-            max_gap: 5,
-            min_confidence: 0.0,
+            max_gap: t.max_gap,
+            min_confidence: t.min_confidence,
+            prev_weight: t.prev_weight,
+            ref_weight: t.ref_weight,
+            position_weight: t.position_weight,
+            position_ratio: t.position_ratio,
+        }
+    }
+}
+
+impl TracksSection {
+    /// The tracker's parameters.
+    pub fn params(&self) -> crate::tracks::TrackParams {
+        crate::tracks::TrackParams {
+            max_gap: self.max_gap,
+            min_confidence: self.min_confidence,
+            prev_weight: self.prev_weight,
+            ref_weight: self.ref_weight,
+            position_weight: self.position_weight,
+            position_ratio: self.position_ratio,
         }
     }
 }
@@ -309,6 +336,21 @@ impl Config {
             return Err(bad(
                 "tracks.min_confidence",
                 format!("{} is not in [0, 1]", t.min_confidence),
+            ));
+        }
+        for (key, w) in [
+            ("tracks.prev_weight", t.prev_weight),
+            ("tracks.ref_weight", t.ref_weight),
+            ("tracks.position_weight", t.position_weight),
+        ] {
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(bad(key, format!("{w} must be a finite number >= 0")));
+            }
+        }
+        if !(t.position_ratio > 0.0 && t.position_ratio <= 1.0) {
+            return Err(bad(
+                "tracks.position_ratio",
+                format!("{} is not in (0, 1]", t.position_ratio),
             ));
         }
         if t.max_gap > 1_000_000 {

@@ -74,7 +74,7 @@ use crate::export::{
 use crate::hkt::Match;
 use crate::mesh::Mesh;
 use crate::tracks::quality::{eq8_error, Geodesics};
-use crate::tracks::{FrameInput, TrackParams, TrackState};
+use crate::tracks::{FrameInput, TrackState};
 
 use frames::{natural_cmp, FrameFilter, SettleParams, Settler, Stamp};
 use processor::{AnalyseReport, FrameError, FrameProcessor, LoadedFrame, Stage};
@@ -623,11 +623,7 @@ pub fn run<P: FrameProcessor>(
             good_frames: 0,
             csv_len: 0,
             processed_len: 0,
-            tracks: TrackState::new(TrackParams {
-                max_gap: cfg.tracks.max_gap,
-                min_confidence: cfg.tracks.min_confidence,
-                ..TrackParams::default()
-            }),
+            tracks: TrackState::new(cfg.tracks.params()),
             reference: None,
             previous: None,
             failed: Vec::new(),
