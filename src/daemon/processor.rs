@@ -157,22 +157,37 @@ impl FrameProcessor for HktProcessor {
         } else {
             None
         };
-        let (spec, rep) = match spectrum::solve(&mesh, &self.eigen, warm) {
-            Ok(x) => x,
-            // The solver falls back to cold by itself; one more cold try costs little
-            // and covers a warm path that errs instead of falling back.
-            Err(_) if warm.is_some() => spectrum::solve(&mesh, &self.eigen, None)
-                .map_err(|e| FrameError::new(Stage::Spectrum, e.to_string()))?,
-            Err(e) => return Err(FrameError::new(Stage::Spectrum, e.to_string())),
-        };
         // Open frames (every capture) also get their Dirichlet spectrum, which corrects
-        // the heat kernels at the scan boundary (features::boundary).
-        let dirichlet = hkt::boundary_spectrum(&mesh, &self.eigen, &self.matching)
-            .map_err(|e| FrameError::new(Stage::Spectrum, format!("Dirichlet: {e}")))?;
-        let (dir_spec, dir_operator_ms, dir_solve_ms) = match dirichlet {
-            Some((d, r)) => (Some(d), r.operator_ms + r.factor_ms, r.solve_ms),
-            None => (None, 0.0, 0.0),
-        };
+        // the heat kernels at the scan boundary (features::boundary). The two solves are
+        // independent and each single-threaded, so they run side by side.
+        let t_solves = Instant::now();
+        // A scoped thread, not rayon: the rayon pool stays free for the matching stage
+        // of the previous frame, which runs at the same time in the pipeline.
+        let (neumann, dirichlet) = std::thread::scope(|scope| {
+            let d = scope.spawn(|| hkt::boundary_spectrum(&mesh, &self.eigen, &self.matching));
+            let n = match spectrum::solve(&mesh, &self.eigen, warm) {
+                Ok(x) => Ok(x),
+                // The solver falls back to cold by itself; one more cold try costs little
+                // and covers a warm path that errs instead of falling back.
+                Err(_) if warm.is_some() => spectrum::solve(&mesh, &self.eigen, None),
+                Err(e) => Err(e),
+            };
+            let d = d.join().unwrap_or_else(|_| {
+                Err(spectrum::SpectrumError::NotConverged(
+                    "the Dirichlet solve panicked".into(),
+                ))
+            });
+            (n, d)
+        });
+        let solves_ms = t_solves.elapsed().as_secs_f64() * 1e3;
+        let (spec, rep) = neumann.map_err(|e| FrameError::new(Stage::Spectrum, e.to_string()))?;
+        let dirichlet =
+            dirichlet.map_err(|e| FrameError::new(Stage::Spectrum, format!("Dirichlet: {e}")))?;
+        let dir_spec = dirichlet.map(|d| d.0);
+        // Reported as wall time: operator + factorisation of the (Neumann) frame, and
+        // the rest of both solves side by side as the eigen stage.
+        let operator_ms = rep.operator_ms + rep.factor_ms;
+        let eigen_ms = (solves_ms - operator_ms).max(rep.solve_ms);
         let t = Instant::now();
         let shape = hkt::prepare_shape_mixed(mesh, spec, dir_spec, &self.matching)
             .map_err(|e| FrameError::new(Stage::Features, e.to_string()))?;
@@ -180,8 +195,8 @@ impl FrameProcessor for HktProcessor {
         Ok((
             shape,
             AnalyseReport {
-                operator_ms: rep.operator_ms + rep.factor_ms + dir_operator_ms,
-                eigen_ms: rep.solve_ms + dir_solve_ms,
+                operator_ms,
+                eigen_ms,
                 features_ms,
                 warm: rep.warm,
                 iterations: rep.iterations,
