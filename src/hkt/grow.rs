@@ -81,17 +81,7 @@ pub fn propose(
     let mut votes = vec![-1.0f64; ma * mb];
     for i in (0..ma).filter(|&i| !used_a[i]) {
         for j in (0..mb).filter(|&j| !used_b[j]) {
-            let mut v = 0.0;
-            let mut seen = 0usize;
-            for &(ia, jb, _) in anchors {
-                let da = a.dist[i * ma + ia];
-                let db = b.dist[j * mb + jb];
-                if da.is_finite() && db.is_finite() {
-                    let e = r * da - db;
-                    v += (-e * e * inv2s2).exp();
-                    seen += 1;
-                }
-            }
+            let (v, seen) = votes_for(a, b, (i, j), anchors.iter().map(|m| (m.0, m.1)), r, inv2s2);
             if seen >= p.min_anchors && v >= p.min_fraction * seen as f64 {
                 votes[i * mb + j] = v;
             }
@@ -137,23 +127,39 @@ fn consistency(
     r: f64,
     inv2s2: f64,
 ) -> (f64, usize) {
-    let (ma, mb) = (a.len(), b.len());
     let (i, j, _) = m[x];
+    let others = m
+        .iter()
+        .enumerate()
+        .filter(|&(y, _)| y != x && alive[y])
+        .map(|(_, o)| (o.0, o.1));
+    let (v, seen) = votes_for(a, b, (i, j), others, r, inv2s2);
+    (if seen > 0 { v / seen as f64 } else { 0.0 }, seen)
+}
+
+/// Sum over the landmarks seen from both scans of `exp(-(r dA - dB)^2 / (2 sigma^2))`
+/// for the pair `(i, j)`, and how many were seen from both (`inv2s2 = 1 / (2 sigma^2)`).
+fn votes_for(
+    a: &PointSet,
+    b: &PointSet,
+    (i, j): (usize, usize),
+    landmarks: impl Iterator<Item = (usize, usize)>,
+    r: f64,
+    inv2s2: f64,
+) -> (f64, usize) {
+    let (ma, mb) = (a.len(), b.len());
     let mut v = 0.0;
-    let mut seen = 0;
-    for (y, &(iy, jy, _)) in m.iter().enumerate() {
-        if y == x || !alive[y] {
-            continue;
-        }
-        let da = a.dist[i * ma + iy];
-        let db = b.dist[j * mb + jy];
+    let mut seen = 0usize;
+    for (ia, jb) in landmarks {
+        let da = a.dist[i * ma + ia];
+        let db = b.dist[j * mb + jb];
         if da.is_finite() && db.is_finite() {
             let e = r * da - db;
             v += (-e * e * inv2s2).exp();
             seen += 1;
         }
     }
-    (if seen > 0 { v / seen as f64 } else { 0.0 }, seen)
+    (v, seen)
 }
 
 /// Drop the least consistent match (pairwise distance agreement, see [`consistency`])
