@@ -130,12 +130,25 @@ fn hks_boundary_distortion() {
         .collect();
     let part = single_view(&full, [view[0], view[1], view[2]]);
     let nf = hkt_track::features::NormalSpectrum::new(&full, &spectrum_of(&full, k));
-    let np = hkt_track::features::NormalSpectrum::new(&part, &spectrum_of(&part, k));
+    let sp = spectrum_of(&part, k);
+    let np = hkt_track::features::NormalSpectrum::new(&part, &sp);
+    // The boundary-corrected (mixed Neumann/Dirichlet) HKS, features::boundary.
+    let (dp, _) = hkt_track::features::boundary::solve_dirichlet(
+        &part,
+        &hkt_track::spectrum::EigenParams {
+            k,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+    .expect("a partial scan has a boundary");
+    let nm = hkt_track::features::NormalSpectrum::mixed(&part, &sp, &dp);
     let ratio = full.total_area() / part.total_area();
     let taus = [0.001, 0.002, 0.005, 0.01];
     let hf = hkt_track::features::hks(&nf, &taus);
     let taus_p: Vec<f64> = taus.iter().map(|t| t * ratio).collect();
     let hp = hkt_track::features::hks(&np, &taus_p);
+    let hm = hkt_track::features::hks(&nm, &taus_p);
     let g = hkt_track::features::Graph::new(&part);
     let minp: f64 = std::env::var("MINP")
         .ok()
@@ -156,14 +169,35 @@ fn hks_boundary_distortion() {
     for (i, &tau) in taus.iter().enumerate() {
         let st = (tau * ua).sqrt();
         let mut buckets = [(0.0, 0usize); 8];
+        let mut mixed = [(0.0, 0usize); 8];
         for v in 0..part.vertex_count() {
             let r = bd[v] / st;
             let b = ((r / 0.5) as usize).min(7);
-            let e = (hp[v * 4 + i] / hf[part.source_index[v] as usize * 4 + i])
-                .ln()
-                .abs();
-            buckets[b].0 += e;
+            let full = hf[part.source_index[v] as usize * 4 + i];
+            buckets[b].0 += (hp[v * 4 + i] / full).ln().abs();
             buckets[b].1 += 1;
+            mixed[b].0 += (hm[v * 4 + i].max(1e-300) / full).ln().abs();
+            mixed[b].1 += 1;
+        }
+        let mean_of = |t: &[(f64, usize); 8], b: usize| t[b].0 / t[b].1.max(1) as f64;
+        println!(
+            "tau {tau}: mixed (Neumann + Dirichlet) by boundary distance / sqrt(t): {:?}",
+            (0..8)
+                .map(|b| (b as f64 * 0.5, (mean_of(&mixed, b) * 1e3).round() / 1e3))
+                .collect::<Vec<_>>()
+        );
+        // The correction (features::boundary) must cut the distortion near the boundary,
+        // where features now may sit: measured on a body capture 0.52-0.79 -> 0.09-0.13
+        // at 0.5-1 sqrt(t).
+        if tau == 0.002 {
+            for b in [1, 2] {
+                assert!(
+                    mean_of(&mixed, b) < 0.5 * mean_of(&buckets, b),
+                    "bucket {b}: mixed {} vs Neumann {}",
+                    mean_of(&mixed, b),
+                    mean_of(&buckets, b)
+                );
+            }
         }
         let s: Vec<String> = buckets
             .iter()
