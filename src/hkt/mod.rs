@@ -171,7 +171,7 @@ impl Default for MatchParams {
             grow_tau: 0.02,
             grow_min_seeds: 6,
             grow_min_seed_share: 0.2,
-            grow_sigma: 0.035,
+            grow_sigma: 0.03,
             grow_min_anchors: 3,
             grow_min_fraction: 0.5,
             grow_min_support: 0.2,
