@@ -33,7 +33,7 @@
 
 use hkt_track::mesh::{io, Mesh};
 use hkt_track::operators::{self, matrix_market, MassKind, OperatorKind};
-use hkt_track::spectrum::{solve, EigenParams, WarmStart};
+use hkt_track::spectrum::{solve, EigenParams, SolveReport, Spectrum, WarmStart};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -432,6 +432,71 @@ fn crop(m: &Mesh, frac: f64) -> Mesh {
     Mesh::new(pos, faces)
 }
 
+/// Medians of `runs` cold and warm (from `prev`, `prev_spec`) solves of `next`, the
+/// largest eigenvalue difference between the two (relative to lambda_k) and the reports of
+/// the last run.
+struct ComparedSolves {
+    cold_solve_ms: f64,
+    warm_solve_ms: f64,
+    cold_total_ms: f64,
+    warm_total_ms: f64,
+    cold_cpu_ms: f64,
+    warm_cpu_ms: f64,
+    max_diff: f64,
+    cold: SolveReport,
+    warm: SolveReport,
+}
+
+fn compare_cold_warm(
+    p: &EigenParams,
+    prev: &Mesh,
+    prev_spec: &Spectrum,
+    next: &Mesh,
+    runs: usize,
+) -> ComparedSolves {
+    let k = p.k;
+    let (mut cold, mut warm) = (Vec::new(), Vec::new());
+    let (mut cold_tot, mut warm_tot) = (Vec::new(), Vec::new());
+    let (mut cold_cpu, mut warm_cpu) = (Vec::new(), Vec::new());
+    let mut max_diff: f64 = 0.0;
+    let mut last = None;
+    for _ in 0..runs.max(1) {
+        let t = Instant::now();
+        let c0 = cpu_ms();
+        let (sc, rc) = solve(next, p, None).expect("cold");
+        cold_cpu.push(cpu_ms() - c0);
+        cold_tot.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        let c0 = cpu_ms();
+        let warm_start = WarmStart {
+            mesh: prev,
+            spectrum: prev_spec,
+        };
+        let (sw, rw) = solve(next, p, Some(warm_start)).expect("warm");
+        warm_cpu.push(cpu_ms() - c0);
+        warm_tot.push(t.elapsed().as_secs_f64() * 1e3);
+        cold.push(rc.solve_ms);
+        warm.push(rw.solve_ms);
+        for i in 0..k {
+            max_diff =
+                max_diff.max((sc.eigenvalues[i] - sw.eigenvalues[i]).abs() / sc.eigenvalues[k - 1]);
+        }
+        last = Some((rc, rw));
+    }
+    let (cold_report, warm_report) = last.expect("at least one run");
+    ComparedSolves {
+        cold_solve_ms: median(&mut cold),
+        warm_solve_ms: median(&mut warm),
+        cold_total_ms: median(&mut cold_tot),
+        warm_total_ms: median(&mut warm_tot),
+        cold_cpu_ms: median(&mut cold_cpu),
+        warm_cpu_ms: median(&mut warm_cpu),
+        max_diff,
+        cold: cold_report,
+        warm: warm_report,
+    }
+}
+
 fn run_warm(args: &[String]) {
     let runs: usize = arg(args, "--runs", 3);
     let k: usize = arg(args, "--k", 100);
@@ -443,40 +508,16 @@ fn run_warm(args: &[String]) {
     let f1 = bend(&base, 0.3 + step);
     let (s0, _) = solve(&f0, &p, None).expect("frame 0");
     let report = |label: &str, next: &Mesh| {
-        let mut cold = Vec::new();
-        let mut warm = Vec::new();
-        let mut cold_tot = Vec::new();
-        let mut warm_tot = Vec::new();
-        let mut last = None;
-        let mut max_diff: f64 = 0.0;
-        for _ in 0..runs {
-            let t = Instant::now();
-            let (sc, rc) = solve(next, &p, None).expect("cold");
-            cold_tot.push(t.elapsed().as_secs_f64() * 1e3);
-            let t = Instant::now();
-            let (sw, rw) = solve(
-                next,
-                &p,
-                Some(WarmStart {
-                    mesh: &f0,
-                    spectrum: &s0,
-                }),
-            )
-            .expect("warm");
-            warm_tot.push(t.elapsed().as_secs_f64() * 1e3);
-            cold.push(rc.solve_ms);
-            warm.push(rw.solve_ms);
-            for i in 0..k {
-                max_diff = max_diff
-                    .max((sc.eigenvalues[i] - sw.eigenvalues[i]).abs() / sc.eigenvalues[k - 1]);
-            }
-            last = Some((rc, rw));
-        }
-        let (rc, rw) = last.unwrap();
-        let mc = median(&mut cold);
-        let mw = median(&mut warm);
-        let mct = median(&mut cold_tot);
-        let mwt = median(&mut warm_tot);
+        let ComparedSolves {
+            cold_solve_ms: mc,
+            warm_solve_ms: mw,
+            cold_total_ms: mct,
+            warm_total_ms: mwt,
+            max_diff,
+            cold: rc,
+            warm: rw,
+            ..
+        } = compare_cold_warm(&p, &f0, &s0, next, runs);
         println!(
             "{}",
             serde_json::json!({
@@ -745,48 +786,17 @@ fn run_seq(args: &[String]) {
             continue;
         }
         let (s0, _) = solve(f0, &p, None).expect("frame 0");
-        let mut cold = Vec::new();
-        let mut warm = Vec::new();
-        let mut cold_tot = Vec::new();
-        let mut warm_tot = Vec::new();
-        let mut max_diff: f64 = 0.0;
-        let mut last = None;
-        let mut cold_cpu = Vec::new();
-        let mut warm_cpu = Vec::new();
-        for _ in 0..runs {
-            let t = Instant::now();
-            let c0 = cpu_ms();
-            let (sc, rc) = solve(f1, &p, None).expect("cold");
-            cold_cpu.push(cpu_ms() - c0);
-            cold_tot.push(t.elapsed().as_secs_f64() * 1e3);
-            let t = Instant::now();
-            let c0 = cpu_ms();
-            let (sw, rw) = solve(
-                f1,
-                &p,
-                Some(WarmStart {
-                    mesh: f0,
-                    spectrum: &s0,
-                }),
-            )
-            .expect("warm");
-            warm_cpu.push(cpu_ms() - c0);
-            warm_tot.push(t.elapsed().as_secs_f64() * 1e3);
-            cold.push(rc.solve_ms);
-            warm.push(rw.solve_ms);
-            for i in 0..k {
-                max_diff = max_diff
-                    .max((sc.eigenvalues[i] - sw.eigenvalues[i]).abs() / sc.eigenvalues[k - 1]);
-            }
-            last = Some((rc, rw));
-        }
-        let (rc, rw) = last.unwrap();
-        let mc = median(&mut cold);
-        let mw = median(&mut warm);
-        let mct = median(&mut cold_tot);
-        let mwt = median(&mut warm_tot);
-        let mcc = median(&mut cold_cpu);
-        let mwc = median(&mut warm_cpu);
+        let ComparedSolves {
+            cold_solve_ms: mc,
+            warm_solve_ms: mw,
+            cold_total_ms: mct,
+            warm_total_ms: mwt,
+            cold_cpu_ms: mcc,
+            warm_cpu_ms: mwc,
+            max_diff,
+            cold: rc,
+            warm: rw,
+        } = compare_cold_warm(&p, f0, &s0, f1, runs);
         println!(
             "{}",
             serde_json::json!({

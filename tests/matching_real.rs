@@ -52,20 +52,26 @@ fn oracle(
         ranks.len(), sa.features.len(), within(1), within(3), within(6), within(10), within(20));
 }
 
-#[test]
-#[ignore]
-fn diagnose() {
+/// The mesh (`MESH`, default cgal/man.off), k (`K`, 100) and view direction (`VIEW`,
+/// "0,1,0") the hand-run diagnostics use.
+fn diagnostic_setup() -> (hkt_track::mesh::Mesh, usize, Vec<f64>) {
     let name = std::env::var("MESH").unwrap_or("cgal/man.off".into());
     let k: usize = std::env::var("K")
         .ok()
         .and_then(|x| x.parse().ok())
         .unwrap_or(100);
-    let full = load(&format!("{DATA}/{name}"));
     let view: Vec<f64> = std::env::var("VIEW")
         .unwrap_or("0,1,0".into())
         .split(',')
         .map(|x| x.parse().unwrap())
         .collect();
+    (load(&format!("{DATA}/{name}")), k, view)
+}
+
+#[test]
+#[ignore]
+fn diagnose() {
+    let (full, k, view) = diagnostic_setup();
     let part = make_part(&full, [view[0], view[1], view[2]]);
     println!(
         "visible {:.3}",
@@ -117,17 +123,7 @@ fn diagnose() {
 #[test]
 #[ignore]
 fn hks_boundary_distortion() {
-    let name = std::env::var("MESH").unwrap_or("cgal/man.off".into());
-    let k: usize = std::env::var("K")
-        .ok()
-        .and_then(|x| x.parse().ok())
-        .unwrap_or(100);
-    let full = load(&format!("{DATA}/{name}"));
-    let view: Vec<f64> = std::env::var("VIEW")
-        .unwrap_or("0,1,0".into())
-        .split(',')
-        .map(|x| x.parse().unwrap())
-        .collect();
+    let (full, k, view) = diagnostic_setup();
     let part = single_view(&full, [view[0], view[1], view[2]]);
     let nf = hkt_track::features::NormalSpectrum::new(&full, &spectrum_of(&full, k));
     let sp = spectrum_of(&part, k);
