@@ -17,6 +17,13 @@
 //!    consistent with the others, i.e. its mean affinity over the triangles it forms with
 //!    pairs of other matches must be `>= min_support`; the least consistent match is
 //!    dropped until all pass. That mean affinity (in [0, 1]) is the match's `score`.
+//! 5. Beyond the paper, growth from landmarks ([`grow`]): when enough matches survive
+//!    (`grow_min_seeds`, `grow_min_seed_share`), they serve as landmarks and every feature
+//!    of A is compared with every feature of B through its diffusion distances to them at
+//!    `grow_tau`; mutual best pairs that most landmarks agree with and whose triangles
+//!    with the landmarks pass the orientation-aware affinity test join, and the whole set
+//!    is pruned by pairwise distance agreement. The `score` of every match is then its
+//!    share of agreeing matches (in [0, 1]).
 //!
 //! Times are relative to the scan's own area, `tau = t / A`: the defaults
 //! `tau_two = 0.006` and `tau_one = 0.01` play the role of the paper's t = 20 and t = 60
