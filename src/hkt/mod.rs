@@ -22,8 +22,9 @@
 //!    of A is compared with every feature of B through its diffusion distances to them at
 //!    `grow_tau`; mutual best pairs that most landmarks agree with and whose triangles
 //!    with the landmarks pass the orientation-aware affinity test join, and the whole set
-//!    is pruned by pairwise distance agreement. The `score` of every match is then its
-//!    share of agreeing matches (in [0, 1]).
+//!    is pruned by pairwise distance agreement. After a growth round the `score` of every
+//!    match is its share of agreeing matches (in [0, 1]); without one it stays the
+//!    triangle support of step 4.
 //!
 //! Times are relative to the scan's own area, `tau = t / A`: the defaults
 //! `tau_two = 0.006` and `tau_one = 0.01` play the role of the paper's t = 20 and t = 60
