@@ -147,6 +147,24 @@ impl UnionFind {
             self.0[hi as usize] = lo;
         }
     }
+
+    /// `(count, label per element)`: the sets numbered `0..count` in order of their
+    /// lowest element (the smaller root always wins, so a root is its set's lowest
+    /// element and is labelled before the rest of its set).
+    pub fn labels(&mut self) -> (usize, Vec<u32>) {
+        let n = self.0.len();
+        let mut label = vec![u32::MAX; n];
+        let mut count = 0u32;
+        for v in 0..n {
+            let r = self.find(v as u32) as usize;
+            if label[r] == u32::MAX {
+                label[r] = count;
+                count += 1;
+            }
+            label[v] = label[r];
+        }
+        (count as usize, label)
+    }
 }
 
 /// Connected components: `(count, label per vertex)`, labels `0..count` numbered in
@@ -161,18 +179,7 @@ pub(crate) fn component_labels(n: usize, faces: &[[u32; 3]]) -> (usize, Vec<u32>
         uf.union(f[0], f[1]);
         uf.union(f[1], f[2]);
     }
-    let mut label = vec![u32::MAX; n];
-    let mut count = 0u32;
-    for v in 0..n {
-        let r = uf.find(v as u32) as usize;
-        // r <= v, so the root's label is set when v is the root itself.
-        if label[r] == u32::MAX {
-            label[r] = count;
-            count += 1;
-        }
-        label[v] = label[r];
-    }
-    (count as usize, label)
+    uf.labels()
 }
 
 /// Every undirected edge once, with how many faces use it.

@@ -369,17 +369,8 @@ pub fn pattern_components(l: &SparseColMat<usize, f64>) -> (usize, Vec<usize>) {
             uf.union(rows[p] as u32, j as u32);
         }
     }
-    let mut label = vec![usize::MAX; n];
-    let mut count = 0;
-    for v in 0..n {
-        let r = uf.find(v as u32) as usize;
-        if label[r] == usize::MAX {
-            label[r] = count;
-            count += 1;
-        }
-        label[v] = label[r];
-    }
-    (count, label)
+    let (count, label) = uf.labels();
+    (count, label.into_iter().map(|l| l as usize).collect())
 }
 
 /// Which components of `L`'s pattern have the constant as an exact null vector:
