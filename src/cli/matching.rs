@@ -106,7 +106,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             .with_context(|| format!("eigensolve of {}", path.display()))?;
         timings.insert(format!("eigs_{tag}"), json!(ms(t)));
         let t = Instant::now();
-        let dirichlet = hkt::boundary_spectrum(&mesh, &ep, &mp)
+        let dirichlet = crate::features::boundary::dirichlet_for(&mesh, &ep, &mp.features)
             .with_context(|| format!("Dirichlet eigensolve of {}", path.display()))?
             .map(|d| d.0);
         timings.insert(format!("eigs_dirichlet_{tag}"), json!(ms(t)));

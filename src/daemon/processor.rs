@@ -6,6 +6,7 @@ use std::io::{self, Read, Write};
 use std::path::Path;
 use std::time::Instant;
 
+use crate::features::boundary::dirichlet_for;
 use crate::hkt::{self, Match, MatchParams};
 use crate::mesh::io::{load_with, LoadOptions};
 use crate::mesh::Mesh;
@@ -164,7 +165,7 @@ impl FrameProcessor for HktProcessor {
         // A scoped thread, not rayon: the rayon pool stays free for the matching stage
         // of the previous frame, which runs at the same time in the pipeline.
         let (neumann, dirichlet) = std::thread::scope(|scope| {
-            let d = scope.spawn(|| hkt::boundary_spectrum(&mesh, &self.eigen, &self.matching));
+            let d = scope.spawn(|| dirichlet_for(&mesh, &self.eigen, &self.matching.features));
             let n = match spectrum::solve(&mesh, &self.eigen, warm) {
                 Ok(x) => Ok(x),
                 // The solver falls back to cold by itself; one more cold try costs little

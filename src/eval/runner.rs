@@ -216,6 +216,7 @@ impl Evaluator {
         key: &str,
         mesh: &crate::mesh::Mesh,
         spectrum: Spectrum,
+        eigen: &EigenParams,
         method: &MethodSpec,
     ) -> Result<f64, EvalError> {
         let ck = (key.to_string(), method.label.clone());
@@ -225,11 +226,9 @@ impl Evaluator {
         let dk = (key.to_string(), method.params.features.dirichlet_pairs);
         if !self.dirichlet.contains_key(&dk) {
             let t0 = Instant::now();
-            let eigen = EigenParams {
-                k: spectrum.eigenvalues.len(),
-                ..EigenParams::default()
-            };
-            let d = crate::features::boundary::dirichlet_for(mesh, &eigen, &method.params.features)
+            // The run's eigensolver settings (operator, mass, tolerance) for the
+            // Dirichlet pencil too; its pair count comes from the feature parameters.
+            let d = crate::features::boundary::dirichlet_for(mesh, eigen, &method.params.features)
                 .map_err(|e| EvalError::Pair {
                     pair: key.into(),
                     reason: format!("Dirichlet eigensolve: {e}"),
@@ -274,7 +273,7 @@ impl Evaluator {
         }
         let mut results = Vec::with_capacity(params.methods.len());
         for m in &params.methods {
-            results.push(self.run_method(pair, m, &sa, &sb));
+            results.push(self.run_method(pair, m, &params.eigen, &sa, &sb));
         }
         Ok(PairResult {
             pair: pair.name.clone(),
@@ -291,6 +290,7 @@ impl Evaluator {
         &mut self,
         pair: &Pair,
         m: &MethodSpec,
+        eigen: &EigenParams,
         sa: &Spectrum,
         sb: &Spectrum,
     ) -> MethodResult {
@@ -302,11 +302,11 @@ impl Evaluator {
             score: MatchScore::default(),
             error: Some(e),
         };
-        let pa = match self.shape(&pair.a_key, &pair.a, sa.clone(), m) {
+        let pa = match self.shape(&pair.a_key, &pair.a, sa.clone(), eigen, m) {
             Ok(ms) => ms,
             Err(e) => return fail(e.to_string()),
         };
-        let pb = match self.shape(&pair.b_key, &pair.b, sb.clone(), m) {
+        let pb = match self.shape(&pair.b_key, &pair.b, sb.clone(), eigen, m) {
             Ok(ms) => ms,
             Err(e) => return fail(e.to_string()),
         };

@@ -362,7 +362,7 @@ pub fn prepare_shape(
 }
 
 /// [`prepare_shape`] with the mesh's Dirichlet spectrum for open scans
-/// ([`features::boundary::solve_dirichlet`]): HKS, heat kernels and diffusion distances
+/// ([`features::boundary::dirichlet_for`] computes the one `params` asks for): HKS, heat kernels and diffusion distances
 /// then use the mean of the Neumann and Dirichlet kernels, which cancels the scan
 /// boundary's reflection ([`features::boundary`]). `None` (or a closed mesh) = Neumann
 /// only, as [`prepare_shape`].
@@ -507,18 +507,6 @@ pub fn prepare_shape_mixed(
         },
         params: params.clone(),
     })
-}
-
-/// The Dirichlet spectrum `params` asks for on `mesh`, for [`prepare_shape_mixed`] (see
-/// [`features::boundary::dirichlet_for`]): `None` for closed meshes or with
-/// `features.dirichlet_pairs = 0`. The baseline (`hks-nn`) gets the same correction, so
-/// both methods compare the same features.
-pub fn boundary_spectrum(
-    mesh: &Mesh,
-    eigen: &crate::spectrum::EigenParams,
-    params: &MatchParams,
-) -> Result<Option<(Spectrum, crate::spectrum::SolveReport)>, crate::spectrum::SpectrumError> {
-    features::boundary::dirichlet_for(mesh, eigen, &params.features)
 }
 
 fn tensor_params(p: &MatchParams) -> TensorParams {

@@ -443,7 +443,9 @@ pub fn prepare(m: &Mesh, k: usize, p: &MatchParams) -> Shape {
         k,
         ..Default::default()
     };
-    let d = hkt::boundary_spectrum(m, &eigen, p).unwrap().map(|x| x.0);
+    let d = hkt_track::features::boundary::dirichlet_for(m, &eigen, &p.features)
+        .unwrap()
+        .map(|x| x.0);
     hkt::prepare_shape_mixed(m.clone(), spectrum_of(m, k), d, p).unwrap()
 }
 
