@@ -13,16 +13,15 @@
 //! (`y*` the mirror image of `y`), so the mean `(h_N + h_D) / 2` is the heat kernel of the
 //! surface as if it went on beyond the cut, on and off the diagonal. On a curved, ragged
 //! scan boundary the cancellation is no longer exact but the leading term still goes.
-//! Measured (mean |ln(hks_part / hks_full)| against the complete surface, by distance to
-//! the boundary in units of `sqrt(t)`, t / A = 0.002 .. 0.02): on a single-view depth capture
-//! of the MakeHuman body (a scipy study, k = 200 / 100) and on the CGAL man seen from the
-//! front (the real-data test `hks_boundary_distortion`, k = 100, t / A = 0.002 .. 0.01):
+//! Measured by the real-data test `hks_boundary_distortion` (the CGAL man against his
+//! partial view from the front, k = 100): mean |ln(hks_part / hks_full)| by distance to the
+//! boundary in units of `sqrt(t)`, over t / A = 0.002 .. 0.01:
 //!
-//! | distance | body: Neumann | body: mixed | man: Neumann | man: mixed |
-//! |---|---|---|---|---|
-//! | 0 - 0.5 | 0.87 - 1.09 | 0.25 - 0.40 | 0.96 - 1.06 | 0.32 - 0.39 |
-//! | 0.5 - 1 | 0.52 - 0.79 | 0.09 - 0.13 | 0.62 - 0.64 | 0.10 - 0.14 |
-//! | 1 - 1.5 | 0.19 - 0.36 | 0.03 - 0.05 | 0.22 - 0.34 | 0.03 - 0.07 |
+//! | distance | Neumann | mixed |
+//! |---|---|---|
+//! | 0 - 0.5 | 0.96 - 1.06 | 0.32 - 0.39 |
+//! | 0.5 - 1 | 0.62 - 0.64 | 0.10 - 0.14 |
+//! | 1 - 1.5 | 0.22 - 0.34 | 0.03 - 0.07 |
 //!
 //! so features can come as close as `~0.5 sqrt(t)` to the boundary instead of `1.5 sqrt(t)`,
 //! which on a capture (half its vertices within 0.011 sqrt(A) of the silhouette) is the

@@ -2,7 +2,8 @@
 //!
 //! The tensor's power iteration is run over a few candidates per feature (nearest in HKS
 //! space), and on partial scans the HKS ranks the true partner among the first six for
-//! only about half the features. The matches that survive the consistency check are few
+//! only a quarter to a third of the features that have one (`diagnose` in the real-data
+//! suite prints it: 12 of 47 and 17 of 58 on man.off against its partial view). The matches that survive the consistency check are few
 //! but right, and each of them is a landmark: a correct pair `(i, j)` has the same
 //! diffusion distance to every landmark on both scans (up to the scans' length unit).
 //! So every feature `i` of A is compared with every feature `j` of B through the vector
