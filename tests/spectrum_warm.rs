@@ -2,7 +2,8 @@
 //! cold eigenvalues, and a garbage start (random, all zero, NaN) must still give a
 //! verified answer with the cold eigenvalues (the Krylov start block is re-randomised
 //! where it is degenerate); a warm attempt that does not converge within its budget must
-//! fall back to the cold solve and say so.
+//! fall back to the cold solve and say so. Early checks of a warm first fill must not
+//! cost the basis built so far, and a loose tolerance must still be checked and reported.
 
 use faer::Mat;
 use hkt_track::mesh::{shapes, Mesh};
@@ -151,4 +152,86 @@ fn warm_first_fill_larger_than_later_cycles_still_verifies() {
     assert!(rep.max_rel_residual <= p.tol, "{rep:?}");
     assert!(verify::m_orthogonality_error(warm.eigenvectors.as_ref(), &ops.mass) <= 1e-8);
     assert_same(&cold.eigenvalues, &warm.eigenvalues);
+}
+
+/// The previous frame's spectrum of a slightly different shape, on the same faces.
+fn previous_frame_start(mesh: &Mesh, p: &EigenParams) -> Mat<f64> {
+    let prev = bumpy_sphere(4, 0.14);
+    assert_eq!(prev.faces, mesh.faces);
+    solve(&prev, p, None).unwrap().0.eigenvectors
+}
+
+#[test]
+fn early_checks_of_the_first_fill_fill_on_from_the_same_basis() {
+    // Checks from 1.2 nev on, every 0.1 nev, of a first fill that ends at 3 nev: the early
+    // ones cannot all verify, and a failed one must not restart (the fill goes on from the
+    // same basis). So the attempt verifies with the cold eigenvalues, does at least one
+    // extra Rayleigh–Ritz, and never needs more solves than the same fill checked only at
+    // its end (same seeds, same basis up to where it stops).
+    let mesh = bumpy_sphere(4, 0.15);
+    let ops = operators::build(&mesh, OperatorKind::Cotan, MassKind::Barycentric);
+    let p = params();
+    let start = previous_frame_start(&mesh, &p);
+    let end_only = SolverTuning {
+        warm_first_basis_factor: 3.0,
+        warm_first_check_factor: 0.0,
+        ..SolverTuning::default()
+    };
+    let early = SolverTuning {
+        warm_first_check_factor: 1.2,
+        warm_check_step_factor: 0.1,
+        ..end_only.clone()
+    };
+    let (cold, _) = solve_pencil(&ops.stiffness, &ops.mass, &p, None, &end_only).unwrap();
+    let (a, ra) = solve_pencil(
+        &ops.stiffness,
+        &ops.mass,
+        &p,
+        Some(start.as_ref()),
+        &end_only,
+    )
+    .unwrap();
+    let (b, rb) =
+        solve_pencil(&ops.stiffness, &ops.mass, &p, Some(start.as_ref()), &early).unwrap();
+    for (r, s) in [(&ra, &a), (&rb, &b)] {
+        assert!(r.warm && !r.fallback_to_cold, "{r:?}");
+        assert!(r.max_rel_residual <= p.tol, "{r:?}");
+        assert!(verify::m_orthogonality_error(s.eigenvectors.as_ref(), &ops.mass) <= 1e-8);
+        assert_same(&cold.eigenvalues, &s.eigenvalues);
+    }
+    assert!(
+        rb.warm_iterations > ra.warm_iterations,
+        "no early check ran: {rb:?}"
+    );
+    assert!(rb.solves <= ra.solves, "early {rb:?}\nend only {ra:?}");
+}
+
+#[test]
+fn loose_tolerance_still_checks_and_reports() {
+    // tol 1e-5 (guard band 3.2e-3): the pairs returned must meet it as reported, stay
+    // M-orthonormal to 1e-8, and their eigenvalues (errors ~ residual squared) must agree
+    // with the tight solve far below what the tolerance alone would promise.
+    let mesh = bumpy_sphere(4, 0.15);
+    let tight = params();
+    let loose = EigenParams {
+        tol: 1e-5,
+        ..params()
+    };
+    let start = previous_frame_start(&mesh, &tight);
+    let ops = operators::build(&mesh, OperatorKind::Cotan, MassKind::Barycentric);
+    let tuning = SolverTuning::default();
+    let (t, _) = solve_pencil(&ops.stiffness, &ops.mass, &tight, None, &tuning).unwrap();
+    for s0 in [None, Some(start.as_ref())] {
+        let (l, r) = solve_pencil(&ops.stiffness, &ops.mass, &loose, s0, &tuning).unwrap();
+        assert!(r.max_rel_residual <= loose.tol, "{r:?}");
+        assert!(
+            r.guard_max_rel_residual <= verify::guard_tol(loose.tol),
+            "{r:?}"
+        );
+        assert!(r.orthogonality_error <= 1e-8, "{r:?}");
+        let top = t.eigenvalues[t.eigenvalues.len() - 1];
+        for (i, (a, b)) in t.eigenvalues.iter().zip(&l.eigenvalues).enumerate() {
+            assert!((a - b).abs() <= 1e-7 * top, "{i}: tight {a} loose {b}");
+        }
+    }
 }

@@ -47,14 +47,14 @@
 //! assert_eq!(d.eigenvectors[(0, 0)], 0.0);
 //! ```
 
-use faer::sparse::{SparseColMat, Triplet};
+use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use faer::Mat;
 
 use super::{FeatureParams, NormalSpectrum};
 use crate::mesh::Mesh;
-use crate::operators;
+use crate::operators::{self, Operators};
 use crate::spectrum::solver::{solve_pencil, SolverTuning};
-use crate::spectrum::{EigenParams, SolveReport, Spectrum, SpectrumError};
+use crate::spectrum::{EigenParams, SolveReport, Spectrum, SpectrumError, WarmStart};
 
 /// Interior vertices needed per wanted pair before a Dirichlet spectrum is attempted.
 const MIN_INTERIOR_PER_PAIR: usize = 4;
@@ -67,14 +67,27 @@ pub fn solve_dirichlet(
     mesh: &Mesh,
     params: &EigenParams,
 ) -> Result<Option<(Spectrum, SolveReport)>, SpectrumError> {
+    solve_dirichlet_with(mesh, params, None, None)
+}
+
+/// [`solve_dirichlet`] with what a tracker already has: `ops`, the operators of `mesh`
+/// built with `params.operator` / `params.mass` (built here when `None`), and `warm`, the
+/// previous frame's mesh with its *Dirichlet* spectrum (rows over all its vertices, zero
+/// on its boundary). The previous eigenvectors, carried to this mesh like a Neumann warm
+/// start ([`crate::spectrum::warm`]) and restricted to the interior, seed the Krylov space;
+/// the answer is verified as always, and a start that does not converge in its budget
+/// falls back to a cold solve (said in the report).
+pub fn solve_dirichlet_with(
+    mesh: &Mesh,
+    params: &EigenParams,
+    ops: Option<&Operators>,
+    warm: Option<WarmStart<'_>>,
+) -> Result<Option<(Spectrum, SolveReport)>, SpectrumError> {
     let n = mesh.vertex_count();
     let on_boundary = crate::mesh::topology::boundary_vertices(mesh);
     if !on_boundary.iter().any(|&b| b) {
         return Ok(None);
     }
-    let t = std::time::Instant::now();
-    let ops = operators::build(mesh, params.operator, params.mass);
-    let operator_ms = t.elapsed().as_secs_f64() * 1e3;
     // New index of each interior vertex.
     let mut inner = vec![usize::MAX; n];
     let mut interior = Vec::new();
@@ -88,27 +101,85 @@ pub fn solve_dirichlet(
     if params.k == 0 || m < MIN_INTERIOR_PER_PAIR * params.k {
         return Ok(None);
     }
+    let t = std::time::Instant::now();
+    let built;
+    let ops = match ops {
+        Some(o) => {
+            if o.mass.len() != n || o.stiffness.nrows() != n {
+                return Err(SpectrumError::InvalidInput(format!(
+                    "operators are for {} vertices, the mesh has {n}",
+                    o.mass.len()
+                )));
+            }
+            o
+        }
+        None => {
+            built = operators::build(mesh, params.operator, params.mass);
+            &built
+        }
+    };
     let l = &ops.stiffness;
     let rows = l.symbolic().row_idx();
     let vals = l.val();
-    let mut trip = Vec::with_capacity(vals.len());
-    for j in 0..n {
-        if inner[j] == usize::MAX {
-            continue;
-        }
+    // The restricted matrix keeps L's column order, so its columns are sorted already:
+    // build the CSC arrays directly (no triplet sort).
+    let mut col_ptr = Vec::with_capacity(m + 1);
+    let mut row_idx = Vec::with_capacity(vals.len());
+    let mut values = Vec::with_capacity(vals.len());
+    col_ptr.push(0);
+    for &j in &interior {
+        let start = row_idx.len();
         for p in l.as_ref().col_range(j) {
-            let i = rows[p];
-            if inner[i] != usize::MAX {
-                trip.push(Triplet::new(inner[i], inner[j], vals[p]));
+            let i = inner[rows[p]];
+            if i != usize::MAX {
+                row_idx.push(i);
+                values.push(vals[p]);
             }
         }
+        // faer wants sorted, duplicate-free rows per column; L's are (operators build it
+        // from triplets), and the renumbering keeps their order. Checked, not assumed.
+        if !row_idx[start..].windows(2).all(|w| w[0] < w[1]) {
+            return Err(SpectrumError::InvalidInput(
+                "interior operator: unsorted column in L".into(),
+            ));
+        }
+        col_ptr.push(row_idx.len());
     }
-    let li = SparseColMat::<usize, f64>::try_new_from_triplets(m, m, &trip)
-        .map_err(|e| SpectrumError::InvalidInput(format!("interior operator: {e:?}")))?;
+    let li = SparseColMat::<usize, f64>::new(
+        SymbolicSparseColMat::new_checked(m, m, col_ptr, None, row_idx),
+        values,
+    );
     let mass: Vec<f64> = interior.iter().map(|&v| ops.mass[v]).collect();
-    let (inner_spec, mut report) =
-        solve_pencil(&li, &mass, params, None, &SolverTuning::from_env())?;
+    let operator_ms = t.elapsed().as_secs_f64() * 1e3;
+    // Warm block: the previous Dirichlet vectors on this mesh, interior rows only.
+    let t = std::time::Instant::now();
+    let mut same_connectivity = false;
+    let start = warm
+        .filter(|w| w.spectrum.eigenvectors.nrows() == w.mesh.vertex_count())
+        .map(|w| {
+            same_connectivity = w.mesh.faces == mesh.faces && w.mesh.vertex_count() == n;
+            let full = if same_connectivity {
+                w.spectrum.eigenvectors.clone()
+            } else {
+                crate::spectrum::warm::transfer_nearest(w.mesh, &w.spectrum.eigenvectors, mesh)
+            };
+            Mat::<f64>::from_fn(m, full.ncols(), |r, j| full[(interior[r], j)])
+        });
+    let transfer_ms = if start.is_some() {
+        t.elapsed().as_secs_f64() * 1e3
+    } else {
+        0.0
+    };
+    let (inner_spec, mut report) = solve_pencil(
+        &li,
+        &mass,
+        params,
+        start.as_ref().map(|s| s.as_ref()),
+        &SolverTuning::dirichlet_from_env(),
+    )?;
     report.operator_ms = operator_ms;
+    report.transfer_ms = transfer_ms;
+    report.same_connectivity = same_connectivity;
     let k = inner_spec.eigenvectors.ncols();
     let mut vecs = Mat::<f64>::zeros(n, k);
     for j in 0..k {
@@ -122,7 +193,7 @@ pub fn solve_dirichlet(
         Spectrum {
             eigenvalues: inner_spec.eigenvalues,
             eigenvectors: vecs,
-            mass: ops.mass,
+            mass: ops.mass.clone(),
         },
         report,
     )))
@@ -136,6 +207,17 @@ pub fn dirichlet_for(
     eigen: &EigenParams,
     features: &FeatureParams,
 ) -> Result<Option<(Spectrum, SolveReport)>, SpectrumError> {
+    dirichlet_for_with(mesh, eigen, features, None, None)
+}
+
+/// [`dirichlet_for`] with prebuilt operators and a warm start (see [`solve_dirichlet_with`]).
+pub fn dirichlet_for_with(
+    mesh: &Mesh,
+    eigen: &EigenParams,
+    features: &FeatureParams,
+    ops: Option<&Operators>,
+    warm: Option<WarmStart<'_>>,
+) -> Result<Option<(Spectrum, SolveReport)>, SpectrumError> {
     if features.dirichlet_pairs == 0 {
         return Ok(None);
     }
@@ -143,7 +225,7 @@ pub fn dirichlet_for(
         k: features.dirichlet_pairs,
         ..eigen.clone()
     };
-    solve_dirichlet(mesh, &p)
+    solve_dirichlet_with(mesh, &p, ops, warm)
 }
 
 impl NormalSpectrum {

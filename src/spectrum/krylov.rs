@@ -47,6 +47,13 @@ pub struct KrylovParams {
     /// `max_basis` means `max_basis`. A warm start fills further once (see
     /// `SolverTuning::warm_first_basis_factor`), later cycles restart at `max_basis`.
     pub first_basis: usize,
+    /// First fill only: also check at this basis size (`0`: only at the end of the fill),
+    /// then every `check_step` columns. A failed check there does not restart: the fill
+    /// goes on from the same basis, so an early check costs one Rayleigh–Ritz and the
+    /// check, never the basis built so far.
+    pub first_check: usize,
+    /// Columns between the early checks of the first fill (at least one block).
+    pub check_step: usize,
     /// Ritz vectors kept on restart (>= nev).
     pub keep: usize,
     /// Restart budget.
@@ -395,8 +402,26 @@ pub fn krylov_schur(
     let (mut apply_ms, mut orthogonalise_ms, mut rayleigh_ritz_ms, mut check_ms) =
         (0.0, 0.0, 0.0, 0.0);
     let mut arrow = 0usize; // kept Ritz vectors after a restart
+                            // Early checks of the first fill (see `KrylovParams::first_check`).
+    let mut next_check = if params.first_check > 0 && params.first_check < m_first {
+        params.first_check
+    } else {
+        usize::MAX
+    };
+    let check_step = params.check_step.max(bw);
+    // The last check was an early one that failed: go on filling the same basis.
+    let mut resume = false;
+    let mut early_checks = 0;
     loop {
-        // Expand until the basis is full; the last W stays pending.
+        if resume {
+            v.as_mut().subcols_mut(cur, bw).copy_from(w.as_ref());
+            last = cur;
+            cur += bw;
+            resume = false;
+        }
+        let mut early = false;
+        // Expand until the basis is full (or an early check is due); the last W stays
+        // pending.
         loop {
             w.as_mut().copy_from(v.as_ref().subcols(last, bw));
             let t = Instant::now();
@@ -435,6 +460,11 @@ pub fn krylov_schur(
                 rows_done[last + j] = cur;
             }
             if cur + bw > limit {
+                break;
+            }
+            if cur >= next_check {
+                next_check = cur + check_step;
+                early = true;
                 break;
             }
             v.as_mut().subcols_mut(cur, bw).copy_from(w.as_ref());
@@ -488,11 +518,14 @@ pub fn krylov_schur(
         for (t, th) in theta.iter_mut().enumerate().take(nev) {
             *th = s[cur - 1 - t];
         }
+        // Ritz vectors: the nev the check needs now; the rest of the kept ones only if
+        // it asks for a restart (a quarter of this product saved on the last cycle).
+        let nv = nev.min(kk);
         gemm(
-            ybuf.as_mut().subcols_mut(0, kk),
+            ybuf.as_mut().subcols_mut(0, nv),
             Accum::Replace,
             v.as_ref().subcols(0, cur),
-            s_sel.as_ref().subrows(0, cur).subcols(0, kk),
+            s_sel.as_ref().subrows(0, cur).subcols(0, nv),
             1.0,
         );
         iterations += 1;
@@ -500,7 +533,11 @@ pub fn krylov_schur(
         let t = Instant::now();
         let verdict = check(&theta, ybuf.as_ref().subcols(0, nev));
         check_ms += ms(t);
-        if matches!(verdict, Verdict::Converged) || iterations >= params.max_restarts {
+        if early {
+            early_checks += 1;
+        }
+        if matches!(verdict, Verdict::Converged) || iterations - early_checks >= params.max_restarts
+        {
             let conv = matches!(verdict, Verdict::Converged);
             let mut vectors = Mat::<f64>::zeros(n, nev);
             vectors.copy_from(ybuf.as_ref().subcols(0, nev));
@@ -516,7 +553,24 @@ pub fn krylov_schur(
                 check_ms,
             };
         }
+        if early {
+            // V, H and the pending W are untouched by the Rayleigh–Ritz: fill on.
+            resume = true;
+            continue;
+        }
+        next_check = usize::MAX;
         limit = m;
+        let t_rr = Instant::now();
+        if kk > nv {
+            gemm(
+                ybuf.as_mut().subcols_mut(nv, kk - nv),
+                Accum::Replace,
+                v.as_ref().subcols(0, cur),
+                s_sel.as_ref().subrows(0, cur).subcols(nv, kk - nv),
+                1.0,
+            );
+        }
+        rayleigh_ritz_ms += ms(t_rr);
         // Thick restart: V <- [Y_keep, W_pending]; H <- diag(theta_keep).
         v.as_mut()
             .subcols_mut(0, kk)

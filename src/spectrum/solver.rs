@@ -59,15 +59,48 @@ pub struct SolverTuning {
     /// solves and three for cold; 2.75 nev missed, 3.5 nev cost more dense work), while
     /// a cold start does not converge there (504 solves at a 3 nev basis).
     pub warm_first_basis_factor: f64,
+    /// Warm start: the first fill is also checked at this size (a multiple of nev), then
+    /// every `warm_check_step_factor` nev up to `warm_first_basis_factor`, filling on
+    /// from the same basis when a check fails ([`KrylovParams::first_check`]); 0 = only
+    /// at the end of the fill.
+    pub warm_first_check_factor: f64,
+    /// Warm start: spacing of those checks, a multiple of nev.
+    pub warm_check_step_factor: f64,
 }
 
 impl SolverTuning {
+    /// [`SolverTuning::from_env`], then `HKT_EIGS_TUNE_DIRICHLET` (same format) for the
+    /// Dirichlet solves of [`crate::features::boundary`] (a benchmark knob).
+    pub fn dirichlet_from_env() -> Self {
+        match std::env::var("HKT_EIGS_TUNE_DIRICHLET") {
+            Ok(s) => Self::parse(&s),
+            Err(_) => Self {
+                // A previous frame's Dirichlet basis is a weaker start than its Neumann
+                // basis (the scan boundary, where its vectors vanish, moves): on the
+                // daemon_bench captures at tol 1e-4 the check at 2.5 nev failed on most
+                // frames and the one at 2.75 nev passed (median 336 solves; CPU 293 ms
+                // against 319 ms when checking from 2.5 nev).
+                warm_first_check_factor: 2.75,
+                ..Self::from_env()
+            },
+        }
+    }
+
     /// Defaults, overridden by `HKT_EIGS_TUNE="block,basis_factor,keep_fraction,supernodal,
-    /// warm_block,warm_basis_factor,warm_first_basis_factor"` (a knob for the benchmark's
+    /// warm_block,warm_basis_factor,warm_first_basis_factor,warm_first_check_factor,
+    /// warm_check_step_factor"` (a knob for the benchmark's
     /// parameter sweeps; trailing entries may be left out).
     pub fn from_env() -> Self {
+        match std::env::var("HKT_EIGS_TUNE") {
+            Ok(s) => Self::parse(&s),
+            Err(_) => Self::default(),
+        }
+    }
+
+    /// The defaults with the entries of a `HKT_EIGS_TUNE` string applied.
+    fn parse(s: &str) -> Self {
         let mut t = Self::default();
-        if let Ok(s) = std::env::var("HKT_EIGS_TUNE") {
+        {
             let v: Vec<f64> = s.split(',').filter_map(|x| x.trim().parse().ok()).collect();
             if let Some(b) = v.first() {
                 t.block = (*b as usize).max(1);
@@ -90,6 +123,12 @@ impl SolverTuning {
             if let Some(f) = v.get(6) {
                 t.warm_first_basis_factor = f.max(1.1);
             }
+            if let Some(f) = v.get(7) {
+                t.warm_first_check_factor = f.max(0.0);
+            }
+            if let Some(f) = v.get(8) {
+                t.warm_check_step_factor = f.max(0.01);
+            }
         }
         t
     }
@@ -107,6 +146,8 @@ impl Default for SolverTuning {
             warm_block: 8,
             warm_basis_factor: 2.0,
             warm_first_basis_factor: 3.0,
+            warm_first_check_factor: 2.5,
+            warm_check_step_factor: 0.25,
         }
     }
 }
@@ -294,12 +335,8 @@ pub fn default_shift(l: &SparseColMat<usize, f64>, mass: &[f64]) -> f64 {
     }
 }
 
-/// Solve the pencil for a mesh (see [`super::solve`]).
-pub fn solve(
-    mesh: &Mesh,
-    params: &EigenParams,
-    warm: Option<WarmStart<'_>>,
-) -> Result<(Spectrum, SolveReport), SpectrumError> {
+/// k within 1..=n and every coordinate finite (before any operator is built on them).
+fn check_input(mesh: &Mesh, params: &EigenParams) -> Result<(), SpectrumError> {
     let n = mesh.vertex_count();
     if params.k == 0 {
         return Err(SpectrumError::InvalidInput("k must be at least 1".into()));
@@ -321,9 +358,41 @@ pub fn solve(
             mesh.source_index.get(i).copied().unwrap_or(i as u32)
         )));
     }
+    Ok(())
+}
+
+/// Solve the pencil for a mesh (see [`super::solve`]).
+pub fn solve(
+    mesh: &Mesh,
+    params: &EigenParams,
+    warm: Option<WarmStart<'_>>,
+) -> Result<(Spectrum, SolveReport), SpectrumError> {
+    check_input(mesh, params)?;
     let t = Instant::now();
     let ops = operators::build(mesh, params.operator, params.mass);
     let operator_ms = ms(t);
+    let (spec, mut report) = solve_with_operators(mesh, &ops, params, warm)?;
+    report.operator_ms = operator_ms;
+    Ok((spec, report))
+}
+
+/// [`solve`] on operators already built for `mesh` with `params.operator` /
+/// `params.mass` (the daemon builds them once per frame for its Neumann and Dirichlet
+/// solves). `report.operator_ms` is left 0: the caller timed the assembly.
+pub fn solve_with_operators(
+    mesh: &Mesh,
+    ops: &operators::Operators,
+    params: &EigenParams,
+    warm: Option<WarmStart<'_>>,
+) -> Result<(Spectrum, SolveReport), SpectrumError> {
+    check_input(mesh, params)?;
+    let n = mesh.vertex_count();
+    if ops.mass.len() != n || ops.stiffness.nrows() != n {
+        return Err(SpectrumError::InvalidInput(format!(
+            "operators are for {} vertices, the mesh has {n}",
+            ops.mass.len()
+        )));
+    }
     if let Some(i) = ops.mass.iter().position(|m| !(*m > 0.0)) {
         return Err(SpectrumError::InvalidInput(format!(
             "vertex {} (file index {}) has zero area (no non-degenerate face); clean the mesh first",
@@ -352,7 +421,6 @@ pub fn solve(
         start.as_ref().map(|s| s.as_ref()),
         &SolverTuning::from_env(),
     )?;
-    report.operator_ms = operator_ms;
     report.transfer_ms = transfer_ms;
     report.same_connectivity = same_connectivity;
     Ok((spec, report))
@@ -531,9 +599,21 @@ pub fn solve_pencil(
         let mut refined = false;
         let mut last: Option<Residuals> = None;
         let debug = std::env::var_os("HKT_EIGS_DEBUG").is_some();
+        // What the pencil refinement below may repair: residuals within four decades of
+        // the rounding floor of the shift-invert solves (measured near 1e-12). Tied to
+        // that floor, not to `tol`: with a loose `tol` a check that fails is far from it,
+        // and refining there (or checking the wanted pairs while the guard band is far
+        // off) costs a full extra Rayleigh–Ritz on (L, M) every cycle for nothing.
+        let repair = 1e4 * tol.min(1e-8);
         let mut check = |theta: &[f64], y: MatRef<'_, f64>| -> Verdict {
             phi.as_mut().subcols_mut(0, nz).copy_from(zbasis.as_ref());
             phi.as_mut().subcols_mut(nz, y.ncols()).copy_from(y);
+            // The random start block (and any random replacement) enters the basis
+            // unprojected, so the Ritz vectors keep a trace of the deflated constants, of
+            // the order of their residual: invisible at tol 1e-8, but at 1e-5 it showed as
+            // an M-orthonormality error of 2e-8 against the null basis. Projecting it out
+            // here is exact and changes nothing else measurable.
+            project(phi.as_mut().subcols_mut(nz, y.ncols()));
             let mut lam: Vec<f64> = vec![0.0; nz];
             lam.extend(theta.iter().map(|t| 1.0 / t - shift));
             // The guard band converges last (the worst pair was in it in every run
@@ -551,7 +631,7 @@ pub fn solve_pencil(
                     0,
                     tol,
                 );
-                let beyond = verify::guard_tol(tol).max(1e4 * tol);
+                let beyond = verify::guard_tol(tol).max(repair);
                 if !(pre.guard_max_rel_residual <= beyond) {
                     if debug {
                         eprintln!(
@@ -581,7 +661,7 @@ pub fn solve_pencil(
             }
             // Near the rounding floor of the shift-invert solves: one Rayleigh–Ritz step
             // on (L, M) itself within the converged span (see rayleigh_ritz_pencil).
-            if !r.ok && r.max_rel_residual < 1e4 * tol && r.guard_max_rel_residual < 1e4 * tol {
+            if !r.ok && r.max_rel_residual < repair && r.guard_max_rel_residual < repair {
                 if phi2.ncols() != phi.ncols() {
                     phi2 = Mat::<f64>::zeros(n, phi.ncols());
                     work2 = Mat::<f64>::zeros(n, phi.ncols());
@@ -665,6 +745,8 @@ pub fn solve_pencil(
             max_restarts: tuning.max_restarts,
             seed,
             first_basis: 0,
+            first_check: 0,
+            check_step: 0,
         }
     };
 
@@ -702,6 +784,10 @@ pub fn solve_pencil(
         kp.first_basis = ((nev_k as f64 * tuning.warm_first_basis_factor) as usize)
             .max(kp.max_basis)
             .min(n - nz);
+        if tuning.warm_first_check_factor > 0.0 {
+            kp.first_check = (nev_k as f64 * tuning.warm_first_check_factor) as usize;
+            kp.check_step = ((nev_k as f64 * tuning.warm_check_step_factor) as usize).max(1);
+        }
         let a = run(Some(sb.as_ref()), &kp, params.tol, &mut solves);
         report.warm_iterations = a.iterations;
         report.warm_solve_ms = ms(tw);
