@@ -6,6 +6,7 @@
 //! cargo run --release --example bench_eigs -- warm [--runs R]
 //! cargo run --release --example bench_eigs -- seq [--runs R] [--k K] [--fps F] [--frame I]
 //! cargo run --release --example bench_eigs -- probe [--k K] [--p P] [--dt S]
+//! cargo run --release --example bench_eigs -- frame [--frame I] [--frames N] [--resolution N] [--tol T] [--warm-only]
 //! ```
 //!
 //! * `one`: cold solves of one mesh (Loop-subdivided S times), medians of R runs, peak
@@ -28,6 +29,15 @@
 //!   the two previous bases, after steps on [Y, T Y] (T the shift-inverted operator),
 //!   and with Krylov blocks grown from a sketch of the residuals. This is the evidence
 //!   that the previous frame is worth only one or two of the eight decades a solve needs.
+//! * `frame`: the daemon's eigen stage on simulated captures I+1 .. I+N (the daemon_bench
+//!   frames: default resolution 328, ~9.8k vertices, daemon defaults k = 100,
+//!   barycentric mass), each warm-started from the one before as the daemon does:
+//!   operator assembly, the warm Neumann solve, and the Dirichlet solve warm (from the
+//!   previous Dirichlet spectrum) and cold, one after the other; per frame the breakdown
+//!   of each warm solve (symbolic / numeric factorisation, sparse solves,
+//!   orthogonalisation, Rayleigh–Ritz, checks), then CPU-time and solve-count medians
+//!   and how far warm and cold Dirichlet eigenvalues lie apart. `--tol` sets the
+//!   relative residual target of all solves.
 //!
 //! Data: /work/shared/data/cgal (override with HKT_DATA).
 
@@ -555,8 +565,9 @@ fn main() {
         Some("warm") => run_warm(&args),
         Some("probe") => run_probe(&args),
         Some("seq") => run_seq(&args),
+        Some("frame") => run_frame(&args),
         _ => {
-            eprintln!("usage: bench_eigs one MESH [--subdiv S] [--k K] [--runs R] [--scipy] | table [--runs R] [--scipy] | warm [--runs R] [--k K] | seq [--runs R] [--k K] [--fps F] [--frame I] | probe [--k K] [--p P] [--dt S]");
+            eprintln!("usage: bench_eigs one MESH [--subdiv S] [--k K] [--runs R] [--scipy] | table [--runs R] [--scipy] | warm [--runs R] [--k K] | seq [--runs R] [--k K] [--fps F] [--frame I] | probe [--k K] [--p P] [--dt S] | frame [--frame I] [--frames N] [--resolution N] [--tol T] [--warm-only]");
             std::process::exit(2);
         }
     }
@@ -818,4 +829,119 @@ fn run_seq(args: &[String]) {
             })
         );
     }
+}
+
+fn breakdown(r: &SolveReport) -> serde_json::Value {
+    serde_json::json!({
+        "strategy": r.strategy, "warm": r.warm, "fallback_to_cold": r.fallback_to_cold,
+        "operator_ms": r.operator_ms, "transfer_ms": r.transfer_ms,
+        "symbolic_ms": r.symbolic_ms, "symbolic_reused": r.symbolic_reused,
+        "numeric_factor_ms": r.factor_ms - r.symbolic_ms, "solve_ms": r.solve_ms,
+        "apply_ms": r.apply_ms, "orthogonalise_ms": r.orthogonalise_ms,
+        "rayleigh_ritz_ms": r.rayleigh_ritz_ms, "check_ms": r.check_ms,
+        "iterations": r.iterations, "solves": r.solves, "warm_iterations": r.warm_iterations,
+        "warm_solve_ms": r.warm_solve_ms, "factor_nnz": r.factor_nnz,
+        "max_rel_residual": r.max_rel_residual, "guard_max_rel_residual": r.guard_max_rel_residual,
+    })
+}
+
+fn max_rel_diff(a: &[f64], b: &[f64]) -> f64 {
+    let top = a.last().copied().unwrap_or(1.0).abs();
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs() / top)
+        .fold(0.0, f64::max)
+}
+
+fn run_frame(args: &[String]) {
+    use hkt_track::features::boundary::solve_dirichlet_with;
+    use hkt_track::simulate::{SimParams, Simulator};
+    use hkt_track::spectrum::solver::solve_with_operators;
+    let first: usize = arg(args, "--frame", 10);
+    let count: usize = arg(args, "--frames", 4);
+    let resolution: usize = arg(args, "--resolution", 328);
+    let tol: f64 = arg(args, "--tol", 1e-8);
+    let cold_too = !flag(args, "--warm-only");
+    let mut sp = SimParams::default();
+    sp.capture.resolution = resolution;
+    let sim = Simulator::new(sp).expect("simulator");
+    let clean = |m: &Mesh| Mesh::new(m.positions.clone(), m.faces.clone());
+    // the daemon's eigen settings (config defaults), tolerance from the command line
+    let p = EigenParams {
+        tol,
+        ..hkt_track::config::Config::default().eigen.params()
+    };
+    let mut prev = clean(&sim.frame(first).capture.mesh);
+    let (mut pn, _) = solve(&prev, &p, None).expect("frame I Neumann");
+    let (mut pd, _) = solve_dirichlet_with(&prev, &p, None, None)
+        .expect("frame I Dirichlet")
+        .expect("capture is open");
+    // CPU ms of each solve (sequential, so the process's CPU time is the solve's)
+    let (mut neu, mut dc, mut dw) = (vec![], vec![], vec![]);
+    let (mut neu_s, mut dc_s, mut dw_s) = (vec![], vec![], vec![]);
+    let (mut nc, mut nc_s) = (vec![], vec![]);
+    let mut diff: f64 = 0.0;
+    let mut ops_ms = vec![];
+    for f in first + 1..=first + count {
+        let mesh = clean(&sim.frame(f).capture.mesh);
+        let t = Instant::now();
+        let ops = operators::build(&mesh, p.operator, p.mass);
+        ops_ms.push(t.elapsed().as_secs_f64() * 1e3);
+        let c = cpu_ms();
+        let warm = WarmStart {
+            mesh: &prev,
+            spectrum: &pn,
+        };
+        let (sn, rn) = solve_with_operators(&mesh, &ops, &p, Some(warm)).expect("Neumann");
+        neu.push(cpu_ms() - c);
+        neu_s.push(rn.solves as f64);
+        let c = cpu_ms();
+        let warm = WarmStart {
+            mesh: &prev,
+            spectrum: &pd,
+        };
+        let (sdw, rdw) = solve_dirichlet_with(&mesh, &p, Some(&ops), Some(warm))
+            .expect("Dirichlet warm")
+            .expect("open");
+        dw.push(cpu_ms() - c);
+        dw_s.push(rdw.solves as f64);
+        if cold_too {
+            let c = cpu_ms();
+            let (_, rnc) = solve_with_operators(&mesh, &ops, &p, None).expect("Neumann cold");
+            nc.push(cpu_ms() - c);
+            nc_s.push(rnc.solves as f64);
+            let c = cpu_ms();
+            let (sdc, rdc) = solve_dirichlet_with(&mesh, &p, Some(&ops), None)
+                .expect("Dirichlet cold")
+                .expect("open");
+            dc.push(cpu_ms() - c);
+            dc_s.push(rdc.solves as f64);
+            diff = diff.max(max_rel_diff(&sdc.eigenvalues, &sdw.eigenvalues));
+        }
+        println!(
+            "{}",
+            serde_json::json!({"frame": f, "vertices": mesh.vertex_count(),
+                "neumann_warm": breakdown(&rn), "dirichlet_warm": breakdown(&rdw)})
+        );
+        prev = mesh;
+        pn = sn;
+        pd = sdw;
+    }
+    println!(
+        "{}",
+        serde_json::json!({
+            "mode": "frame", "frames": [first + 1, first + count], "resolution": resolution,
+            "k": p.k, "tol": tol, "tune": std::env::var("HKT_EIGS_TUNE").ok(),
+            "median_cpu_ms": {
+                "operators_wall": median(&mut ops_ms), "neumann_warm": median(&mut neu),
+                "neumann_cold": median(&mut nc),
+                "dirichlet_warm": median(&mut dw), "dirichlet_cold": median(&mut dc),
+            },
+            "median_solves": {
+                "neumann_warm": median(&mut neu_s), "neumann_cold": median(&mut nc_s),
+                "dirichlet_warm": median(&mut dw_s), "dirichlet_cold": median(&mut dc_s),
+            },
+            "dirichlet_warm_vs_cold_max_eigenvalue_diff_rel_lambda_k": diff,
+        })
+    );
 }

@@ -6,12 +6,16 @@
 //! cargo run --release --example daemon_bench -- --frames 30 --resolution 328
 //! # memory over a long run of small frames (RSS sampled every --sample-s seconds)
 //! cargo run --release --example daemon_bench -- --frames 1000 --resolution 96 --k 24
+//! # options: --k K, --tol T (eigen.tol), --dirichlet-pairs P (match.dirichlet_pairs), --queue-depth D, --sample-s S, --out DIR (keep
+//! # the tracker's output there instead of a temp folder)
 //! ```
 //!
 //! Frames come from the built-in simulator (dancing body, single-view depth capture),
 //! written to a temp folder first; then `daemon::run` processes them in batch mode with
 //! the real pipeline. `total_ms` is the work on one frame (sum of stages);
 //! `throughput_fps` counts frames per wall-clock second with the stages overlapping.
+//! `score` rates the tracks against the simulator's truth ([`score_run`], as the
+//! `tracking_ci` test does), so a speed-up that costs tracking accuracy shows here.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -19,6 +23,7 @@ use std::time::{Duration, Instant};
 
 use hkt_track::config::Config;
 use hkt_track::daemon::{self, processor::HktProcessor, DaemonOptions, Mode, StopToken};
+use hkt_track::eval::score::{score_run, ScoreParams};
 use hkt_track::export::FrameRecord;
 use hkt_track::simulate::{self, SimParams};
 
@@ -53,6 +58,9 @@ fn main() -> anyhow::Result<()> {
     let mut k: Option<usize> = None;
     let mut depth = 2usize;
     let mut sample_s = 5.0f64;
+    let mut tol: Option<f64> = None;
+    let mut dirichlet_pairs: Option<usize> = None;
+    let mut keep_out: Option<std::path::PathBuf> = None;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         let mut val = || {
@@ -65,12 +73,19 @@ fn main() -> anyhow::Result<()> {
             "--k" => k = Some(val()?.parse()?),
             "--queue-depth" => depth = val()?.parse()?,
             "--sample-s" => sample_s = val()?.parse()?,
+            "--tol" => tol = Some(val()?.parse()?),
+            "--dirichlet-pairs" => dirichlet_pairs = Some(val()?.parse()?),
+            "--out" => keep_out = Some(val()?.into()),
+            "--help" | "-h" => {
+                println!("daemon_bench [--frames N] [--resolution PX] [--k K] [--tol T] [--dirichlet-pairs P] [--queue-depth D] [--sample-s S] [--out DIR]");
+                return Ok(());
+            }
             other => anyhow::bail!("unknown argument {other}"),
         }
     }
     let tmp = tempfile::tempdir()?;
     let input = tmp.path().join("capture");
-    let out = tmp.path().join("out");
+    let out = keep_out.unwrap_or_else(|| tmp.path().join("out"));
     let mut sim = SimParams {
         frames,
         ..SimParams::default()
@@ -86,6 +101,12 @@ fn main() -> anyhow::Result<()> {
     let mut config = Config::default();
     if let Some(k) = k {
         config.eigen.k = k;
+    }
+    if let Some(t) = tol {
+        config.eigen.tol = t;
+    }
+    if let Some(p) = dirichlet_pairs {
+        config.matching.features.dirichlet_pairs = p;
     }
     config.pipeline.queue_depth = depth;
     config.validate("daemon_bench")?;
@@ -133,6 +154,8 @@ fn main() -> anyhow::Result<()> {
     for e in std::fs::read_dir(out.join("frames"))?.flatten() {
         recs.push(serde_json::from_str(&std::fs::read_to_string(e.path())?)?);
     }
+    recs.sort_by_key(|r| r.frame);
+    let score = score_run(&out, &input, &ScoreParams::default())?;
     let stage = |f: fn(&FrameRecord) -> f64| median(recs.iter().map(f).collect());
     let rss: Vec<f64> = samples
         .iter()
@@ -143,6 +166,8 @@ fn main() -> anyhow::Result<()> {
         "good_frames": summary.good_frames,
         "failed": summary.failed.len(),
         "k": config.eigen.k,
+        "tol": config.eigen.tol,
+        "dirichlet_pairs": config.matching.features.dirichlet_pairs,
         "queue_depth": depth,
         "median_vertices": median(recs.iter().map(|r| r.mesh_vertex_count as f64).collect()),
         "median_features": median(recs.iter().map(|r| r.stats.features as f64).collect()),
@@ -171,6 +196,14 @@ fn main() -> anyhow::Result<()> {
         "disagreement_rate": summary.disagreement_rate,
         "mean_quality_prev": summary.mean_quality_prev,
         "mean_quality_ref": summary.mean_quality_ref,
+        "score": {
+            "mean_accuracy": score.mean_accuracy,
+            "median_accuracy": score.median_accuracy,
+            "ref_match_accuracy": score.ref_match_accuracy,
+            "identity_switches": score.identity_switches,
+            "switches_per_100_frames": score.switches_per_100_frames,
+            "tracks": score.track_length.tracks,
+        },
     });
     println!("{}", serde_json::to_string_pretty(&report)?);
     Ok(())

@@ -6,10 +6,12 @@ use std::io::{self, Read, Write};
 use std::path::Path;
 use std::time::Instant;
 
-use crate::features::boundary::dirichlet_for;
+use crate::features::boundary::dirichlet_for_with;
 use crate::hkt::{self, Match, MatchParams};
 use crate::mesh::io::{load_with, LoadOptions};
 use crate::mesh::Mesh;
+use crate::operators;
+use crate::spectrum::solver::solve_with_operators;
 use crate::spectrum::{self, EigenParams, Spectrum, WarmStart};
 
 /// Pipeline stage names used in error records.
@@ -127,6 +129,10 @@ fn load_mesh(path: &Path, max_vertices: usize) -> Result<LoadedFrame, FrameError
     })
 }
 
+/// Eigensolver tolerances (`EigenParams::tol`) from which from which the Dirichlet solve is
+/// warm-started from the previous frame's Dirichlet spectrum (tighter: cold).
+const WARM_DIRICHLET_MIN_TOL: f64 = 1e-5;
+
 /// The real pipeline: eigensolve (warm-started), HKS features, HKT matching.
 #[derive(Clone, Debug)]
 pub struct HktProcessor {
@@ -150,27 +156,71 @@ impl FrameProcessor for HktProcessor {
         mesh: Mesh,
         warm: Option<&hkt::Shape>,
     ) -> Result<(hkt::Shape, AnalyseReport), FrameError> {
-        let warm = if self.warm_start {
-            warm.map(|s| WarmStart {
-                mesh: &s.mesh,
-                spectrum: &s.spectrum,
-            })
+        let (warm, warm_dirichlet) = if self.warm_start {
+            (
+                warm.map(|s| WarmStart {
+                    mesh: &s.mesh,
+                    spectrum: &s.spectrum,
+                }),
+                // The Dirichlet solve starts warm only where that pays: measured on the
+                // daemon_bench captures (9.8k vertices, k = 100), from the previous
+                // Dirichlet spectrum the first fill verifies the guard band at tol 1e-5 to 1e-3
+                // (336 solves, 290 ms CPU against 400 solves, 340 ms cold) but not at 1e-6 (360
+                // solves, 350 ms) or
+                // 1e-8, where the restart makes it dearer than cold (440 solves, 450 ms).
+                warm.filter(|_| self.eigen.tol >= WARM_DIRICHLET_MIN_TOL)
+                    .and_then(|s| {
+                        s.dirichlet.as_ref().map(|d| WarmStart {
+                            mesh: &s.mesh,
+                            spectrum: d,
+                        })
+                    }),
+            )
         } else {
-            None
+            (None, None)
         };
+        // L and M once: the Dirichlet pencil is their restriction to the interior.
+        let t_ops = Instant::now();
+        if let Some(i) = mesh
+            .positions
+            .iter()
+            .position(|p| p.iter().any(|c| !c.is_finite()))
+        {
+            return Err(FrameError::new(
+                Stage::Spectrum,
+                format!(
+                    "vertex {i} (file index {}) has a non-finite coordinate",
+                    mesh.source_index.get(i).copied().unwrap_or(i as u32)
+                ),
+            ));
+        }
+        let ops = operators::build(&mesh, self.eigen.operator, self.eigen.mass);
+        let assembly_ms = t_ops.elapsed().as_secs_f64() * 1e3;
         // Open frames (every capture) also get their Dirichlet spectrum, which corrects
         // the heat kernels at the scan boundary (features::boundary). The two solves are
-        // independent and each single-threaded, so they run side by side.
+        // independent and each single-threaded, so they run side by side; each starts
+        // from the previous frame's spectrum of its own kind.
         let t_solves = Instant::now();
         // A scoped thread, not rayon: the rayon pool stays free for the matching stage
         // of the previous frame, which runs at the same time in the pipeline.
         let (neumann, dirichlet) = std::thread::scope(|scope| {
-            let d = scope.spawn(|| dirichlet_for(&mesh, &self.eigen, &self.matching.features));
-            let n = match spectrum::solve(&mesh, &self.eigen, warm) {
+            let features = &self.matching.features;
+            let (mesh, ops) = (&mesh, &ops);
+            let d = scope.spawn(move || {
+                match dirichlet_for_with(mesh, &self.eigen, features, Some(ops), warm_dirichlet) {
+                    Ok(x) => Ok(x),
+                    // As for the Neumann solve below: a warm path that errs gets a cold try.
+                    Err(_) if warm_dirichlet.is_some() => {
+                        dirichlet_for_with(mesh, &self.eigen, features, Some(ops), None)
+                    }
+                    Err(e) => Err(e),
+                }
+            });
+            let n = match solve_with_operators(mesh, ops, &self.eigen, warm) {
                 Ok(x) => Ok(x),
                 // The solver falls back to cold by itself; one more cold try costs little
                 // and covers a warm path that errs instead of falling back.
-                Err(_) if warm.is_some() => spectrum::solve(&mesh, &self.eigen, None),
+                Err(_) if warm.is_some() => solve_with_operators(mesh, ops, &self.eigen, None),
                 Err(e) => Err(e),
             };
             let d = d.join().unwrap_or_else(|_| {
@@ -180,15 +230,16 @@ impl FrameProcessor for HktProcessor {
             });
             (n, d)
         });
+        drop(ops);
         let solves_ms = t_solves.elapsed().as_secs_f64() * 1e3;
         let (spec, rep) = neumann.map_err(|e| FrameError::new(Stage::Spectrum, e.to_string()))?;
         let dirichlet =
             dirichlet.map_err(|e| FrameError::new(Stage::Spectrum, format!("Dirichlet: {e}")))?;
         let dir_spec = dirichlet.map(|d| d.0);
-        // Reported as wall time: operator + factorisation of the (Neumann) frame, and
+        // Reported as wall time: the shared assembly plus the (Neumann) factorisation, and
         // the rest of both solves side by side as the eigen stage.
-        let operator_ms = rep.operator_ms + rep.factor_ms;
-        let eigen_ms = (solves_ms - operator_ms).max(rep.solve_ms);
+        let operator_ms = assembly_ms + rep.factor_ms;
+        let eigen_ms = (solves_ms - rep.factor_ms).max(rep.solve_ms);
         let t = Instant::now();
         let shape = hkt::prepare_shape_mixed(mesh, spec, dir_spec, &self.matching)
             .map_err(|e| FrameError::new(Stage::Features, e.to_string()))?;
