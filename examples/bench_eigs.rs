@@ -839,7 +839,7 @@ fn breakdown(r: &SolveReport) -> serde_json::Value {
         "numeric_factor_ms": r.factor_ms - r.symbolic_ms, "solve_ms": r.solve_ms,
         "apply_ms": r.apply_ms, "orthogonalise_ms": r.orthogonalise_ms,
         "rayleigh_ritz_ms": r.rayleigh_ritz_ms, "check_ms": r.check_ms,
-        "iterations": r.iterations, "solves": r.solves, "warm_iterations": r.warm_iterations,
+        "iterations": r.iterations, "solves": r.solves, "zero_eigenvalues": r.zero_eigenvalues, "warm_iterations": r.warm_iterations,
         "warm_solve_ms": r.warm_solve_ms, "factor_nnz": r.factor_nnz,
         "max_rel_residual": r.max_rel_residual, "guard_max_rel_residual": r.guard_max_rel_residual,
     })

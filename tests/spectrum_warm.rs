@@ -208,20 +208,21 @@ fn early_checks_of_the_first_fill_fill_on_from_the_same_basis() {
 
 #[test]
 fn loose_tolerance_still_checks_and_reports() {
-    // tol 1e-5 (guard band 3.2e-3): the pairs returned must meet it as reported, stay
+    // tol 1e-5 and 1e-4 (guard band 3.2e-3, 1e-2; 1e-4 is what the daemon_bench captures
+    // track with, unchanged from 1e-8): the pairs returned must meet it as reported, stay
     // M-orthonormal to 1e-8, and their eigenvalues (errors ~ residual squared) must agree
     // with the tight solve far below what the tolerance alone would promise.
     let mesh = bumpy_sphere(4, 0.15);
     let tight = params();
-    let loose = EigenParams {
-        tol: 1e-5,
-        ..params()
-    };
     let start = previous_frame_start(&mesh, &tight);
     let ops = operators::build(&mesh, OperatorKind::Cotan, MassKind::Barycentric);
     let tuning = SolverTuning::default();
     let (t, _) = solve_pencil(&ops.stiffness, &ops.mass, &tight, None, &tuning).unwrap();
-    for s0 in [None, Some(start.as_ref())] {
+    for (tol, s0) in [1e-5, 1e-4]
+        .into_iter()
+        .flat_map(|tol| [(tol, None), (tol, Some(start.as_ref()))])
+    {
+        let loose = EigenParams { tol, ..params() };
         let (l, r) = solve_pencil(&ops.stiffness, &ops.mass, &loose, s0, &tuning).unwrap();
         assert!(r.max_rel_residual <= loose.tol, "{r:?}");
         assert!(

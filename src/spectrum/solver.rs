@@ -552,8 +552,46 @@ pub fn solve_pencil(
             zbasis[(i, zcol[c])] = 1.0 / comp_area[c].sqrt();
         }
     }
+    // With a few deflated components (a scan and its islands; 2 on the daemon_bench
+    // captures) the projection is `x -= Z (M Z)^T x` with the M-orthonormal indicator
+    // basis Z: two thin dense products, vectorised, where the loop over component labels
+    // below is scalar (it was ~5 % of a frame's eigen stage). Many components: the loop.
+    let thin = ndefl == nz && ndefl <= 8;
+    let mz = if thin {
+        let mut mz = zbasis.clone();
+        scale_rows(mz.as_mut(), mass);
+        mz
+    } else {
+        Mat::<f64>::zeros(0, 0)
+    };
+    let coef = RefCell::new(Mat::<f64>::zeros(nz, 0));
     let project = |mut x: MatMut<'_, f64>| {
         if ndefl == 0 {
+            return;
+        }
+        if thin {
+            let mut c = coef.borrow_mut();
+            if c.ncols() < x.ncols() {
+                *c = Mat::<f64>::zeros(nz, x.ncols());
+            }
+            let mut c = c.as_mut().subcols_mut(0, x.ncols());
+            let par = crate::spectrum::par();
+            faer::linalg::matmul::matmul(
+                c.rb_mut(),
+                faer::Accum::Replace,
+                mz.transpose(),
+                x.rb(),
+                1.0,
+                par,
+            );
+            faer::linalg::matmul::matmul(
+                x.rb_mut(),
+                faer::Accum::Add,
+                zbasis.as_ref(),
+                c.rb(),
+                -1.0,
+                par,
+            );
             return;
         }
         let mut sums = vec![0.0; ncomp];
