@@ -1,7 +1,8 @@
 //! The matcher on two single-view depth captures (CI; the body ships with the binary, so
 //! no ../shared is needed): the rest pose seen from the front against the dance pose seen
 //! 35 degrees aside, with ground truth from the simulator. Guards the boundary-corrected
-//! heat kernels and the growth from landmarks: before them this pair gave 5 matches.
+//! heat kernels, the growth from landmarks and the relocation: before them this pair gave 5
+//! matches.
 
 use hkt_track::eval::pairs::{build_pair, Library, PairParams};
 use hkt_track::eval::runner::{EvalParams, Evaluator, MethodSpec};
@@ -36,7 +37,9 @@ fn capture_pair_meets_precision_with_enough_matches() {
     );
     assert!(hkt.error.is_none(), "{:?}", hkt.error);
     // Measured (2026-12-14): 24 matches, precision@5 % 1.00, none hallucinated; hks-nn 0.20.
-    assert!(hkt.score.matches >= 18, "{:?}", hkt.score.matches);
+    // With relocation (features of A located on B's vertices from the verified matches):
+    // 36 matches at 0.97, none hallucinated (feature to feature alone: 28 at 0.96).
+    assert!(hkt.score.matches >= 30, "{:?}", hkt.score.matches);
     assert!(hkt.score.precision_5 >= 0.9, "{}", hkt.score.precision_5);
     assert!(hkt.score.hallucinated_share <= 0.05);
     assert!(nn.score.precision_5 < 0.5, "{}", nn.score.precision_5);

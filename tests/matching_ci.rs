@@ -69,8 +69,11 @@ fn deterministic_and_symmetric() {
     let (sa, sb, m1) = run_pair(&full, &part, K, &p);
     let m2 = hkt::match_shapes(&sa, &sb, &p).unwrap();
     assert_eq!(m1.matches, m2.matches);
-    let back = hkt::match_shapes(&sb, &sa, &p).unwrap();
-    let mut fwd: Vec<(usize, usize)> = m1.matches.iter().map(|x| (x.a, x.b)).collect();
+    // Feature to feature the matcher is symmetric (relocation, the last step, locates A's
+    // features on B and is directed by design).
+    let f1 = hkt::match_features(&sa, &sb, &p).unwrap();
+    let back = hkt::match_features(&sb, &sa, &p).unwrap();
+    let mut fwd: Vec<(usize, usize)> = f1.matches.iter().map(|x| (x.a, x.b)).collect();
     let mut rev: Vec<(usize, usize)> = back.matches.iter().map(|x| (x.b, x.a)).collect();
     fwd.sort_unstable();
     rev.sort_unstable();

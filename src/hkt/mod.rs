@@ -45,6 +45,7 @@
 
 pub mod grow;
 pub mod hierarchy;
+pub mod locate;
 pub mod points;
 pub mod tensor;
 
@@ -149,6 +150,26 @@ pub struct MatchParams {
     /// A proposal's mean triangle affinity with pairs of landmarks (orientation
     /// included) must be at least this.
     pub grow_min_support: f64,
+    /// Locate every feature of A on B's vertices from the verified matches ([`locate`]):
+    /// matches then end at the best-agreeing vertex of B, not only at B's features.
+    pub relocate: bool,
+    /// Verified matches needed before relocating (and at least `grow_min_seed_share` of
+    /// the smaller scan's features, as for growth).
+    pub relocate_min_landmarks: usize,
+    /// Rounds of relocation (each round's located points are landmarks for the next).
+    pub relocate_rounds: usize,
+    /// Diffusion time of the landmark distances when relocating (`t / A` of A).
+    pub locate_tau: f64,
+    /// Agreement width when relocating (units of B's `sqrt(area)`).
+    pub locate_sigma: f64,
+    /// Share of the landmarks that must agree with a located point.
+    pub locate_min_fraction: f64,
+    /// Landmarks weigh less with distance from the point, on this length scale (units of
+    /// `sqrt(A)`; 0 = all alike).
+    pub locate_locality: f64,
+    /// A located point whose vote peak spreads further than this (units of `sqrt(A)`
+    /// of B) is ambiguous and dropped; 0 = no limit.
+    pub locate_max_spread: f64,
 }
 
 impl Default for MatchParams {
@@ -183,6 +204,14 @@ impl Default for MatchParams {
             grow_min_anchors: 3,
             grow_min_fraction: 0.5,
             grow_min_support: 0.2,
+            relocate: true,
+            relocate_min_landmarks: 6,
+            relocate_rounds: 1,
+            locate_tau: 0.01,
+            locate_sigma: 0.03,
+            locate_min_fraction: 0.7,
+            locate_locality: 0.3,
+            locate_max_spread: 0.05,
         }
     }
 }
@@ -208,6 +237,9 @@ pub struct Shape {
     /// Its Dirichlet spectrum (open scans with boundary correction on), see
     /// [`features::boundary`].
     pub dirichlet: Option<Spectrum>,
+    /// Area-normalised rows of the spectrum (mixed Neumann/Dirichlet where `dirichlet`
+    /// is set) that the heat kernels use; kept for [`locate`].
+    pub spectral: NormalSpectrum,
     /// Feature vertices (internal indices).
     pub features: Vec<usize>,
     /// Detection details of each feature (same order as `features`).
@@ -266,6 +298,10 @@ pub struct MatchStats {
     pub discretised: usize,
     /// Matches added by growing from landmarks ([`grow`]).
     pub grown: usize,
+    /// Matches added by locating unmatched features on the other scan ([`locate`]).
+    pub relocated: usize,
+    /// Milliseconds: relocation.
+    pub relocate_ms: f64,
     /// Milliseconds: upper level.
     pub upper_ms: f64,
     /// Milliseconds: candidates and tensor construction.
@@ -326,6 +362,14 @@ fn check_params(p: &MatchParams) -> Result<(), MatchError> {
     pos("grow_tau", p.grow_tau)?;
     pos("grow_sigma", p.grow_sigma)?;
     pos("eps_h", p.eps_h)?;
+    pos("locate_tau", p.locate_tau)?;
+    pos("locate_sigma", p.locate_sigma)?;
+    if !(0.0..=1.0).contains(&p.locate_min_fraction) {
+        return Err(MatchError::BadParam(
+            "locate_min_fraction",
+            format!("{} must be in [0, 1]", p.locate_min_fraction),
+        ));
+    }
     if f.times == 0 || f.tau_max < f.tau_min {
         return Err(MatchError::BadParam(
             "features.times",
@@ -493,6 +537,7 @@ pub fn prepare_shape_mixed(
         mesh,
         spectrum,
         dirichlet,
+        spectral: ns,
         features: feats,
         feature_info: info,
         area,
@@ -526,6 +571,78 @@ fn tensor_params(p: &MatchParams) -> TensorParams {
 /// reported as `a -> b` either way, so `match_shapes(a, b)` and `match_shapes(b, a)`
 /// give the same correspondences.
 pub fn match_shapes(a: &Shape, b: &Shape, params: &MatchParams) -> Result<Matching, MatchError> {
+    let m = match_features(a, b, params)?;
+    if params.method == Method::Hkt && params.relocate {
+        let t = Instant::now();
+        let mut m = relocate(a, b, m, params);
+        m.stats.relocate_ms = ms(t);
+        return Ok(m);
+    }
+    Ok(m)
+}
+
+/// Step 6 of the pipeline: with at least `relocate_min_landmarks` matches, every feature
+/// of `a` is located on `b`'s vertices from the others ([`locate`], a point is not its
+/// own landmark). A located feature's match becomes (feature, located vertex) with the
+/// agreement share as score; a matched feature that cannot be located keeps its match.
+/// Features of `a` outside `b`'s view find no vertex most landmarks agree with and stay
+/// unmatched.
+fn relocate(a: &Shape, b: &Shape, mut m: Matching, params: &MatchParams) -> Matching {
+    // As for growth: a handful of matches on scans with many features is more likely a
+    // consistent mistake (pieces of a mirror image) than a small overlap, and locating
+    // from it would only multiply the mistake.
+    let share = (params.grow_min_seed_share * a.features.len().min(b.features.len()) as f64).ceil()
+        as usize;
+    if m.matches.len() < params.relocate_min_landmarks.max(3).max(share) {
+        return m;
+    }
+    let lp = locate::LocateParams {
+        tau: params.locate_tau,
+        sigma: params.locate_sigma,
+        min_fraction: params.locate_min_fraction,
+        eps_h: params.eps_h,
+        // Area-normalised times with the estimated shift, in physical time.
+        time_ratio: m.stats.log_time_shift.exp() * b.area / a.area,
+        locality: params.locate_locality,
+        max_spread: params.locate_max_spread,
+        ..locate::LocateParams::default()
+    };
+    // Rounds: what one round locates is a landmark for the next (points far from the
+    // first landmarks come within reach of nearer ones).
+    let mut added = 0;
+    for _ in 0..params.relocate_rounds {
+        let matched: std::collections::BTreeSet<usize> = m.matches.iter().map(|x| x.a).collect();
+        let queries: Vec<usize> = a
+            .features
+            .iter()
+            .copied()
+            .filter(|v| !matched.contains(v))
+            .collect();
+        if queries.is_empty() {
+            break;
+        }
+        let landmarks: Vec<(usize, usize)> = m.matches.iter().map(|x| (x.a, x.b)).collect();
+        let located = locate::locate(a, b, &landmarks, &queries, &lp);
+        let before = m.matches.len();
+        m.matches
+            .extend(queries.iter().zip(&located).filter_map(|(&v, l)| {
+                l.as_ref().map(|l| Match {
+                    a: v,
+                    b: l.vertex,
+                    score: l.score,
+                })
+            }));
+        if m.matches.len() == before {
+            break;
+        }
+        added += m.matches.len() - before;
+    }
+    m.stats.relocated = added;
+    m
+}
+
+/// Steps 1-5: feature-to-feature matches (both ends detected features).
+pub fn match_features(a: &Shape, b: &Shape, params: &MatchParams) -> Result<Matching, MatchError> {
     if params.method == Method::Hkt && a.points.len() > b.points.len() {
         let mut m = match_directed(b, a, params)?;
         for x in &mut m.matches {

@@ -1,0 +1,327 @@
+//! Locating given points of one scan on another, from landmark correspondences.
+//!
+//! Matching pairs *detected features* of two scans. A tracker wants more: where a point
+//! it already follows (a reference feature, or where a track was in the previous frame)
+//! lies on the new frame, whether or not the new frame detected a feature there.
+//! Re-detection slides: the local HKS maximum moves a few vertices from frame to frame,
+//! and a track that follows re-detected features drifts off its surface point.
+//!
+//! Given landmark pairs `(s_l, d_l)` (verified matches between the scans), a point `q`
+//! of the source scan lies at the vertex `v` of the destination whose diffusion
+//! distances to the landmarks agree with those of `q`:
+//!
+//! ```text
+//! votes(q, v) = sum over landmarks l seen from both: exp(-(D_src(q, s_l) - D_dst(v, d_l))^2 / (2 sigma^2))
+//! ```
+//!
+//! (the same agreement the matcher's growth step uses, [`super::grow`], but over every
+//! vertex of the destination rather than its features). `v` is the best vertex; it is
+//! accepted when at least `min_anchors` landmarks are seen from both and the votes are at
+//! least `min_fraction` of them, and its score is that share. A point that left the
+//! destination's view has no vertex that most landmarks agree with and is not located.
+//!
+//! Distances are the Varadhan form of the (boundary-corrected, where the shapes carry a
+//! Dirichlet spectrum) heat kernel at the same *physical* time on both scans, in physical
+//! length units: frames of one capture share their length unit, while their visible areas
+//! differ, so area-normalised times would not be the same time. Distances to landmarks
+//! are mirror-blind, but the landmarks themselves came through the orientation-aware
+//! tensor, so a set of landmarks spread over the body tells left from right.
+//!
+//! Cost: one dense product (destination vertices x eigenpairs x landmarks) for the
+//! destination's distances, then for each query a scan over the vertices that first
+//! checks the `gate` landmarks nearest to the query and stops at the first that
+//! disagrees by more than `3 sigma`; most vertices stop there.
+//!
+//! ```
+//! use hkt_track::hkt::locate::LocateParams;
+//! let p = LocateParams::default();
+//! assert!(p.min_fraction > 0.0 && p.min_fraction <= 1.0);
+//! ```
+
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, MatRef};
+
+use super::Shape;
+
+/// Parameters of [`locate`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct LocateParams {
+    /// Diffusion time as a share of the *source* scan's area (`t = tau * A_src`).
+    pub tau: f64,
+    /// Agreement width of a landmark distance, units of the destination's `sqrt(area)`.
+    pub sigma: f64,
+    /// Landmarks seen from both scans needed to locate a point.
+    pub min_anchors: usize,
+    /// Share of those landmarks that must agree (sum of votes / landmarks seen).
+    pub min_fraction: f64,
+    /// Kernel floor: pairs with a normalised kernel `4 pi t h` below this are not used.
+    pub eps_h: f64,
+    /// Landmarks nearest to the query checked first (an early exit per vertex).
+    pub gate: usize,
+    /// Physical time on the destination over that on the source (1 for frames of one
+    /// capture; the matcher passes its estimated time shift).
+    pub time_ratio: f64,
+    /// Landmarks at distance `d` from the query weigh `exp(-(d / locality)^2 / 2)`
+    /// (units of the source's `sqrt(area)`); 0 weighs all alike.
+    pub locality: f64,
+    /// A point whose vote peak (vertices within 90 % of the best votes) spreads further
+    /// than this from the best vertex (units of the destination's `sqrt(area)`) is
+    /// ambiguous and not located; 0 = no limit.
+    pub max_spread: f64,
+}
+
+impl Default for LocateParams {
+    fn default() -> Self {
+        Self {
+            tau: 0.02,
+            sigma: 0.03,
+            min_anchors: 4,
+            min_fraction: 0.5,
+            eps_h: 1e-6,
+            gate: 3,
+            time_ratio: 1.0,
+            locality: 0.0,
+            max_spread: 0.0,
+        }
+    }
+}
+
+/// Where one query point lies on the destination.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Located {
+    /// Destination vertex (internal index).
+    pub vertex: usize,
+    /// Share of the landmarks seen from both that agree, in [0, 1].
+    pub score: f64,
+    /// Landmarks seen from both.
+    pub seen: usize,
+    /// The peak of the votes around `vertex`: vertices with weights summing to one whose
+    /// blend is a sub-vertex estimate of the point (a query for the next frame that
+    /// does not round to the nearest vertex every time).
+    pub peak: Vec<(usize, f64)>,
+}
+
+/// Vertices whose votes exceed this share of the best form the peak.
+const PEAK: f64 = 0.9;
+
+/// Varadhan distance in physical length units from a normalised kernel value `h4 =
+/// 4 pi t h` at physical time `t`; NaN when the kernel is below `eps_h` (or not a kernel).
+#[inline]
+fn varadhan(h4: f64, t: f64, eps_h: f64) -> f64 {
+    if h4.is_finite() && h4 >= eps_h {
+        // h4 >= 1 happens at (and very near) the landmark itself: distance 0.
+        (-4.0 * t * h4.min(1.0).ln()).sqrt()
+    } else {
+        f64::NAN
+    }
+}
+
+/// Distances (physical units) from the vertices `rows` of `shape` (all when `None`) to
+/// each vertex in `targets`, row-major `rows x targets.len()`, at physical time `t`.
+fn distances_to(
+    shape: &Shape,
+    rows: Option<&[Vec<(usize, f64)>]>,
+    targets: &[usize],
+    t: f64,
+    eps_h: f64,
+) -> Vec<f64> {
+    let ns = &shape.spectral;
+    let (k, m) = (ns.k, targets.len());
+    let area = ns.area;
+    let tau = t / area;
+    // Normalised kernel 4 pi tau sum_c w_c phi~_c(x) phi~_c(y) with phi~ = phi sqrt(A),
+    // lambda~ = lambda A: the same number as 4 pi t h(x, y).
+    let mut rhs = Mat::<f64>::zeros(k, m);
+    for (j, &y) in targets.iter().enumerate() {
+        let row = ns.row(y);
+        for c in 0..k {
+            rhs[(c, j)] = (-ns.lambda[c] * tau).exp() * row[c];
+        }
+    }
+    let gathered: Vec<f64>;
+    let phi = match rows {
+        None => MatRef::from_row_major_slice(&ns.phi, ns.vertex_count(), k),
+        Some(r) => {
+            let mut g = vec![0.0; r.len() * k];
+            for (i, mix) in r.iter().enumerate() {
+                let dst = &mut g[i * k..(i + 1) * k];
+                for &(x, w) in mix {
+                    for (d, v) in dst.iter_mut().zip(ns.row(x)) {
+                        *d += w * v;
+                    }
+                }
+            }
+            gathered = g;
+            MatRef::from_row_major_slice(&gathered, r.len(), k)
+        }
+    };
+    let n = phi.nrows();
+    let mut out = Mat::<f64>::zeros(n, m);
+    matmul(
+        out.as_mut(),
+        Accum::Replace,
+        phi,
+        rhs.as_ref(),
+        4.0 * std::f64::consts::PI * tau,
+        faer::Par::Seq,
+    );
+    let mut d = vec![f64::NAN; n * m];
+    for x in 0..n {
+        for j in 0..m {
+            d[x * m + j] = varadhan(out[(x, j)], t, eps_h);
+        }
+    }
+    d
+}
+
+/// Locate each of `queries` (vertices of `src`) on `dst`, given `landmarks` as pairs
+/// (`src` vertex, `dst` vertex). One entry per query, `None` where it is not located
+/// (see the module docs). Deterministic: ties go to the lower vertex index.
+pub fn locate(
+    src: &Shape,
+    dst: &Shape,
+    landmarks: &[(usize, usize)],
+    queries: &[usize],
+    p: &LocateParams,
+) -> Vec<Option<Located>> {
+    let q: Vec<Vec<(usize, f64)>> = queries.iter().map(|&v| vec![(v, 1.0)]).collect();
+    locate_points(src, dst, landmarks, &q, p)
+}
+
+/// [`locate`] for points given as blends of source vertices (weights summing to one,
+/// e.g. [`Located::peak`] of an earlier call). A landmark whose source vertex is the
+/// query's only vertex is left out for that query: a point is not its own evidence.
+pub fn locate_points(
+    src: &Shape,
+    dst: &Shape,
+    landmarks: &[(usize, usize)],
+    queries: &[Vec<(usize, f64)>],
+    p: &LocateParams,
+) -> Vec<Option<Located>> {
+    let mut out = vec![None; queries.len()];
+    let nl = landmarks.len();
+    if nl < p.min_anchors.max(1) || queries.is_empty() {
+        return out;
+    }
+    let t = p.tau * src.spectral.area;
+    let t_dst = t * p.time_ratio;
+    let src_l: Vec<usize> = landmarks.iter().map(|l| l.0).collect();
+    let dst_l: Vec<usize> = landmarks.iter().map(|l| l.1).collect();
+    let d_src = distances_to(src, Some(queries), &src_l, t, p.eps_h);
+    let d_dst = distances_to(dst, None, &dst_l, t_dst, p.eps_h);
+    // Length ratio dst / src from the landmarks' own distances (1 for frames of one
+    // capture; absorbs a scale change and a time shift between scans otherwise).
+    let ll: Vec<Vec<(usize, f64)>> = src_l.iter().map(|&v| vec![(v, 1.0)]).collect();
+    let d_ll = distances_to(src, Some(&ll), &src_l, t, p.eps_h);
+    let mut ratios = Vec::new();
+    for x in 0..nl {
+        for y in x + 1..nl {
+            let (ds, dd) = (d_ll[x * nl + y], d_dst[dst_l[x] * nl + y]);
+            if ds.is_finite() && dd.is_finite() && ds > 0.0 && dd > 0.0 {
+                ratios.push(dd / ds);
+            }
+        }
+    }
+    ratios.sort_by(|a, b| a.total_cmp(b));
+    let r = ratios.get(ratios.len() / 2).copied().unwrap_or(1.0);
+    let n = dst.spectral.vertex_count();
+    let sigma = p.sigma * dst.spectral.area.sqrt();
+    let inv2s2 = 1.0 / (2.0 * sigma * sigma);
+    let reject = 3.0 * sigma;
+    let mut order: Vec<usize> = Vec::with_capacity(nl);
+    let mut votes_of: Vec<(usize, f64)> = Vec::new();
+    let mut dq: Vec<f64> = vec![f64::NAN; nl];
+    let mut wl: Vec<f64> = vec![1.0; nl];
+    let locality = p.locality * src.spectral.area.sqrt() * r;
+    for (qi, query) in queries.iter().enumerate() {
+        for l in 0..nl {
+            dq[l] = r * d_src[qi * nl + l];
+        }
+        if let [(v, _)] = query.as_slice() {
+            for l in 0..nl {
+                if src_l[l] == *v {
+                    dq[l] = f64::NAN;
+                }
+            }
+        }
+        order.clear();
+        order.extend((0..nl).filter(|&l| dq[l].is_finite()));
+        if order.len() < p.min_anchors {
+            continue;
+        }
+        order.sort_by(|&x, &y| dq[x].total_cmp(&dq[y]).then(x.cmp(&y)));
+        let gate = &order[..p.gate.min(order.len())];
+        let mut best: Option<(f64, usize, usize, f64)> = None;
+        // Nearer landmarks weigh more: a deformation that is not quite isometric changes
+        // long distances by more than short ones.
+        for l in 0..nl {
+            wl[l] = if p.locality > 0.0 && dq[l].is_finite() {
+                let x = dq[l] / locality;
+                (-0.5 * x * x).exp()
+            } else {
+                1.0
+            };
+        }
+        votes_of.clear();
+        for v in 0..n {
+            let dv = &d_dst[v * nl..(v + 1) * nl];
+            if gate
+                .iter()
+                .any(|&l| !dv[l].is_finite() || (dv[l] - dq[l]).abs() > reject)
+            {
+                continue;
+            }
+            let mut votes = 0.0;
+            let mut weight = 0.0;
+            let mut seen = 0usize;
+            for &l in &order {
+                if dv[l].is_finite() {
+                    let e = dv[l] - dq[l];
+                    votes += wl[l] * (-e * e * inv2s2).exp();
+                    weight += wl[l];
+                    seen += 1;
+                }
+            }
+            if seen < p.min_anchors {
+                continue;
+            }
+            votes_of.push((v, votes));
+            if best.is_none_or(|(b, _, _, _)| votes > b) {
+                best = Some((votes, v, seen, weight));
+            }
+        }
+        if let Some((votes, v, seen, weight)) = best {
+            let share = votes / weight;
+            if share >= p.min_fraction {
+                let floor = PEAK * votes;
+                let mut peak: Vec<(usize, f64)> = votes_of
+                    .iter()
+                    .filter(|x| x.1 > floor)
+                    .map(|&(u, x)| (u, x - floor))
+                    .collect();
+                let total: f64 = peak.iter().map(|x| x.1).sum();
+                for x in &mut peak {
+                    x.1 /= total;
+                }
+                // A peak spread over separate places (two fingertips the landmarks
+                // cannot tell apart at this diffusion time) is no location.
+                let at = dst.mesh.positions[v];
+                let spread = peak
+                    .iter()
+                    .map(|&(u, _)| crate::mesh::dist(dst.mesh.positions[u], at))
+                    .fold(0.0, f64::max)
+                    / dst.spectral.area.sqrt();
+                if p.max_spread > 0.0 && spread > p.max_spread {
+                    continue;
+                }
+                out[qi] = Some(Located {
+                    vertex: v,
+                    score: share.clamp(0.0, 1.0),
+                    seen,
+                    peak,
+                });
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,102 @@
+//! Locating points of one scan on another from landmarks ([`hkt::locate`]), on the CC0
+//! CGAL hand (`tests/data/hand.off`) against a shuffled copy and a half-space cut, truth by
+//! `source_index`. Runs everywhere (no ../shared).
+
+mod matching_util;
+
+use hkt_track::hkt::locate::{locate, LocateParams};
+use hkt_track::hkt::{MatchParams, Shape};
+use hkt_track::mesh::{dist, Mesh};
+use matching_util::*;
+
+const K: usize = 100;
+
+fn hand() -> Mesh {
+    load(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/hand.off"))
+}
+
+/// The vertex of `b` that is file vertex `file` of the hand, if present.
+fn vertex_of(b: &Shape, file: u32) -> Option<usize> {
+    b.mesh.source_index.iter().position(|&s| s == file)
+}
+
+/// True landmark pairs for every `step`-th feature of `a` present in `b`.
+fn landmarks(a: &Shape, b: &Shape, step: usize) -> Vec<(usize, usize)> {
+    a.features
+        .iter()
+        .step_by(step)
+        .filter_map(|&v| vertex_of(b, a.mesh.source_index[v]).map(|w| (v, w)))
+        .collect()
+}
+
+#[test]
+fn features_are_located_on_a_shuffled_copy_from_true_landmarks() {
+    let full = hand();
+    let copy = shuffled(&full, 3);
+    let p = MatchParams::default();
+    let (a, b) = (prepare(&full, K, &p), prepare(&copy, K, &p));
+    let lm = landmarks(&a, &b, 3);
+    assert!(lm.len() >= 10, "{} landmarks", lm.len());
+    let unit = a.area.sqrt();
+    let located = locate(&a, &b, &lm, &a.features, &LocateParams::default());
+    let mut close = 0;
+    for (&q, l) in a.features.iter().zip(&located) {
+        let truth = vertex_of(&b, a.mesh.source_index[q]).unwrap();
+        if let Some(l) = l {
+            let e = dist(b.mesh.positions[l.vertex], b.mesh.positions[truth]) / unit;
+            if e <= 0.03 {
+                close += 1;
+            }
+            assert!((0.0..=1.0).contains(&l.score));
+            let w: f64 = l.peak.iter().map(|x| x.1).sum();
+            assert!((w - 1.0).abs() < 1e-9, "peak weights sum to {w}");
+        }
+    }
+    // Landmarks themselves are located from the others (a point is not its own landmark),
+    // so this counts every feature.
+    let n = a.features.len();
+    eprintln!("{close} of {n} features located within 3 %");
+    assert!(
+        close as f64 >= 0.9 * n as f64,
+        "{close} of {n} features within 3 % of sqrt(area)"
+    );
+}
+
+#[test]
+fn points_outside_the_other_view_are_rarely_located_and_too_few_landmarks_locate_nothing() {
+    let full = hand();
+    let (lo, hi) = full.bounding_box().unwrap();
+    let ext = (0..3).map(|i| hi[i] - lo[i]).fold(0.0, f64::max);
+    let part = half_space(&full, [0.0, 0.0, 1.0], -0.1 * ext);
+    let p = MatchParams::default();
+    let (a, b) = (prepare(&full, K, &p), prepare(&part, K, &p));
+    let lm = landmarks(&a, &b, 2);
+    assert!(lm.len() >= 8, "{} landmarks", lm.len());
+    let lp = LocateParams {
+        locality: 0.3,
+        max_spread: 0.05,
+        min_fraction: 0.7,
+        ..LocateParams::default()
+    };
+    let absent: Vec<usize> = a
+        .features
+        .iter()
+        .copied()
+        .filter(|&v| vertex_of(&b, a.mesh.source_index[v]).is_none())
+        .collect();
+    assert!(
+        absent.len() >= 5,
+        "{} features outside the cut",
+        absent.len()
+    );
+    let located = locate(&a, &b, &lm, &absent, &lp);
+    let n_loc = located.iter().flatten().count();
+    eprintln!("{n_loc} of {} absent features located", absent.len());
+    assert!(
+        n_loc as f64 <= 0.2 * absent.len() as f64,
+        "{n_loc} of {} absent features located",
+        absent.len()
+    );
+    let few = locate(&a, &b, &lm[..2], &a.features, &lp);
+    assert!(few.iter().all(|l| l.is_none()));
+}
