@@ -114,6 +114,7 @@ fn main() -> anyhow::Result<()> {
         eigen: config.eigen.params(),
         warm_start: config.eigen.warm_start,
         matching: config.matching.params(),
+        locating: Default::default(),
     });
     let opts = DaemonOptions {
         input: input.clone(),

@@ -78,6 +78,11 @@ fn restarting_every_track_scores_zero() {
     assert_eq!(sc.track_length.histogram[0], ("1".to_string(), 60));
     // Every object gets a new track id in every later frame.
     assert_eq!(sc.identity_switches, 6 * 8);
+    // Each new feature's point was already covered by an older track: all of the loss
+    // is "new where an older track covered the point", none is "wrong".
+    for f in sc.frames.iter().skip(1) {
+        assert_eq!((f.new, f.new_covered, f.wrong_covered), (6, 6, 0));
+    }
 }
 
 #[test]
@@ -98,6 +103,8 @@ fn identity_swap_is_counted_and_loses_accuracy() {
     assert_eq!(sc.frames[5].switches, 2);
     assert!((sc.frames[4].accuracy - 1.0).abs() < 1e-12);
     assert!((sc.frames[5].accuracy - 1.0 / 3.0).abs() < 1e-12);
+    // The two swapped features are wrong, and each other's track would have been right.
+    assert_eq!((sc.frames[5].new, sc.frames[5].wrong_covered), (0, 2));
     // Reference matches are untouched by the chaining error.
     assert_eq!(sc.ref_match_accuracy, 1.0);
     assert!(sc.drift.points < -50.0);

@@ -70,6 +70,7 @@ fn write_run(sim_dir: &Path, out_dir: &Path, frames: usize, swap_last: bool) {
                 track,
                 vertex: v as u32,
                 position: [0.0; 3],
+                feature_vertex: None,
                 confidence: 1.0,
                 source: if i == 0 { Source::New } else { Source::Both },
                 ref_vertex: if i == 0 { None } else { Some((j * 25) as u32) },

@@ -35,6 +35,7 @@ fn record(
                 track,
                 vertex,
                 position: [0.0; 3],
+                feature_vertex: None,
                 confidence: 1.0,
                 source: Source::Both,
                 ref_vertex: None,

@@ -79,6 +79,7 @@ fn processor() -> (Config, HktProcessor) {
         eigen: cfg.eigen.params(),
         warm_start: cfg.eigen.warm_start,
         matching: cfg.matching.params(),
+        locating: Default::default(),
     };
     (cfg, p)
 }

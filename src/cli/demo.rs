@@ -143,6 +143,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         eigen: cfg.eigen.params(),
         warm_start: cfg.eigen.warm_start,
         matching: cfg.matching.params(),
+        locating: Default::default(),
     });
     let opts = DaemonOptions {
         input: capture.clone(),

@@ -115,6 +115,7 @@ fn go(c: &CommonArgs, cfg: Config, mode: Mode) -> anyhow::Result<()> {
         eigen: cfg.eigen.params(),
         warm_start: cfg.eigen.warm_start,
         matching: cfg.matching.params(),
+        locating: Default::default(),
     });
     let opts = DaemonOptions {
         input: c.dir.clone(),

@@ -74,7 +74,7 @@ use crate::export::{
 use crate::hkt::Match;
 use crate::mesh::Mesh;
 use crate::tracks::quality::{eq8_error, Geodesics};
-use crate::tracks::{FrameInput, TrackState};
+use crate::tracks::{FrameInput, Prediction, TrackState};
 
 use frames::{natural_cmp, FrameFilter, SettleParams, Settler, Stamp};
 use processor::{AnalyseReport, FrameError, FrameProcessor, LoadedFrame, Stage};
@@ -989,6 +989,13 @@ struct Ctx<'a, S> {
     print: bool,
 }
 
+/// Where a tracked point is looked for on the next frame: within this share of
+/// `sqrt(area)` of where it was (motion between frames at capture rates is well below).
+const PREDICT_RADIUS: f64 = 0.15;
+/// Where a track's reference point is looked for: within this share of `sqrt(area)` of
+/// the feature the track was given (twice the correctness radius of the scoring).
+const REFINE_RADIUS: f64 = 0.1;
+
 fn commit_good<P: FrameProcessor>(
     proc: &P,
     g: GoodFrame<'_>,
@@ -1049,6 +1056,35 @@ fn commit_good<P: FrameProcessor>(
     // Feature positions let the tracker carry a feature that neither match covers by
     // where its track was last seen.
     let positions: Vec<[f64; 3]> = feats.iter().map(|&v| mesh.positions[v]).collect();
+    // Where the tracks of the previous frame are now: their points located on this frame
+    // from the previous-frame matches (better than where they were last seen, which is
+    // off by the motion between the frames).
+    let unit = mesh.total_area().sqrt();
+    let predicted: Vec<Prediction> = match (c.previous, is_reference) {
+        (Some(p), false) => {
+            let carried: Vec<(usize, u64)> =
+                c.st.tracks.previous.iter().map(|(&v, &t)| (v, t)).collect();
+            let queries: Vec<usize> = carried.iter().map(|x| x.0).collect();
+            // Between frames a point moves little: look near where it was.
+            let pm = proc.mesh(p);
+            let near: Vec<([f64; 3], f64)> = queries
+                .iter()
+                .map(|&q| (pm.positions[q], PREDICT_RADIUS * unit))
+                .collect();
+            proc.locate(shape, p, &prev_matches, &queries, &near)
+                .into_iter()
+                .zip(&carried)
+                .filter_map(|(m, &(_, track))| {
+                    m.map(|m| Prediction {
+                        track,
+                        vertex: m.a,
+                        position: mesh.positions[m.a],
+                    })
+                })
+                .collect()
+        }
+        _ => Vec::new(),
+    };
     let input = if is_reference {
         FrameInput::reference(job.index, feats)
     } else {
@@ -1059,9 +1095,11 @@ fn commit_good<P: FrameProcessor>(
             prev_matches: &prev_matches,
             is_reference: false,
             positions: &[],
+            predicted: &[],
         }
     }
-    .with_positions(&positions);
+    .with_positions(&positions)
+    .with_predictions(&predicted);
     let out = c.st.tracks.update(&input);
     let mut geo = Geodesics::new(mesh);
     let pairs = |ms: &[Match]| -> Vec<(usize, usize)> { ms.iter().map(|m| (m.a, m.b)).collect() };
@@ -1078,6 +1116,71 @@ fn commit_good<P: FrameProcessor>(
             .and_then(|rg| eq8_error(&mut geo, rg, &pairs(&ref_matches)))
             .map(|q| q.mean)
     };
+    // Where each track is on this frame, from its point on the reference: located from
+    // the reference by the other tracks' features and the reference matches. A detected
+    // feature sits a few per cent from its track's point (local HKS maxima move as the
+    // body deforms); the located point does not slide. A track born on this frame gets
+    // its reference point the other way round (its feature located on the reference),
+    // where the reference saw that surface.
+    let mut point_of: Vec<usize> = out.assignments.iter().map(|a| a.vertex).collect();
+    if let (Some(r), false) = (&*c.reference, is_reference) {
+        let ref_points: Vec<Option<usize>> = out
+            .assignments
+            .iter()
+            .map(|a| c.st.tracks.tracks.get(&a.track).and_then(|t| t.ref_point))
+            .collect();
+        let mut landmarks: Vec<Match> = ref_matches.clone();
+        for (a, rp) in out.assignments.iter().zip(&ref_points) {
+            if let Some(rv) = rp {
+                if !landmarks.iter().any(|m| m.b == *rv || m.a == a.vertex) {
+                    landmarks.push(Match {
+                        a: a.vertex,
+                        b: *rv,
+                        score: a.confidence,
+                    });
+                }
+            }
+        }
+        let queries: Vec<usize> = ref_points.iter().flatten().copied().collect();
+        // Near the feature the track was given.
+        let near: Vec<([f64; 3], f64)> = out
+            .assignments
+            .iter()
+            .zip(&ref_points)
+            .filter(|(_, rp)| rp.is_some())
+            .map(|(a, _)| (mesh.positions[a.vertex], REFINE_RADIUS * unit))
+            .collect();
+        let located = proc.locate(shape, r, &landmarks, &queries, &near);
+        let mut it = located.into_iter();
+        for (k, rp) in ref_points.iter().enumerate() {
+            if rp.is_some() {
+                if let Some(Some(m)) = it.next() {
+                    point_of[k] = m.a;
+                }
+            }
+        }
+        // New tracks: their feature located on the reference.
+        let born: Vec<usize> = (0..out.assignments.len())
+            .filter(|&k| ref_points[k].is_none())
+            .collect();
+        if !born.is_empty() {
+            let swapped: Vec<Match> = landmarks
+                .iter()
+                .map(|m| Match {
+                    a: m.b,
+                    b: m.a,
+                    score: m.score,
+                })
+                .collect();
+            let q: Vec<usize> = born.iter().map(|&k| out.assignments[k].vertex).collect();
+            for (&k, m) in born.iter().zip(proc.locate(r, shape, &swapped, &q, &[])) {
+                if let Some(m) = m {
+                    c.st.tracks
+                        .set_reference_point(out.assignments[k].track, m.a);
+                }
+            }
+        }
+    }
     let tracks_ms = ms(t);
 
     // Records in file numbering.
@@ -1086,10 +1189,12 @@ fn commit_good<P: FrameProcessor>(
     let features: Vec<FeatureRecord> = out
         .assignments
         .iter()
-        .map(|a| FeatureRecord {
+        .zip(&point_of)
+        .map(|(a, &pv)| FeatureRecord {
             track: a.track,
-            vertex: mesh.source_index[a.vertex],
-            position: mesh.positions[a.vertex],
+            vertex: mesh.source_index[pv],
+            position: mesh.positions[pv],
+            feature_vertex: Some(mesh.source_index[a.vertex]),
             confidence: a.confidence,
             source: a.source,
             ref_vertex: a

@@ -111,6 +111,22 @@ pub trait FrameProcessor: Send + Sync + 'static {
         current: &Self::Shape,
         other: &Self::Shape,
     ) -> Result<Vec<Match>, FrameError>;
+    /// Where the points `queries` (vertices of `other`) lie on `current`, located from
+    /// `landmarks` (matches `a` = vertex of `current`, `b` = vertex of `other`): one entry
+    /// per query, a match `a` = located vertex of `current`, `b` = the query, or `None`.
+    /// `near` is empty, or one prior per query: look only within this distance of this
+    /// position of `current`. The default locates nothing (a processor without geometry).
+    fn locate(
+        &self,
+        current: &Self::Shape,
+        other: &Self::Shape,
+        landmarks: &[Match],
+        queries: &[usize],
+        near: &[([f64; 3], f64)],
+    ) -> Vec<Option<Match>> {
+        let _ = (current, other, landmarks, near);
+        vec![None; queries.len()]
+    }
     /// Serialise a shape for the restart state.
     fn save(&self, shape: &Self::Shape, w: &mut dyn Write) -> io::Result<()>;
     /// Rebuild a shape saved by [`FrameProcessor::save`] (bit-identical behaviour).
@@ -142,6 +158,8 @@ pub struct HktProcessor {
     pub warm_start: bool,
     /// Matcher parameters.
     pub matching: MatchParams,
+    /// Locating tracked points on a new frame ([`FrameProcessor::locate`]).
+    pub locating: hkt::locate::LocateParams,
 }
 
 impl FrameProcessor for HktProcessor {
@@ -266,9 +284,38 @@ impl FrameProcessor for HktProcessor {
     }
 
     fn match_to(&self, current: &hkt::Shape, other: &hkt::Shape) -> Result<Vec<Match>, FrameError> {
-        hkt::match_shapes(current, other, &self.matching)
+        // Feature to feature: tracks live on the frames' features, so both ends of a
+        // match must be features (the matcher's relocation ends matches at any vertex).
+        hkt::match_features(current, other, &self.matching)
             .map(|m| m.matches)
             .map_err(|e| FrameError::new(Stage::Match, e.to_string()))
+    }
+
+    fn locate(
+        &self,
+        current: &hkt::Shape,
+        other: &hkt::Shape,
+        landmarks: &[Match],
+        queries: &[usize],
+        near: &[([f64; 3], f64)],
+    ) -> Vec<Option<Match>> {
+        let pairs: Vec<(usize, usize)> = landmarks.iter().map(|m| (m.b, m.a)).collect();
+        let p = &self.locating;
+        if near.is_empty() {
+            hkt::locate::locate(other, current, &pairs, queries, p)
+        } else {
+            hkt::locate::locate_near(other, current, &pairs, queries, near, p)
+        }
+        .into_iter()
+        .zip(queries)
+        .map(|(l, &q)| {
+            l.map(|l| Match {
+                a: l.vertex,
+                b: q,
+                score: l.score,
+            })
+        })
+        .collect()
     }
 
     fn save(&self, shape: &hkt::Shape, w: &mut dyn Write) -> io::Result<()> {

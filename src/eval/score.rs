@@ -91,6 +91,13 @@ pub struct FrameScore {
     pub ref_matched: usize,
     /// Of those, matched to a reference vertex within the radius.
     pub ref_correct: usize,
+    /// Of the `new` features, those whose true point an older track's reference point
+    /// already covers (within the radius, straight-line on the template): a track was
+    /// available but not continued.
+    pub new_covered: usize,
+    /// Of the features on older tracks that are not correct, those that another older
+    /// track would have covered (a wrong association rather than a slid point).
+    pub wrong_covered: usize,
     /// Identity switches counted in this frame.
     pub switches: usize,
     /// Distinct tracks seen in this frame.
@@ -349,12 +356,30 @@ pub fn score_tracks(
             ..FrameScore::default()
         };
         let mut live = std::collections::BTreeSet::new();
+        let older: Vec<[f64; 3]> = birth
+            .values()
+            .filter(|(b, _)| *b < pos)
+            .map(|(_, p)| p.position(template))
+            .collect();
+        let covered = |f: &ObservedFeature| {
+            let x = f.truth.position(template);
+            older.iter().any(|p| crate::mesh::dist(*p, x) <= radius)
+        };
         for (j, f) in fr.features.iter().enumerate() {
             live.insert(f.track);
             match track_slot[pos][j] {
                 Some(s) if d[s] <= radius => fs.correct += 1,
-                Some(_) => {}
-                None => fs.new += 1,
+                Some(_) => {
+                    if covered(f) {
+                        fs.wrong_covered += 1;
+                    }
+                }
+                None => {
+                    fs.new += 1;
+                    if covered(f) {
+                        fs.new_covered += 1;
+                    }
+                }
             }
             if let Some(s) = ref_slot[pos][j] {
                 fs.ref_matched += 1;
@@ -500,6 +525,26 @@ pub fn format_score(s: &TrackScore) -> String {
         o,
         "reference matches within radius: {:.1}%",
         100.0 * s.ref_match_accuracy
+    );
+    let tot = |f: fn(&FrameScore) -> usize| -> usize {
+        s.frames.iter().filter(|x| !x.is_reference).map(f).sum()
+    };
+    let (feats, new, new_cov, correct, wrong_cov) = (
+        tot(|x| x.features),
+        tot(|x| x.new),
+        tot(|x| x.new_covered),
+        tot(|x| x.correct),
+        tot(|x| x.wrong_covered),
+    );
+    let pct = |x: usize| 100.0 * x as f64 / feats.max(1) as f64;
+    let _ = writeln!(
+        o,
+        "losses: new tracks {:.1}% of features ({:.1}% where an older track covered the point), \
+         wrong older tracks {:.1}% ({:.1}% where another older track was right)",
+        pct(new),
+        pct(new_cov),
+        pct(feats - new - correct),
+        pct(wrong_cov)
     );
     let _ = writeln!(
         o,

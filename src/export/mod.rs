@@ -61,10 +61,16 @@ fn err(path: &Path) -> impl FnOnce(io::Error) -> ExportError + '_ {
 pub struct FeatureRecord {
     /// Track id.
     pub track: u64,
-    /// Vertex index in the frame's file.
+    /// Vertex index in the frame's file: where the track's point is on this frame. For a
+    /// track with a point on the reference, that point located on this frame from the
+    /// reference (see the README); otherwise the detected feature.
     pub vertex: u32,
     /// Position of that vertex.
     pub position: [f64; 3],
+    /// The detected feature (vertex index in the frame's file) the track was given by its
+    /// evidence; equals `vertex` unless the track's point was located elsewhere.
+    #[serde(default)]
+    pub feature_vertex: Option<u32>,
     /// Confidence of the track assignment in [0, 1] (0 for a newly started track).
     pub confidence: f64,
     /// Which evidence gave the track: "reference", "previous", "both" or "new".
@@ -647,6 +653,7 @@ mod tests {
                     track: i as u64,
                     vertex: i as u32,
                     position: [i as f64, 0.5, -1.0],
+                    feature_vertex: None,
                     confidence: 0.25,
                     source: Source::Both,
                     ref_vertex: Some(i as u32),

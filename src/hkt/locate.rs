@@ -129,15 +129,17 @@ fn distances_to(
     let (k, m) = (ns.k, targets.len());
     let area = ns.area;
     let tau = t / area;
-    // Normalised kernel 4 pi tau sum_c w_c phi~_c(x) phi~_c(y) with phi~ = phi sqrt(A),
-    // lambda~ = lambda A: the same number as 4 pi t h(x, y).
-    let mut rhs = Mat::<f64>::zeros(k, m);
-    for (j, &y) in targets.iter().enumerate() {
-        let row = ns.row(y);
-        for c in 0..k {
-            rhs[(c, j)] = (-ns.lambda[c] * tau).exp() * row[c];
-        }
-    }
+    // Eigenpairs whose heat weight exp(-lambda~ tau) is below 1e-10 of the first add
+    // nothing a distance can see; each block (Neumann, then Dirichlet in a mixed
+    // spectrum) is ascending, so what is kept is a prefix of each.
+    let keep = |r: std::ops::Range<usize>| -> std::ops::Range<usize> {
+        let end = r
+            .clone()
+            .find(|&c| ns.lambda[c] * tau > 23.0)
+            .unwrap_or(r.end);
+        r.start..end
+    };
+    let blocks = [keep(0..ns.neumann_k.min(k)), keep(ns.neumann_k.min(k)..k)];
     let gathered: Vec<f64>;
     let phi = match rows {
         None => MatRef::from_row_major_slice(&ns.phi, ns.vertex_count(), k),
@@ -156,19 +158,35 @@ fn distances_to(
         }
     };
     let n = phi.nrows();
-    let mut out = Mat::<f64>::zeros(n, m);
-    matmul(
-        out.as_mut(),
-        Accum::Replace,
-        phi,
-        rhs.as_ref(),
-        4.0 * std::f64::consts::PI * tau,
-        faer::Par::Seq,
-    );
+    // Normalised kernel 4 pi tau sum_c w_c phi~_c(x) phi~_c(y) with phi~ = phi sqrt(A),
+    // lambda~ = lambda A: the same number as 4 pi t h(x, y). Computed as targets x rows
+    // (column-major, so each row's kernels to the targets are contiguous below).
+    let mut out = Mat::<f64>::zeros(m, n);
+    let mut accum = Accum::Replace;
+    for blk in blocks.iter().filter(|b| !b.is_empty()) {
+        let kb = blk.len();
+        let mut lhs = Mat::<f64>::zeros(m, kb);
+        for (j, &y) in targets.iter().enumerate() {
+            let row = ns.row(y);
+            for (i, c) in blk.clone().enumerate() {
+                lhs[(j, i)] = (-ns.lambda[c] * tau).exp() * row[c];
+            }
+        }
+        matmul(
+            out.as_mut(),
+            accum,
+            lhs.as_ref(),
+            phi.subcols(blk.start, kb).transpose(),
+            4.0 * std::f64::consts::PI * tau,
+            faer::Par::Seq,
+        );
+        accum = Accum::Add;
+    }
     let mut d = vec![f64::NAN; n * m];
     for x in 0..n {
+        let col = out.col(x);
         for j in 0..m {
-            d[x * m + j] = varadhan(out[(x, j)], t, eps_h);
+            d[x * m + j] = varadhan(col[j], t, eps_h);
         }
     }
     d
@@ -198,6 +216,75 @@ pub fn locate_points(
     queries: &[Vec<(usize, f64)>],
     p: &LocateParams,
 ) -> Vec<Option<Located>> {
+    locate_core(src, dst, landmarks, queries, None, p)
+}
+
+/// [`locate`] with a prior: query `i` is looked for only among the destination's
+/// vertices within `near[i].1` (physical length) of the position `near[i].0`. The tracker
+/// knows roughly where a point is (where its feature or its track last was), and scanning
+/// a few hundred vertices instead of all is what keeps locating cheap per frame.
+pub fn locate_near(
+    src: &Shape,
+    dst: &Shape,
+    landmarks: &[(usize, usize)],
+    queries: &[usize],
+    near: &[([f64; 3], f64)],
+    p: &LocateParams,
+) -> Vec<Option<Located>> {
+    assert_eq!(queries.len(), near.len(), "one prior per query");
+    let q: Vec<Vec<(usize, f64)>> = queries.iter().map(|&v| vec![(v, 1.0)]).collect();
+    let pos = &dst.mesh.positions;
+    // A uniform grid with cells of the largest radius: a query's candidates lie in the
+    // 27 cells around its prior.
+    let cell = near.iter().map(|x| x.1).fold(0.0, f64::max);
+    if !(cell.is_finite() && cell > 0.0) {
+        return vec![None; queries.len()];
+    }
+    let key = |x: &[f64; 3]| {
+        [
+            (x[0] / cell).floor() as i64,
+            (x[1] / cell).floor() as i64,
+            (x[2] / cell).floor() as i64,
+        ]
+    };
+    let mut grid: std::collections::HashMap<[i64; 3], Vec<usize>> =
+        std::collections::HashMap::new();
+    for (v, x) in pos.iter().enumerate() {
+        grid.entry(key(x)).or_default().push(v);
+    }
+    let candidates: Vec<Vec<usize>> = near
+        .iter()
+        .map(|(c, r)| {
+            let k = key(c);
+            let mut out = Vec::new();
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        if let Some(vs) = grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
+                            out.extend(
+                                vs.iter()
+                                    .copied()
+                                    .filter(|&v| crate::mesh::dist(pos[v], *c) <= *r),
+                            );
+                        }
+                    }
+                }
+            }
+            out.sort_unstable();
+            out
+        })
+        .collect();
+    locate_core(src, dst, landmarks, &q, Some(&candidates), p)
+}
+
+fn locate_core(
+    src: &Shape,
+    dst: &Shape,
+    landmarks: &[(usize, usize)],
+    queries: &[Vec<(usize, f64)>],
+    candidates: Option<&[Vec<usize>]>,
+    p: &LocateParams,
+) -> Vec<Option<Located>> {
     let mut out = vec![None; queries.len()];
     let nl = landmarks.len();
     if nl < p.min_anchors.max(1) || queries.is_empty() {
@@ -208,7 +295,33 @@ pub fn locate_points(
     let src_l: Vec<usize> = landmarks.iter().map(|l| l.0).collect();
     let dst_l: Vec<usize> = landmarks.iter().map(|l| l.1).collect();
     let d_src = distances_to(src, Some(queries), &src_l, t, p.eps_h);
-    let d_dst = distances_to(dst, None, &dst_l, t_dst, p.eps_h);
+    // Destination rows: every vertex, or only the candidates (and the landmarks).
+    let n = dst.spectral.vertex_count();
+    let (d_dst, row_of) = match candidates {
+        None => (
+            distances_to(dst, None, &dst_l, t_dst, p.eps_h),
+            (0..n).collect::<Vec<usize>>(),
+        ),
+        Some(c) => {
+            let mut row_of = vec![usize::MAX; n];
+            let mut rows: Vec<Vec<(usize, f64)>> = Vec::new();
+            for &v in c.iter().flatten().chain(&dst_l) {
+                if row_of[v] == usize::MAX {
+                    row_of[v] = rows.len();
+                    rows.push(vec![(v, 1.0)]);
+                }
+            }
+            (
+                distances_to(dst, Some(&rows), &dst_l, t_dst, p.eps_h),
+                row_of,
+            )
+        }
+    };
+    let all: Vec<usize> = if candidates.is_none() {
+        (0..n).collect()
+    } else {
+        Vec::new()
+    };
     // Length ratio dst / src from the landmarks' own distances (1 for frames of one
     // capture; absorbs a scale change and a time shift between scans otherwise).
     let ll: Vec<Vec<(usize, f64)>> = src_l.iter().map(|&v| vec![(v, 1.0)]).collect();
@@ -216,7 +329,7 @@ pub fn locate_points(
     let mut ratios = Vec::new();
     for x in 0..nl {
         for y in x + 1..nl {
-            let (ds, dd) = (d_ll[x * nl + y], d_dst[dst_l[x] * nl + y]);
+            let (ds, dd) = (d_ll[x * nl + y], d_dst[row_of[dst_l[x]] * nl + y]);
             if ds.is_finite() && dd.is_finite() && ds > 0.0 && dd > 0.0 {
                 ratios.push(dd / ds);
             }
@@ -224,7 +337,6 @@ pub fn locate_points(
     }
     ratios.sort_by(|a, b| a.total_cmp(b));
     let r = ratios.get(ratios.len() / 2).copied().unwrap_or(1.0);
-    let n = dst.spectral.vertex_count();
     let sigma = p.sigma * dst.spectral.area.sqrt();
     let inv2s2 = 1.0 / (2.0 * sigma * sigma);
     let reject = 3.0 * sigma;
@@ -263,8 +375,10 @@ pub fn locate_points(
             };
         }
         votes_of.clear();
-        for v in 0..n {
-            let dv = &d_dst[v * nl..(v + 1) * nl];
+        let scan = candidates.map_or(all.as_slice(), |c| c[qi].as_slice());
+        for &v in scan {
+            let row = row_of[v];
+            let dv = &d_dst[row * nl..(row + 1) * nl];
             if gate
                 .iter()
                 .any(|&l| !dv[l].is_finite() || (dv[l] - dq[l]).abs() > reject)

@@ -40,7 +40,7 @@
 //! let prev_m = [Match { a: 7, b: 20, score: 0.8 }];
 //! let out = st.update(&FrameInput { frame: 1, features: &[7, 8], ref_matches: &ref_m,
 //!                                   prev_matches: &prev_m, is_reference: false,
-//!                                   positions: &[] });
+//!                                   positions: &[], predicted: &[] });
 //! assert_eq!(out.assignments[0].track, first.assignments[1].track);
 //! assert_eq!(out.stats.new_tracks, 1);
 //! ```
@@ -124,6 +124,12 @@ pub struct FrameInput<'a> {
     /// Positions of the features (same order as `features`), or empty when unknown
     /// (then there is no position evidence).
     pub positions: &'a [[f64; 3]],
+    /// Where live tracks are predicted to be in this frame, e.g. their previous-frame
+    /// points located on this frame ([`crate::hkt::locate`]). A prediction replaces the
+    /// track's last seen position in the position evidence (tracks without one keep their
+    /// last position), and a predicted track that no feature continues keeps its predicted
+    /// vertex as its point for the next frame's prediction.
+    pub predicted: &'a [Prediction],
 }
 
 impl<'a> FrameInput<'a> {
@@ -136,6 +142,7 @@ impl<'a> FrameInput<'a> {
             prev_matches: &[],
             is_reference: true,
             positions: &[],
+            predicted: &[],
         }
     }
 
@@ -143,6 +150,22 @@ impl<'a> FrameInput<'a> {
     pub fn with_positions(self, positions: &'a [[f64; 3]]) -> Self {
         Self { positions, ..self }
     }
+
+    /// The same input with predicted track positions.
+    pub fn with_predictions(self, predicted: &'a [Prediction]) -> Self {
+        Self { predicted, ..self }
+    }
+}
+
+/// Where a live track is expected in the current frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Prediction {
+    /// The track.
+    pub track: u64,
+    /// Vertex of the current frame (internal index).
+    pub vertex: usize,
+    /// Its position.
+    pub position: [f64; 3],
 }
 
 /// Which evidence gave a feature its track.
@@ -221,6 +244,11 @@ pub struct TrackInfo {
     /// bit-exactly), if positions were given.
     #[serde(default)]
     pub position: Option<[u64; 3]>,
+    /// Its point on the reference frame (a reference vertex): the anchor for tracks
+    /// anchored at a reference feature, or where the caller located the point of a track
+    /// born later ([`TrackState::set_reference_point`]).
+    #[serde(default)]
+    pub ref_point: Option<usize>,
 }
 
 impl TrackInfo {
@@ -361,11 +389,18 @@ impl TrackState {
         self.tracks.len()
     }
 
-    /// Live tracks with a known last position, in id order.
-    fn positioned_tracks(&self) -> Vec<(u64, [f64; 3])> {
+    /// Live tracks with a predicted or known last position, in id order.
+    fn positioned_tracks(&self, predicted: &[Prediction]) -> Vec<(u64, [f64; 3])> {
+        let pred: BTreeMap<u64, [f64; 3]> =
+            predicted.iter().map(|p| (p.track, p.position)).collect();
         self.tracks
             .iter()
-            .filter_map(|(&id, t)| t.last_position().map(|p| (id, p)))
+            .filter_map(|(&id, t)| {
+                pred.get(&id)
+                    .copied()
+                    .or(t.last_position())
+                    .map(|p| (id, p))
+            })
             .collect()
     }
 
@@ -400,7 +435,7 @@ impl TrackState {
         let p = self.params;
         let use_pos = self.uses_positions(input);
         let positioned = if use_pos {
-            self.positioned_tracks()
+            self.positioned_tracks(input.predicted)
         } else {
             Vec::new()
         };
@@ -549,6 +584,16 @@ impl TrackState {
                 prev_vertex: raw[fi].1,
             });
         }
+        // Predicted tracks that no feature continued keep their predicted point, so the
+        // next frame can locate them again (a feature that flickers off for a frame is
+        // picked up where its track is, not restarted).
+        for pr in input.predicted {
+            if self.tracks.contains_key(&pr.track)
+                && !assignments.iter().any(|a: &Assignment| a.track == pr.track)
+            {
+                previous.entry(pr.vertex).or_insert(pr.track);
+            }
+        }
         self.previous = previous;
 
         // End tracks unseen for more than max_gap good frames.
@@ -583,6 +628,14 @@ impl TrackState {
         FrameTracks { assignments, stats }
     }
 
+    /// Record where a live track's point lies on the reference frame (a reference
+    /// vertex); no effect on tracks that are gone or already have one.
+    pub fn set_reference_point(&mut self, track: u64, vertex: usize) {
+        if let Some(t) = self.tracks.get_mut(&track) {
+            t.ref_point.get_or_insert(vertex);
+        }
+    }
+
     fn start_track(&mut self, frame: u64, anchor: Option<usize>) -> u64 {
         let id = self.next_id;
         self.next_id += 1;
@@ -596,6 +649,7 @@ impl TrackState {
                 observations: 0,
                 anchor,
                 position: None,
+                ref_point: anchor,
             },
         );
         if let Some(r) = anchor {
@@ -626,6 +680,7 @@ mod tests {
             prev_matches: p,
             is_reference: false,
             positions: &[],
+            predicted: &[],
         }
     }
 
@@ -853,6 +908,84 @@ mod tests {
         let out = st.update(&input(2, &[30, 31], &[], &[]).with_positions(&[at(4.2), at(0.2)]));
         let ids: Vec<u64> = out.assignments.iter().map(|a| a.track).collect();
         assert_eq!(ids, vec![1, 0]);
+    }
+
+    #[test]
+    fn predictions_replace_last_positions_and_keep_unseen_tracks_locatable() {
+        let mut st = TrackState::new(TrackParams::default());
+        // Reference: tracks t0 at x=0, t1 at x=10, t2 at x=19.
+        let r = st.update(&FrameInput::reference(0, &[0, 1, 2]).with_positions(&[
+            at(0.0),
+            at(10.0),
+            at(19.0),
+        ]));
+        let (t0, t1, t2) = (
+            r.assignments[0].track,
+            r.assignments[1].track,
+            r.assignments[2].track,
+        );
+        // Frame 1: t1 is not detected but predicted at vertex 7 (x=20.2); t0 and t2 are
+        // seen where they were.
+        let pred = [Prediction {
+            track: t1,
+            vertex: 7,
+            position: at(20.2),
+        }];
+        let out = st.update(
+            &input(1, &[3, 4], &[], &[])
+                .with_positions(&[at(0.0), at(19.0)])
+                .with_predictions(&pred),
+        );
+        assert_eq!(out.assignments[0].track, t0);
+        assert_eq!(out.assignments[1].track, t2);
+        // The unseen track keeps its predicted vertex as its point in this frame.
+        assert_eq!(st.previous.get(&7), Some(&t1));
+        // Frame 2: a feature at x=20.3. By last positions it would be t2's (19 vs 10);
+        // t1's prediction (x=20.35) says it is t1 (and t2 is predicted away at x=30).
+        let pred = [
+            Prediction {
+                track: t1,
+                vertex: 8,
+                position: at(20.35),
+            },
+            Prediction {
+                track: t2,
+                vertex: 9,
+                position: at(30.0),
+            },
+        ];
+        let out = st.update(
+            &input(2, &[5], &[], &[])
+                .with_positions(&[at(20.3)])
+                .with_predictions(&pred),
+        );
+        assert_eq!(out.assignments[0].track, t1);
+        // Without the predictions the same frame goes to t2.
+        let mut st2 = TrackState::new(TrackParams::default());
+        st2.update(&FrameInput::reference(0, &[0, 1, 2]).with_positions(&[
+            at(0.0),
+            at(10.0),
+            at(19.0),
+        ]));
+        st2.update(&input(1, &[3, 4], &[], &[]).with_positions(&[at(0.0), at(19.0)]));
+        let out = st2.update(&input(2, &[5], &[], &[]).with_positions(&[at(20.3)]));
+        assert_eq!(out.assignments[0].track, t2);
+    }
+
+    #[test]
+    fn reference_points_are_the_anchor_or_set_once() {
+        let mut st = TrackState::new(TrackParams::default());
+        let r = st.update(&FrameInput::reference(0, &[4]));
+        let t0 = r.assignments[0].track;
+        assert_eq!(st.tracks[&t0].ref_point, Some(4));
+        st.set_reference_point(t0, 9);
+        assert_eq!(st.tracks[&t0].ref_point, Some(4), "an anchor is kept");
+        let out = st.update(&input(1, &[5, 6], &[m(5, 4, 0.9)], &[]));
+        let born = out.assignments[1].track;
+        assert_eq!(st.tracks[&born].ref_point, None);
+        st.set_reference_point(born, 11);
+        st.set_reference_point(born, 12);
+        assert_eq!(st.tracks[&born].ref_point, Some(11));
     }
 
     #[test]
