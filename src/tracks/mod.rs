@@ -614,8 +614,13 @@ impl TrackState {
             self.totals.ended += 1;
             self.totals.ended_observations += info.observations;
         }
-        // A track not seen now can no longer be proposed through `previous`; it stays live
-        // (the reference or its last position may bring it back) until the gap ends it.
+        // A track not seen now can no longer be proposed through `previous` (unless it
+        // keeps a predicted point there); it stays live (the reference or its last
+        // position may bring it back) until the gap ends it.
+        if !ended.is_empty() {
+            let tracks = &self.tracks;
+            self.previous.retain(|_, t| tracks.contains_key(t));
+        }
         stats.ended_tracks = ended.len();
         stats.live_tracks = self.tracks.len();
         stats.disagreement_rate = if stats.both_proposed > 0 {
@@ -970,6 +975,32 @@ mod tests {
         st2.update(&input(1, &[3, 4], &[], &[]).with_positions(&[at(0.0), at(19.0)]));
         let out = st2.update(&input(2, &[5], &[], &[]).with_positions(&[at(20.3)]));
         assert_eq!(out.assignments[0].track, t2);
+    }
+
+    #[test]
+    fn a_predicted_track_that_ends_leaves_no_point_behind() {
+        let mut st = TrackState::new(TrackParams {
+            max_gap: 0,
+            ..TrackParams::default()
+        });
+        let r = st.update(&FrameInput::reference(0, &[0, 1]).with_positions(&[at(0.0), at(9.0)]));
+        let t1 = r.assignments[1].track;
+        let pred = [Prediction {
+            track: t1,
+            vertex: 7,
+            position: at(9.1),
+        }];
+        // t1 is predicted but not seen; with max_gap 0 it ends in this very update.
+        st.update(
+            &input(1, &[5], &[], &[])
+                .with_positions(&[at(0.0)])
+                .with_predictions(&pred),
+        );
+        assert!(!st.tracks.contains_key(&t1));
+        assert!(!st.previous.contains_key(&7));
+        // A previous-frame match to that point proposes nothing (no ended track revived).
+        let out = st.update(&input(2, &[6], &[], &[m(6, 7, 0.9)]).with_positions(&[at(9.2)]));
+        assert_ne!(out.assignments[0].track, t1);
     }
 
     #[test]
