@@ -34,23 +34,24 @@ const FRAMES: usize = 16;
 /// Depth image width = height (about 6k vertices a frame; 328 gives the paper's 10k).
 const RESOLUTION: usize = 256;
 
-// Measured four times, because the matcher was reworked while this test was written: (A)
+// Measured five times, because the matcher was reworked while this test was written: (A)
 // with the matcher of 98e9902, (B) with that of 60490eb (many more features: 225 tracks
-// instead of 34), both with the tracker of 42a5f4c, (C) at ecc3362 (growth tuned) and (D)
-// with grow_sigma 0.03.
+// instead of 34), both with the tracker of 42a5f4c, (C) at ecc3362 (growth tuned), (D)
+// with grow_sigma 0.03, and (E) with located track points (predictions and reference
+// points, 0ac44b4).
 
 /// Mean track accuracy (share of features on a correct track, reference frame left out).
-/// Measured (A) 69.7 %, (B) 66.6 %, (C) 68.8 %, (D) 70.5 %; margin about 7 points below the
-/// lowest.
+/// Measured (A) 69.7 %, (B) 66.6 %, (C) 68.8 %, (D) 70.5 %, (E) 70.4 %; margin about 7
+/// points below the lowest.
 /// (On 24-30 frame dances at 10k vertices the chaining without position evidence scored
 /// 46-61 % with matcher A and 47-55 % with B, where this one scores 71-84 % and 69-75 %.)
 const MIN_MEAN_ACCURACY: f64 = 0.60;
 /// Identity switches per 100 object-frames of coverage. Measured (A) 37.9, (B) 56.1, (C) 55.0,
-/// (D) 56.1 (more features near each reference point, so the nearest one changes more
-/// often); margin 14 above the highest.
+/// (D) 56.1, (E) 62.1 (more features near each reference point, so the nearest one changes
+/// more often); margin 8 above the highest.
 const MAX_SWITCHES_PER_100: f64 = 70.0;
 /// Garbage matches must cost at least this much mean accuracy. Measured (A) 69.7 -> 40.8 %
-/// (29 points), (B) 66.6 -> 33.7 % (33 points); positions alone still carry some tracks,
+/// (29 points), (B) 66.6 -> 33.7 % (33 points), (E) 70.4 -> 31.6 %; positions alone still carry some tracks,
 /// which is what they are for. Margin 14 points below the lower.
 const MIN_GARBAGE_LOSS: f64 = 0.15;
 
