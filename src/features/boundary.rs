@@ -34,6 +34,12 @@
 //! part comes first, so its low eigenfunctions (the hierarchy's clustering) are where
 //! they always were.
 //!
+//! A tracker has the previous frame's Dirichlet spectrum and this frame's `L`, `M` (built
+//! for the Neumann solve): [`solve_dirichlet_with`] takes both. From the previous
+//! Dirichlet basis the warm first fill verified at 2.75 nev on most daemon_bench frames at
+//! `tol` 1e-4 (336 solves, against 400 cold); at `tol` 1e-8 it needs a restart and costs
+//! more than cold (440 solves), so the daemon starts it warm only at loose tolerances.
+//!
 //! ```
 //! use hkt_track::features::boundary::solve_dirichlet;
 //! use hkt_track::mesh::shapes;

@@ -31,7 +31,17 @@
 //! Warm start ([`WarmStart`]): the previous frame's eigenvectors become the start block
 //! (same faces: directly; other connectivity: transferred by nearest vertex with a
 //! kd-tree), M-orthonormalised on the new mesh; if that does not converge within a small
-//! budget the solve falls back to a cold start and says so in [`SolveReport`].
+//! budget the solve falls back to a cold start and says so in [`SolveReport`]. The warm
+//! attempt's first fill (3 nev) is also checked from 2.5 nev on, every 0.25 nev
+//! ([`solver::SolverTuning`]); a check that fails there does not restart but fills on
+//! from the same basis, so it costs one Rayleigh–Ritz, never the basis.
+//!
+//! Tolerance: the guard band (`sqrt(tol)`) converges last and sets the cost. On the
+//! daemon_bench captures (9.8k vertices, k = 100) `tol = 1e-4` (guard 1e-2) gave tracks
+//! identical to `1e-8` (same features, matches, accuracy and switches) with 296 instead of
+//! 352 solves for the warm Neumann solve; the wanted pairs then sit near 1e-6. Operators
+//! built once can serve several solves ([`solver::solve_with_operators`]; the Dirichlet
+//! solve of [`crate::features::boundary`] restricts the same `L`, `M`).
 //!
 //! ```
 //! use hkt_track::mesh::shapes;
