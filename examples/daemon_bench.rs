@@ -6,7 +6,8 @@
 //! cargo run --release --example daemon_bench -- --frames 30 --resolution 328
 //! # memory over a long run of small frames (RSS sampled every --sample-s seconds)
 //! cargo run --release --example daemon_bench -- --frames 1000 --resolution 96 --k 24
-//! # options: --k K, --tol T (eigen.tol), --dirichlet-pairs P (match.dirichlet_pairs), --queue-depth D, --sample-s S, --out DIR (keep
+//! # options: --k K, --tol T (eigen.tol), --dirichlet-pairs P (match.dirichlet_pairs), --no-locate
+//! # (tracks.locate = false), --queue-depth D, --sample-s S, --out DIR (keep
 //! # the tracker's output there instead of a temp folder)
 //! ```
 //!
@@ -59,6 +60,7 @@ fn main() -> anyhow::Result<()> {
     let mut depth = 2usize;
     let mut sample_s = 5.0f64;
     let mut tol: Option<f64> = None;
+    let mut no_locate = false;
     let mut dirichlet_pairs: Option<usize> = None;
     let mut keep_out: Option<std::path::PathBuf> = None;
     let mut args = std::env::args().skip(1);
@@ -76,8 +78,9 @@ fn main() -> anyhow::Result<()> {
             "--tol" => tol = Some(val()?.parse()?),
             "--dirichlet-pairs" => dirichlet_pairs = Some(val()?.parse()?),
             "--out" => keep_out = Some(val()?.into()),
+            "--no-locate" => no_locate = true,
             "--help" | "-h" => {
-                println!("daemon_bench [--frames N] [--resolution PX] [--k K] [--tol T] [--dirichlet-pairs P] [--queue-depth D] [--sample-s S] [--out DIR]");
+                println!("daemon_bench [--frames N] [--resolution PX] [--k K] [--tol T] [--dirichlet-pairs P] [--no-locate] [--queue-depth D] [--sample-s S] [--out DIR]");
                 return Ok(());
             }
             other => anyhow::bail!("unknown argument {other}"),
@@ -105,17 +108,15 @@ fn main() -> anyhow::Result<()> {
     if let Some(t) = tol {
         config.eigen.tol = t;
     }
+    if no_locate {
+        config.tracks.locate = false;
+    }
     if let Some(p) = dirichlet_pairs {
         config.matching.features.dirichlet_pairs = p;
     }
     config.pipeline.queue_depth = depth;
     config.validate("daemon_bench")?;
-    let proc = Arc::new(HktProcessor {
-        eigen: config.eigen.params(),
-        warm_start: config.eigen.warm_start,
-        matching: config.matching.params(),
-        locating: Default::default(),
-    });
+    let proc = Arc::new(HktProcessor::from_config(&config));
     let opts = DaemonOptions {
         input: input.clone(),
         out: out.clone(),

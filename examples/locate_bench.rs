@@ -61,12 +61,7 @@ fn main() -> anyhow::Result<()> {
     let template: &Mesh = sim.body.template();
     let unit = template.total_area().sqrt();
     let cfg = Config::default();
-    let proc = HktProcessor {
-        eigen: cfg.eigen.params(),
-        warm_start: false,
-        matching: cfg.matching.params(),
-        locating: Default::default(),
-    };
+    let proc = HktProcessor::from_config(&cfg);
     let prepare = |i: usize| -> anyhow::Result<(Shape, Vec<[f64; 3]>)> {
         let f = sim.frame(i);
         let truth: Vec<[f64; 3]> = f.capture.truth.iter().map(|p| p.on(template)).collect();

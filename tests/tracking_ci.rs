@@ -76,12 +76,7 @@ fn processor() -> (Config, HktProcessor) {
     let cfg = Config::default();
     cfg.validate("tracking_ci")
         .expect("default config is valid");
-    let p = HktProcessor {
-        eigen: cfg.eigen.params(),
-        warm_start: cfg.eigen.warm_start,
-        matching: cfg.matching.params(),
-        locating: Default::default(),
-    };
+    let p = HktProcessor::from_config(&cfg);
     (cfg, p)
 }
 

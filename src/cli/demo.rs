@@ -139,12 +139,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let mut cfg = Config::default();
     cfg.matching.0.seed = args.seed;
     cfg.validate("demo")?;
-    let proc = Arc::new(HktProcessor {
-        eigen: cfg.eigen.params(),
-        warm_start: cfg.eigen.warm_start,
-        matching: cfg.matching.params(),
-        locating: Default::default(),
-    });
+    let proc = Arc::new(HktProcessor::from_config(&cfg));
     let opts = DaemonOptions {
         input: capture.clone(),
         out: tracks.clone(),

@@ -111,12 +111,7 @@ fn go(c: &CommonArgs, cfg: Config, mode: Mode) -> anyhow::Result<()> {
         tracing::info!("stop requested; finishing the current frame");
         s2.stop();
     });
-    let proc = Arc::new(HktProcessor {
-        eigen: cfg.eigen.params(),
-        warm_start: cfg.eigen.warm_start,
-        matching: cfg.matching.params(),
-        locating: Default::default(),
-    });
+    let proc = Arc::new(HktProcessor::from_config(&cfg));
     let opts = DaemonOptions {
         input: c.dir.clone(),
         out: c.out.clone(),

@@ -137,7 +137,12 @@ impl Default for EigenSection {
     fn default() -> Self {
         Self {
             k: 100,
-            tol: 1e-8,
+            // The tracker's eigenbases feed heat kernels at diffusion times where 1e-4
+            // relative residual changes nothing: on the daemon_bench captures the features,
+            // matches and tracks were identical at 1e-4, 1e-5, 1e-6 and 1e-8, and the
+            // eigen stage 15 % cheaper. Every solve is still verified against it (`eigs`
+            // keeps 1e-8 for users who want the eigenpairs themselves).
+            tol: 1e-4,
             max_iters: 200,
             operator: OperatorKind::Cotan,
             mass: MassKind::Barycentric,
@@ -207,6 +212,9 @@ pub struct TracksSection {
     pub position_weight: f64,
     /// Ratio test of the position evidence, in (0, 1].
     pub position_ratio: f64,
+    /// Locate track points on each frame (predicted positions, points located from the
+    /// reference); false follows detected features only, ~70 ms a frame cheaper.
+    pub locate: bool,
 }
 
 impl Default for TracksSection {
@@ -219,6 +227,7 @@ impl Default for TracksSection {
             ref_weight: t.ref_weight,
             position_weight: t.position_weight,
             position_ratio: t.position_ratio,
+            locate: true,
         }
     }
 }

@@ -991,10 +991,13 @@ struct Ctx<'a, S> {
 
 /// Where a tracked point is looked for on the next frame: within this share of
 /// `sqrt(area)` of where it was (motion between frames at capture rates is well below).
-const PREDICT_RADIUS: f64 = 0.15;
+const PREDICT_RADIUS: f64 = 0.08;
 /// Where a track's reference point is looked for: within this share of `sqrt(area)` of
-/// the feature the track was given (twice the correctness radius of the scoring).
-const REFINE_RADIUS: f64 = 0.1;
+/// the feature the track was given (a little beyond the scoring's correctness radius).
+const REFINE_RADIUS: f64 = 0.06;
+/// A new track's feature is looked for on the reference within its distance to the
+/// nearest landmark plus this share of `sqrt(area)` around that landmark's reference vertex.
+const BIRTH_MARGIN: f64 = 0.05;
 
 fn commit_good<P: FrameProcessor>(
     proc: &P,
@@ -1159,10 +1162,21 @@ fn commit_good<P: FrameProcessor>(
                 }
             }
         }
-        // New tracks: their feature located on the reference.
+        // Tracks born on this frame: their feature located on the reference, looked for
+        // around the nearest landmark's reference vertex (bodies move piecewise rigidly,
+        // so the feature lies about as far from that vertex as from the landmark here).
         let born: Vec<usize> = (0..out.assignments.len())
-            .filter(|&k| ref_points[k].is_none())
+            .filter(|&k| {
+                ref_points[k].is_none()
+                    && c.st
+                        .tracks
+                        .tracks
+                        .get(&out.assignments[k].track)
+                        .map(|t| t.first_frame)
+                        == Some(job.index)
+            })
             .collect();
+        let ref_pos = &proc.mesh(r).positions;
         if !born.is_empty() {
             let swapped: Vec<Match> = landmarks
                 .iter()
@@ -1173,7 +1187,20 @@ fn commit_good<P: FrameProcessor>(
                 })
                 .collect();
             let q: Vec<usize> = born.iter().map(|&k| out.assignments[k].vertex).collect();
-            for (&k, m) in born.iter().zip(proc.locate(r, shape, &swapped, &q, &[])) {
+            let near: Vec<([f64; 3], f64)> = q
+                .iter()
+                .map(|&v| {
+                    let x = mesh.positions[v];
+                    landmarks
+                        .iter()
+                        .map(|m| (crate::mesh::dist(mesh.positions[m.a], x), m.b))
+                        .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+                        .map_or(([0.0; 3], 0.0), |(d, b)| {
+                            (ref_pos[b], d + BIRTH_MARGIN * unit)
+                        })
+                })
+                .collect();
+            for (&k, m) in born.iter().zip(proc.locate(r, shape, &swapped, &q, &near)) {
                 if let Some(m) = m {
                     c.st.tracks
                         .set_reference_point(out.assignments[k].track, m.a);

@@ -158,9 +158,25 @@ pub struct HktProcessor {
     pub warm_start: bool,
     /// Matcher parameters.
     pub matching: MatchParams,
-    /// Locating tracked points on a new frame ([`FrameProcessor::locate`]).
-    pub locating: hkt::locate::LocateParams,
+    /// Locating tracked points on a new frame ([`FrameProcessor::locate`]); `None`
+    /// locates nothing (the tracker then follows detected features only).
+    pub locating: Option<hkt::locate::LocateParams>,
 }
+
+impl HktProcessor {
+    /// The processor a configuration asks for.
+    pub fn from_config(cfg: &crate::config::Config) -> Self {
+        Self {
+            eigen: cfg.eigen.params(),
+            warm_start: cfg.eigen.warm_start,
+            matching: cfg.matching.params(),
+            locating: cfg.tracks.locate.then(hkt::locate::LocateParams::default),
+        }
+    }
+}
+
+/// Landmarks used to locate points on a frame (the strongest, by score).
+const MAX_LANDMARKS: usize = 32;
 
 impl FrameProcessor for HktProcessor {
     type Shape = hkt::Shape;
@@ -299,8 +315,19 @@ impl FrameProcessor for HktProcessor {
         queries: &[usize],
         near: &[([f64; 3], f64)],
     ) -> Vec<Option<Match>> {
-        let pairs: Vec<(usize, usize)> = landmarks.iter().map(|m| (m.b, m.a)).collect();
-        let p = &self.locating;
+        let Some(p) = &self.locating else {
+            return vec![None; queries.len()];
+        };
+        // The strongest landmarks only: the cost is linear in their number, and a few
+        // dozen spread over the scan pin a point down as well as all of them.
+        let mut best: Vec<&Match> = landmarks.iter().collect();
+        best.sort_by(|x, y| {
+            y.score
+                .total_cmp(&x.score)
+                .then((x.a, x.b).cmp(&(y.a, y.b)))
+        });
+        best.truncate(MAX_LANDMARKS);
+        let pairs: Vec<(usize, usize)> = best.iter().map(|m| (m.b, m.a)).collect();
         if near.is_empty() {
             hkt::locate::locate(other, current, &pairs, queries, p)
         } else {
