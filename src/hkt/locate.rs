@@ -19,18 +19,32 @@
 //! accepted when at least `min_anchors` landmarks are seen from both and the votes are at
 //! least `min_fraction` of them, and its score is that share. A point that left the
 //! destination's view has no vertex that most landmarks agree with and is not located.
+//! Refinements, each a parameter:
+//!
+//! * `locality`: nearer landmarks weigh more (`exp(-(D / locality)^2 / 2)`), since a
+//!   deformation that is not quite isometric changes long distances more than short ones;
+//! * `max_spread`: a vote peak spread over separate places (two fingertips the landmarks
+//!   cannot tell apart at this time) is no location;
+//! * a point is not its own landmark: a landmark whose source vertex is the query is
+//!   left out for that query;
+//! * [`locate_near`]: a prior (position and radius on the destination) limits the scan, and
+//!   the destination's distances are computed for the candidate vertices only.
 //!
 //! Distances are the Varadhan form of the (boundary-corrected, where the shapes carry a
-//! Dirichlet spectrum) heat kernel at the same *physical* time on both scans, in physical
-//! length units: frames of one capture share their length unit, while their visible areas
-//! differ, so area-normalised times would not be the same time. Distances to landmarks
-//! are mirror-blind, but the landmarks themselves came through the orientation-aware
-//! tensor, so a set of landmarks spread over the body tells left from right.
+//! Dirichlet spectrum) heat kernel, at physical time `t = tau * A_src` on the source and
+//! `time_ratio * t` on the destination (1 for frames of one capture, whose visible areas
+//! differ, so area-normalised times would not be the same time; the matcher passes its
+//! estimated time shift). Source distances are scaled by the median ratio of the
+//! landmarks' own distances on the two scans, which absorbs a change of length unit.
+//! Distances to landmarks are mirror-blind, but the landmarks themselves came through the
+//! orientation-aware tensor, so a set of landmarks spread over the body tells left from
+//! right.
 //!
-//! Cost: one dense product (destination vertices x eigenpairs x landmarks) for the
-//! destination's distances, then for each query a scan over the vertices that first
-//! checks the `gate` landmarks nearest to the query and stops at the first that
-//! disagrees by more than `3 sigma`; most vertices stop there.
+//! Cost: one dense product (destination rows x eigenpairs x landmarks; eigenpairs whose
+//! heat weight is below 1e-10 are skipped) for the destination's distances, then for each
+//! query a scan over the candidate vertices that first checks the `gate` landmarks nearest
+//! to the query and stops at the first that disagrees by more than `3 sigma`; most
+//! vertices stop there.
 //!
 //! ```
 //! use hkt_track::hkt::locate::LocateParams;
