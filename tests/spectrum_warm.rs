@@ -168,9 +168,14 @@ fn early_checks_of_the_first_fill_fill_on_from_the_same_basis() {
     // same basis). So the attempt verifies with the cold eigenvalues, does at least one
     // extra Rayleigh–Ritz, and never needs more solves than the same fill checked only at
     // its end (same seeds, same basis up to where it stops).
+    // Early checks run only at loose tolerances (at tight ones they fail and cost a
+    // Rayleigh–Ritz pass each), so this runs at 1e-5.
     let mesh = bumpy_sphere(4, 0.15);
     let ops = operators::build(&mesh, OperatorKind::Cotan, MassKind::Barycentric);
-    let p = params();
+    let p = EigenParams {
+        tol: 1e-5,
+        ..params()
+    };
     let start = previous_frame_start(&mesh, &p);
     let end_only = SolverTuning {
         warm_first_basis_factor: 3.0,

@@ -152,6 +152,9 @@ impl Default for SolverTuning {
     }
 }
 
+/// Tightest tolerance at which a warm start's first fill is checked before it ends.
+const EARLY_CHECK_MIN_TOL: f64 = 1e-6;
+
 /// The shift-inverted operator `x <- (L + sM)^{-1} M x` (self-adjoint in the M-inner
 /// product).
 pub struct ShiftInvert {
@@ -822,7 +825,10 @@ pub fn solve_pencil(
         kp.first_basis = ((nev_k as f64 * tuning.warm_first_basis_factor) as usize)
             .max(kp.max_basis)
             .min(n - nz);
-        if tuning.warm_first_check_factor > 0.0 {
+        // Early checks pay at loose tolerances (where a warm basis is often good enough
+        // before the fill ends); at tight ones they fail and each costs a Rayleigh-Ritz
+        // pass (seq at 1e-8: warm 0.97x / 0.89x cold with them, body / capture).
+        if tuning.warm_first_check_factor > 0.0 && params.tol >= EARLY_CHECK_MIN_TOL {
             kp.first_check = (nev_k as f64 * tuning.warm_first_check_factor) as usize;
             kp.check_step = ((nev_k as f64 * tuning.warm_check_step_factor) as usize).max(1);
         }
