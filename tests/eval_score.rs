@@ -23,6 +23,7 @@ fn frame(i: u64, feats: &[(u64, u32)]) -> ObservedFrame {
                 } else {
                     Some(SurfacePoint::vertex(v))
                 },
+                located: false,
             })
             .collect(),
     }
@@ -132,4 +133,32 @@ fn small_offsets_stay_correct_large_ones_do_not() {
     let sc = score_tracks(&frames, &m, &s, &ScoreParams::default());
     assert_eq!(sc.frames[1].correct, 1);
     assert_eq!(sc.frames[1].ref_correct, 2);
+}
+
+#[test]
+fn located_track_points_are_counted_apart() {
+    let (m, s) = setup();
+    // Every frame after the reference: objects 0..5 detected, object 5 reported as a
+    // located track point on its own track (correct), object 4 located on track 100 (the
+    // track of object 0: wrong).
+    let frames: Vec<ObservedFrame> = (0..10)
+        .map(|i| {
+            let mut f = frame(
+                i,
+                &OBJ.iter().map(|&v| (v as u64 + 100, v)).collect::<Vec<_>>(),
+            );
+            if i > 0 {
+                f.features[5].located = true;
+                f.features[4].located = true;
+                f.features[4].track = 100;
+            }
+            f
+        })
+        .collect();
+    let sc = score_tracks(&frames, &m, &s, &ScoreParams::default());
+    for f in sc.frames.iter().skip(1) {
+        assert_eq!((f.located, f.located_correct, f.correct), (2, 1, 5));
+    }
+    assert!((sc.mean_accuracy - 5.0 / 6.0).abs() < 1e-12);
+    assert_eq!(sc.detected_mean_accuracy, 1.0);
 }

@@ -37,17 +37,17 @@ const RESOLUTION: usize = 256;
 // Measured five times, because the matcher was reworked while this test was written: (A)
 // with the matcher of 98e9902, (B) with that of 60490eb (many more features: 225 tracks
 // instead of 34), both with the tracker of 42a5f4c, (C) at ecc3362 (growth tuned), (D)
-// with grow_sigma 0.03, and (E) with located track points (predictions and reference
-// points, 0ac44b4).
+// with grow_sigma 0.03, (E) with located track points (predictions and reference
+// points, 0ac44b4), and (F) with undetected tracks also reported at their located points.
 
 /// Mean track accuracy (share of features on a correct track, reference frame left out).
-/// Measured (A) 69.7 %, (B) 66.6 %, (C) 68.8 %, (D) 70.5 %, (E) 70.4 %; margin about 7
-/// points below the lowest.
+/// Measured (A) 69.7 %, (B) 66.6 %, (C) 68.8 %, (D) 70.5 %, (E) 70.4 %, (F) 74.3 %;
+/// margin about 7 points below the lowest.
 /// (On 24-30 frame dances at 10k vertices the chaining without position evidence scored
 /// 46-61 % with matcher A and 47-55 % with B, where this one scores 71-84 % and 69-75 %.)
 const MIN_MEAN_ACCURACY: f64 = 0.60;
 /// Identity switches per 100 object-frames of coverage. Measured (A) 37.9, (B) 56.1, (C) 55.0,
-/// (D) 56.1, (E) 62.1 (more features near each reference point, so the nearest one changes
+/// (D) 56.1, (E) 62.1, (F) 50.9 (more features near each reference point, so the nearest one changes
 /// more often); margin 8 above the highest.
 const MAX_SWITCHES_PER_100: f64 = 70.0;
 /// Garbage matches must cost at least this much mean accuracy. Measured (A) 69.7 -> 40.8 %

@@ -215,6 +215,8 @@ pub struct TracksSection {
     /// Locate track points on each frame (predicted positions, points located from the
     /// reference); false follows detected features only, ~70 ms a frame cheaper.
     pub locate: bool,
+    /// Also report live tracks no feature continued, at their located point.
+    pub report_located: bool,
 }
 
 impl Default for TracksSection {
@@ -228,6 +230,7 @@ impl Default for TracksSection {
             position_weight: t.position_weight,
             position_ratio: t.position_ratio,
             locate: true,
+            report_located: t.report_located,
         }
     }
 }
@@ -242,6 +245,7 @@ impl TracksSection {
             ref_weight: self.ref_weight,
             position_weight: self.position_weight,
             position_ratio: self.position_ratio,
+            report_located: self.report_located,
         }
     }
 }

@@ -989,7 +989,7 @@ struct Ctx<'a, S> {
     print: bool,
 }
 
-/// Where a tracked point is looked for on the next frame: within this share of
+/// Where a track's point is looked for on the next frame: within this share of
 /// `sqrt(area)` of where it was (motion between frames at capture rates is well below).
 const PREDICT_RADIUS: f64 = 0.08;
 /// Where a track's reference point is looked for: within this share of `sqrt(area)` of
@@ -998,6 +998,9 @@ const REFINE_RADIUS: f64 = 0.06;
 /// A new track's feature is looked for on the reference within its distance to the
 /// nearest landmark plus this share of `sqrt(area)` around that landmark's reference vertex.
 const BIRTH_MARGIN: f64 = 0.05;
+/// A track no feature continued is reported at its located point when at least this
+/// share of the landmarks agrees.
+const LOCATED_MIN_SCORE: f64 = 0.6;
 
 fn commit_good<P: FrameProcessor>(
     proc: &P,
@@ -1059,35 +1062,57 @@ fn commit_good<P: FrameProcessor>(
     // Feature positions let the tracker carry a feature that neither match covers by
     // where its track was last seen.
     let positions: Vec<[f64; 3]> = feats.iter().map(|&v| mesh.positions[v]).collect();
-    // Where the tracks of the previous frame are now: their points located on this frame
-    // from the previous-frame matches (better than where they were last seen, which is
-    // off by the motion between the frames).
+    // Where the tracks of the previous frame are now: each one's point on the reference
+    // located on this frame, near where the track was, from the reference matches and the
+    // previous-frame matches carried to the reference (previous feature -> its track ->
+    // the track's reference point). This is where the position evidence looks for the
+    // track, the point it is exported at (a detected feature sits a few per cent from it:
+    // local HKS maxima move as the body deforms; a location from the reference does not
+    // drift the way one chained frame to frame does), and where a track no feature
+    // continues is reported.
     let unit = mesh.total_area().sqrt();
-    let predicted: Vec<Prediction> = match (c.previous, is_reference) {
-        (Some(p), false) => {
-            let carried: Vec<(usize, u64)> =
-                c.st.tracks.previous.iter().map(|(&v, &t)| (v, t)).collect();
-            let queries: Vec<usize> = carried.iter().map(|x| x.0).collect();
-            // Between frames a point moves little: look near where it was.
-            let pm = proc.mesh(p);
-            let near: Vec<([f64; 3], f64)> = queries
-                .iter()
-                .map(|&q| (pm.positions[q], PREDICT_RADIUS * unit))
-                .collect();
-            proc.locate(shape, p, &prev_matches, &queries, &near)
-                .into_iter()
-                .zip(&carried)
-                .filter_map(|(m, &(_, track))| {
-                    m.map(|m| Prediction {
-                        track,
-                        vertex: m.a,
-                        position: mesh.positions[m.a],
-                    })
-                })
-                .collect()
+    let mut ref_located: BTreeMap<u64, (usize, f64)> = BTreeMap::new();
+    let mut predicted: Vec<Prediction> = Vec::new();
+    if let (Some(p), Some(r), false) = (c.previous, &*c.reference, is_reference) {
+        let carried = &c.st.tracks.previous;
+        let tracks = &c.st.tracks.tracks;
+        let ref_point = |t: &u64| tracks.get(t).and_then(|x| x.ref_point);
+        let mut landmarks: Vec<Match> = ref_matches.clone();
+        for m in &prev_matches {
+            if let Some(rp) = carried.get(&m.b).and_then(ref_point) {
+                if !landmarks.iter().any(|x| x.b == rp || x.a == m.a) {
+                    landmarks.push(Match {
+                        a: m.a,
+                        b: rp,
+                        score: m.score,
+                    });
+                }
+            }
         }
-        _ => Vec::new(),
-    };
+        let pm = proc.mesh(p);
+        let (mut queries, mut near, mut ids) = (Vec::new(), Vec::new(), Vec::new());
+        for (&pv, t) in carried {
+            if let Some(rp) = ref_point(t) {
+                queries.push(rp);
+                // Between frames a point moves little: look near where it was.
+                near.push((pm.positions[pv], PREDICT_RADIUS * unit));
+                ids.push(*t);
+            }
+        }
+        for (&t, m) in ids
+            .iter()
+            .zip(proc.locate(shape, r, &landmarks, &queries, &near))
+        {
+            if let Some(m) = m {
+                ref_located.insert(t, (m.a, m.score));
+                predicted.push(Prediction {
+                    track: t,
+                    vertex: m.a,
+                    position: mesh.positions[m.a],
+                });
+            }
+        }
+    }
     let input = if is_reference {
         FrameInput::reference(job.index, feats)
     } else {
@@ -1127,6 +1152,11 @@ fn commit_good<P: FrameProcessor>(
     // where the reference saw that surface.
     let mut point_of: Vec<usize> = out.assignments.iter().map(|a| a.vertex).collect();
     if let (Some(r), false) = (&*c.reference, is_reference) {
+        for (k, a) in out.assignments.iter().enumerate() {
+            if let Some(&(v, _)) = ref_located.get(&a.track) {
+                point_of[k] = v;
+            }
+        }
         let ref_points: Vec<Option<usize>> = out
             .assignments
             .iter()
@@ -1144,20 +1174,29 @@ fn commit_good<P: FrameProcessor>(
                 }
             }
         }
-        let queries: Vec<usize> = ref_points.iter().flatten().copied().collect();
-        // Near the feature the track was given.
-        let near: Vec<([f64; 3], f64)> = out
-            .assignments
-            .iter()
-            .zip(&ref_points)
-            .filter(|(_, rp)| rp.is_some())
-            .map(|(a, _)| (mesh.positions[a.vertex], REFINE_RADIUS * unit))
+        // The rest (tracks without a located prediction), near the feature the track was
+        // given.
+        let todo: Vec<usize> = (0..out.assignments.len())
+            .filter(|&k| {
+                ref_points[k].is_some() && !ref_located.contains_key(&out.assignments[k].track)
+            })
             .collect();
-        let located = proc.locate(shape, r, &landmarks, &queries, &near);
-        let mut it = located.into_iter();
-        for (k, rp) in ref_points.iter().enumerate() {
-            if rp.is_some() {
-                if let Some(Some(m)) = it.next() {
+        if !todo.is_empty() {
+            let queries: Vec<usize> = todo.iter().filter_map(|&k| ref_points[k]).collect();
+            let near: Vec<([f64; 3], f64)> = todo
+                .iter()
+                .map(|&k| {
+                    (
+                        mesh.positions[out.assignments[k].vertex],
+                        REFINE_RADIUS * unit,
+                    )
+                })
+                .collect();
+            for (&k, m) in todo
+                .iter()
+                .zip(proc.locate(shape, r, &landmarks, &queries, &near))
+            {
+                if let Some(m) = m {
                     point_of[k] = m.a;
                 }
             }
@@ -1232,6 +1271,29 @@ fn commit_good<P: FrameProcessor>(
                 .and_then(|v| prev_mesh.and_then(|m| m.source_index.get(v).copied())),
         })
         .collect();
+    // Live tracks no feature continued, at their located point (confident ones only).
+    let mut features = features;
+    if c.st.tracks.params.report_located {
+        let seen: std::collections::BTreeSet<u64> =
+            out.assignments.iter().map(|a| a.track).collect();
+        for (&t, &(v, score)) in &ref_located {
+            if score >= LOCATED_MIN_SCORE
+                && !seen.contains(&t)
+                && c.st.tracks.note_located(job.index, t, mesh.positions[v])
+            {
+                features.push(FeatureRecord {
+                    track: t,
+                    vertex: mesh.source_index[v],
+                    position: mesh.positions[v],
+                    feature_vertex: None,
+                    confidence: score,
+                    source: crate::tracks::Source::Located,
+                    ref_vertex: None,
+                    prev_vertex: None,
+                });
+            }
+        }
+    }
     let s = out.stats;
     let mut record = FrameRecord {
         schema: export::FRAME_SCHEMA.into(),

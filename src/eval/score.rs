@@ -41,6 +41,8 @@ pub struct ObservedFeature {
     pub truth: SurfacePoint,
     /// Template point of the reference vertex it was matched to, if any.
     pub ref_truth: Option<SurfacePoint>,
+    /// Not a detected feature but a track's located point (`"source": "located"`).
+    pub located: bool,
 }
 
 /// One frame of tracker output with truth.
@@ -87,6 +89,10 @@ pub struct FrameScore {
     pub correct: usize,
     /// `correct / features` (0 without features).
     pub accuracy: f64,
+    /// Of the features, track points reported where no feature was detected.
+    pub located: usize,
+    /// Of those, correct.
+    pub located_correct: usize,
     /// Features matched to the reference.
     pub ref_matched: usize,
     /// Of those, matched to a reference vertex within the radius.
@@ -147,6 +153,8 @@ pub struct TrackScore {
     pub scored_frames: usize,
     /// Mean per-frame accuracy over the scored frames.
     pub mean_accuracy: f64,
+    /// The same over detected features only (located track points left out).
+    pub detected_mean_accuracy: f64,
     /// Median per-frame accuracy.
     pub median_accuracy: f64,
     /// Share of scored frames with accuracy >= 0.8 (the target asks >= 0.9).
@@ -367,8 +375,16 @@ pub fn score_tracks(
         };
         for (j, f) in fr.features.iter().enumerate() {
             live.insert(f.track);
+            if f.located {
+                fs.located += 1;
+            }
             match track_slot[pos][j] {
-                Some(s) if d[s] <= radius => fs.correct += 1,
+                Some(s) if d[s] <= radius => {
+                    fs.correct += 1;
+                    if f.located {
+                        fs.located_correct += 1;
+                    }
+                }
                 Some(_) => {
                     if covered(f) {
                         fs.wrong_covered += 1;
@@ -405,6 +421,18 @@ pub fn score_tracks(
         .iter()
         .filter(|f| !f.is_reference)
         .map(|f| f.accuracy)
+        .collect();
+    let detected: Vec<f64> = out_frames
+        .iter()
+        .filter(|f| !f.is_reference)
+        .map(|f| {
+            let n = f.features - f.located;
+            if n > 0 {
+                (f.correct - f.located_correct) as f64 / n as f64
+            } else {
+                0.0
+            }
+        })
         .collect();
     let n = scored.len();
     let mean = |v: &[f64]| {
@@ -456,6 +484,7 @@ pub fn score_tracks(
         radius,
         scored_frames: n,
         mean_accuracy: mean(&scored),
+        detected_mean_accuracy: mean(&detected),
         median_accuracy: median(&scored),
         frames_at_80: if n > 0 {
             scored.iter().filter(|&&a| a >= 0.8).count() as f64 / n as f64
@@ -521,6 +550,27 @@ pub fn format_score(s: &TrackScore) -> String {
         100.0 * s.median_accuracy,
         100.0 * s.frames_at_80
     );
+    let located: usize = s
+        .frames
+        .iter()
+        .filter(|x| !x.is_reference)
+        .map(|x| x.located)
+        .sum();
+    if located > 0 {
+        let loc_ok: usize = s
+            .frames
+            .iter()
+            .filter(|x| !x.is_reference)
+            .map(|x| x.located_correct)
+            .sum();
+        let _ = writeln!(
+            o,
+            "detected features only: mean {:.1}%; located track points: {} ({:.1}% correct)",
+            100.0 * s.detected_mean_accuracy,
+            located,
+            100.0 * loc_ok as f64 / located as f64
+        );
+    }
     let _ = writeln!(
         o,
         "reference matches within radius: {:.1}%",
@@ -676,6 +726,7 @@ pub fn load_run(
                 track: fr.track,
                 truth: t,
                 ref_truth: rt,
+                located: fr.source == crate::tracks::Source::Located,
             });
         }
         out.push(ObservedFrame {

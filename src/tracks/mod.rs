@@ -74,6 +74,10 @@ pub struct TrackParams {
     /// the second nearest (a ratio test, so it needs no length scale).
     #[serde(default = "default_position_ratio")]
     pub position_ratio: f64,
+    /// Report live tracks that no feature continued at their located point
+    /// ([`Source::Located`]), where the caller located them.
+    #[serde(default = "default_report_located")]
+    pub report_located: bool,
 }
 
 fn default_prev_weight() -> f64 {
@@ -87,6 +91,9 @@ fn default_position_weight() -> f64 {
 }
 fn default_position_ratio() -> f64 {
     TrackParams::default().position_ratio
+}
+fn default_report_located() -> bool {
+    TrackParams::default().report_located
 }
 
 impl Default for TrackParams {
@@ -103,6 +110,7 @@ impl Default for TrackParams {
             // weight 2 (0 = off: 55.5 %).
             position_weight: 2.0,
             position_ratio: 0.9,
+            report_located: true,
         }
     }
 }
@@ -180,6 +188,9 @@ pub enum Source {
     Both,
     /// Neither: a new track.
     New,
+    /// Not a detected feature: a live track's point located on the frame (see
+    /// [`TrackState::note_located`]).
+    Located,
 }
 
 /// The track given to one feature.
@@ -633,6 +644,21 @@ impl TrackState {
         FrameTracks { assignments, stats }
     }
 
+    /// A live track no feature continued was located on this frame at `position`: it is
+    /// reported there (with [`Source::Located`]) and its last position moves, but it is not
+    /// an observation (a track only located ends after `max_gap` frames like any other).
+    /// Returns whether the track is live.
+    pub fn note_located(&mut self, frame: u64, track: u64, position: [f64; 3]) -> bool {
+        match self.tracks.get_mut(&track) {
+            Some(t) => {
+                t.last_frame = frame;
+                t.position = Some(position.map(f64::to_bits));
+                true
+            }
+            None => false,
+        }
+    }
+
     /// Record where a live track's point lies on the reference frame (a reference
     /// vertex); no effect on tracks that are gone or already have one.
     pub fn set_reference_point(&mut self, track: u64, vertex: usize) {
@@ -1001,6 +1027,24 @@ mod tests {
         // A previous-frame match to that point proposes nothing (no ended track revived).
         let out = st.update(&input(2, &[6], &[], &[m(6, 7, 0.9)]).with_positions(&[at(9.2)]));
         assert_ne!(out.assignments[0].track, t1);
+    }
+
+    #[test]
+    fn a_located_track_moves_but_is_not_observed_and_still_ends() {
+        let mut st = TrackState::new(TrackParams {
+            max_gap: 1,
+            ..TrackParams::default()
+        });
+        let r = st.update(&FrameInput::reference(0, &[0]).with_positions(&[at(0.0)]));
+        let t = r.assignments[0].track;
+        st.update(&input(1, &[], &[], &[]));
+        assert!(st.note_located(1, t, at(3.0)));
+        assert_eq!(st.tracks[&t].last_position(), Some(at(3.0)));
+        assert_eq!(st.tracks[&t].observations, 1);
+        // Still ends after max_gap frames without a detected feature.
+        st.update(&input(2, &[], &[], &[]));
+        assert!(!st.tracks.contains_key(&t));
+        assert!(!st.note_located(3, t, at(4.0)));
     }
 
     #[test]
