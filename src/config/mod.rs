@@ -213,7 +213,7 @@ pub struct TracksSection {
     /// Ratio test of the position evidence, in (0, 1].
     pub position_ratio: f64,
     /// Locate track points on each frame (predicted positions, points located from the
-    /// reference); false follows detected features only, ~70 ms a frame cheaper.
+    /// reference); false follows detected features only, ~110 ms a frame cheaper.
     pub locate: bool,
     /// Also report live tracks no feature continued, at their located point.
     pub report_located: bool,
