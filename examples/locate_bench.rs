@@ -9,10 +9,12 @@
 //! frame located from its matches to the previous one) and prints how far the chain has
 //! drifted; `--reanchor` re-locates the chain from the reference every frame, `--sub`
 //! chains sub-vertex blends ([`hkt_track::hkt::locate::Located::peak`]) instead of vertices.
-//! Measured (10k vertices, 10 fps): gap 1 locates 56 of 57 reference features within 5 %
-//! (median error 0.7 % of sqrt(area)); a chain drifts to a median 2.4 % after 10 frames and
-//! 4-5 % after 30 with or without either option, which is why the tracker locates its
-//! points from the reference every frame rather than chaining them.
+//! Measured (10k vertices, 10 fps, end of session 3): gap 1 locates 55 of 57 reference
+//! features within 5 % (median error 0.8 % of sqrt(area)), while the nearest detected
+//! feature is a median 1.5 % away (2.9 / 3.1 / 3.6 % at gaps 5 / 10 / 20); a chain drifted
+//! to a median 2.4 % after 10 frames and 4-5 % after 30 with or without either option
+//! (measured earlier in the session), which is why the tracker locates its points from the
+//! reference every frame rather than chaining them.
 //!
 //! `cargo run --release --example locate_bench [-- --resolution 328 --gaps 1,5,15,30]`
 //! (knobs: `--tau --sigma --min-fraction --locality --max-spread`)
@@ -178,10 +180,20 @@ fn main() -> anyhow::Result<()> {
             })
             .collect();
         floor.sort_by(|a, b| a.total_cmp(b));
-        eprintln!(
-            "gap {g}: nearest-vertex floor median {:.4}",
-            floor[floor.len() / 2]
-        );
+        // How far the frame's nearest *detected feature* is from each reference feature's
+        // true point (what a tracker that follows detected features can do at best).
+        let mut nearest_feature: Vec<f64> = r
+            .features
+            .iter()
+            .map(|&rv| {
+                let p = truth_of(&r, &rt, rv);
+                c.features
+                    .iter()
+                    .map(|&v| dist(truth_of(&c, &ct, v), p) / unit)
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .collect();
+        nearest_feature.sort_by(|a, b| a.total_cmp(b));
         let mut errs = Vec::new();
         let (mut located, mut correct, mut located_invisible) = (0, 0, 0);
         for (k, l) in loc.iter().enumerate() {
@@ -214,6 +226,8 @@ fn main() -> anyhow::Result<()> {
                 "located_correct": correct,
                 "located_not_visible": located_invisible,
                 "located_median_error": med,
+                "nearest_vertex_median": floor[floor.len() / 2],
+                "nearest_feature_median": nearest_feature[nearest_feature.len() / 2],
                 "locate_ms": locate_ms,
             })
         );
