@@ -1144,12 +1144,12 @@ fn commit_good<P: FrameProcessor>(
             .and_then(|rg| eq8_error(&mut geo, rg, &pairs(&ref_matches)))
             .map(|q| q.mean)
     };
-    // Where each track is on this frame, from its point on the reference: located from
-    // the reference by the other tracks' features and the reference matches. A detected
-    // feature sits a few per cent from its track's point (local HKS maxima move as the
-    // body deforms); the located point does not slide. A track born on this frame gets
-    // its reference point the other way round (its feature located on the reference),
-    // where the reference saw that surface.
+    // The point each track is exported at: its reference point as located before the
+    // update; a track that was not carried from the previous frame (revived by a
+    // reference match) is located now, near the feature it was given, with the other
+    // tracks' features and the reference matches as landmarks. A track born on this frame
+    // gets its reference point the other way round (its feature located on the
+    // reference), where the reference saw that surface.
     let mut point_of: Vec<usize> = out.assignments.iter().map(|a| a.vertex).collect();
     if let (Some(r), false) = (&*c.reference, is_reference) {
         for (k, a) in out.assignments.iter().enumerate() {
