@@ -1162,18 +1162,6 @@ fn commit_good<P: FrameProcessor>(
             .iter()
             .map(|a| c.st.tracks.tracks.get(&a.track).and_then(|t| t.ref_point))
             .collect();
-        let mut landmarks: Vec<Match> = ref_matches.clone();
-        for (a, rp) in out.assignments.iter().zip(&ref_points) {
-            if let Some(rv) = rp {
-                if !landmarks.iter().any(|m| m.b == *rv || m.a == a.vertex) {
-                    landmarks.push(Match {
-                        a: a.vertex,
-                        b: *rv,
-                        score: a.confidence,
-                    });
-                }
-            }
-        }
         // The rest (tracks without a located prediction), near the feature the track was
         // given.
         let todo: Vec<usize> = (0..out.assignments.len())
@@ -1181,6 +1169,37 @@ fn commit_good<P: FrameProcessor>(
                 ref_points[k].is_some() && !ref_located.contains_key(&out.assignments[k].track)
             })
             .collect();
+        // Tracks born on this frame: their feature located on the reference, looked for
+        // around the nearest landmark's reference vertex (bodies move piecewise rigidly,
+        // so the feature lies about as far from that vertex as from the landmark here).
+        let born: Vec<usize> = (0..out.assignments.len())
+            .filter(|&k| {
+                ref_points[k].is_none()
+                    && c.st
+                        .tracks
+                        .tracks
+                        .get(&out.assignments[k].track)
+                        .map(|t| t.first_frame)
+                        == Some(job.index)
+            })
+            .collect();
+        // Landmarks for both (only when there is something to locate): the reference
+        // matches and the tracks' features with their reference points.
+        let mut landmarks: Vec<Match> = Vec::new();
+        if !(todo.is_empty() && born.is_empty()) {
+            landmarks.extend_from_slice(&ref_matches);
+            for (a, rp) in out.assignments.iter().zip(&ref_points) {
+                if let Some(rv) = rp {
+                    if !landmarks.iter().any(|m| m.b == *rv || m.a == a.vertex) {
+                        landmarks.push(Match {
+                            a: a.vertex,
+                            b: *rv,
+                            score: a.confidence,
+                        });
+                    }
+                }
+            }
+        }
         if !todo.is_empty() {
             let queries: Vec<usize> = todo.iter().filter_map(|&k| ref_points[k]).collect();
             let near: Vec<([f64; 3], f64)> = todo
@@ -1201,20 +1220,6 @@ fn commit_good<P: FrameProcessor>(
                 }
             }
         }
-        // Tracks born on this frame: their feature located on the reference, looked for
-        // around the nearest landmark's reference vertex (bodies move piecewise rigidly,
-        // so the feature lies about as far from that vertex as from the landmark here).
-        let born: Vec<usize> = (0..out.assignments.len())
-            .filter(|&k| {
-                ref_points[k].is_none()
-                    && c.st
-                        .tracks
-                        .tracks
-                        .get(&out.assignments[k].track)
-                        .map(|t| t.first_frame)
-                        == Some(job.index)
-            })
-            .collect();
         let ref_pos = &proc.mesh(r).positions;
         if !born.is_empty() {
             let swapped: Vec<Match> = landmarks

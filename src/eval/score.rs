@@ -550,25 +550,17 @@ pub fn format_score(s: &TrackScore) -> String {
         100.0 * s.median_accuracy,
         100.0 * s.frames_at_80
     );
-    let located: usize = s
-        .frames
-        .iter()
-        .filter(|x| !x.is_reference)
-        .map(|x| x.located)
-        .sum();
+    let tot = |f: fn(&FrameScore) -> usize| -> usize {
+        s.frames.iter().filter(|x| !x.is_reference).map(f).sum()
+    };
+    let located = tot(|x| x.located);
     if located > 0 {
-        let loc_ok: usize = s
-            .frames
-            .iter()
-            .filter(|x| !x.is_reference)
-            .map(|x| x.located_correct)
-            .sum();
         let _ = writeln!(
             o,
             "detected features only: mean {:.1}%; located track points: {} ({:.1}% correct)",
             100.0 * s.detected_mean_accuracy,
             located,
-            100.0 * loc_ok as f64 / located as f64
+            100.0 * tot(|x| x.located_correct) as f64 / located as f64
         );
     }
     let _ = writeln!(
@@ -576,9 +568,6 @@ pub fn format_score(s: &TrackScore) -> String {
         "reference matches within radius: {:.1}%",
         100.0 * s.ref_match_accuracy
     );
-    let tot = |f: fn(&FrameScore) -> usize| -> usize {
-        s.frames.iter().filter(|x| !x.is_reference).map(f).sum()
-    };
     let (feats, new, new_cov, correct, wrong_cov) = (
         tot(|x| x.features),
         tot(|x| x.new),

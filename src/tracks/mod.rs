@@ -598,10 +598,10 @@ impl TrackState {
         // Predicted tracks that no feature continued keep their predicted point, so the
         // next frame can locate them again (a feature that flickers off for a frame is
         // picked up where its track is, not restarted).
+        let continued: std::collections::BTreeSet<u64> =
+            assignments.iter().map(|a| a.track).collect();
         for pr in input.predicted {
-            if self.tracks.contains_key(&pr.track)
-                && !assignments.iter().any(|a: &Assignment| a.track == pr.track)
-            {
+            if self.tracks.contains_key(&pr.track) && !continued.contains(&pr.track) {
                 previous.entry(pr.vertex).or_insert(pr.track);
             }
         }
@@ -943,13 +943,17 @@ mod tests {
 
     #[test]
     fn predictions_replace_last_positions_and_keep_unseen_tracks_locatable() {
-        let mut st = TrackState::new(TrackParams::default());
         // Reference: tracks t0 at x=0, t1 at x=10, t2 at x=19.
-        let r = st.update(&FrameInput::reference(0, &[0, 1, 2]).with_positions(&[
-            at(0.0),
-            at(10.0),
-            at(19.0),
-        ]));
+        let three = || {
+            let mut st = TrackState::new(TrackParams::default());
+            let r = st.update(&FrameInput::reference(0, &[0, 1, 2]).with_positions(&[
+                at(0.0),
+                at(10.0),
+                at(19.0),
+            ]));
+            (st, r)
+        };
+        let (mut st, r) = three();
         let (t0, t1, t2) = (
             r.assignments[0].track,
             r.assignments[1].track,
@@ -992,12 +996,7 @@ mod tests {
         );
         assert_eq!(out.assignments[0].track, t1);
         // Without the predictions the same frame goes to t2.
-        let mut st2 = TrackState::new(TrackParams::default());
-        st2.update(&FrameInput::reference(0, &[0, 1, 2]).with_positions(&[
-            at(0.0),
-            at(10.0),
-            at(19.0),
-        ]));
+        let (mut st2, _) = three();
         st2.update(&input(1, &[3, 4], &[], &[]).with_positions(&[at(0.0), at(19.0)]));
         let out = st2.update(&input(2, &[5], &[], &[]).with_positions(&[at(20.3)]));
         assert_eq!(out.assignments[0].track, t2);
