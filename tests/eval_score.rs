@@ -162,3 +162,38 @@ fn located_track_points_are_counted_apart() {
     assert!((sc.mean_accuracy - 5.0 / 6.0).abs() < 1e-12);
     assert_eq!(sc.detected_mean_accuracy, 1.0);
 }
+
+#[test]
+fn a_valid_correspondence_is_kept_while_another_track_comes_nearer() {
+    let (m, s) = setup();
+    // A neighbour of vertex 0: one edge away, well inside the 5 % radius.
+    let n = m
+        .faces
+        .iter()
+        .find(|f| f.contains(&0))
+        .map(|f| *f.iter().find(|&&v| v != 0).unwrap())
+        .unwrap();
+    let radius = 0.05 * m.total_area().sqrt();
+    let edge = hkt_track::mesh::dist(m.positions[0], m.positions[n as usize]);
+    assert!(edge < 0.8 * radius, "edge {edge} radius {radius}");
+    // Object: vertex 0, own track 1. Track 2 sits on the object on frames 2 and 3 while
+    // track 1 is one edge away (still valid: no switch under CLEAR MOT); on frame 4 track
+    // 1 is gone, so track 2 takes over (a switch, the old track absent).
+    let frames = vec![
+        frame(0, &[(1, 0)]),
+        frame(1, &[(1, 0), (2, n)]),
+        frame(2, &[(1, n), (2, 0)]),
+        frame(3, &[(1, n), (2, 0)]),
+        frame(4, &[(2, 0)]),
+    ];
+    let sc = score_tracks(&frames, &m, &s, &ScoreParams::default());
+    assert_eq!(sc.identity_switches, 1);
+    assert_eq!(sc.frames[4].switches, 1);
+    let c = sc.switch_causes;
+    assert_eq!(
+        (c.crowded, c.absent, c.moved_away, c.back_to_own),
+        (2, 1, 0, 0)
+    );
+    // Covered on frames 1..=4, by its own track on 1..=3.
+    assert!((c.own_share - 0.75).abs() < 1e-12, "{}", c.own_share);
+}

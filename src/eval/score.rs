@@ -14,10 +14,13 @@
 //!   restarting every track every frame scores zero). The reference frame itself (every
 //!   feature new by construction) is left out of the accuracy figures;
 //! * **identity switches** (as in multi-object tracking): the *objects* are the reference
-//!   features' true points; in each later frame an object is covered by the feature
-//!   nearest to it within `r`; a switch is counted when the covering track id differs
-//!   from the last track that covered the object. The rate is switches per 100
-//!   object-frames of coverage;
+//!   features' true points; in each later frame an object is covered by the track that
+//!   covered it last while that track's point is still within `r` of it (the CLEAR MOT
+//!   rule: a valid correspondence is kept), otherwise by the reported point nearest to it
+//!   within `r`; a switch is counted when the covering track id differs from the last
+//!   track that covered the object. The rate is switches per 100 object-frames of
+//!   coverage. [`SwitchCauses`] says why they happened and how many more a plain
+//!   nearest-point rule would count;
 //! * **track length**: frames in which a track was observed;
 //! * **drift**: mean accuracy over the last tenth of the scored frames minus that over the
 //!   first tenth, in percentage points;
@@ -167,10 +170,30 @@ pub struct TrackScore {
     pub switches_per_100_frames: f64,
     /// Reference objects (reference features) followed for switches.
     pub objects: usize,
+    /// Why the switches happened.
+    pub switch_causes: SwitchCauses,
     /// Track lengths.
     pub track_length: LengthStats,
     /// Drift.
     pub drift: Drift,
+}
+
+/// What the identity switches were (each switch counted once, under the first that fits).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct SwitchCauses {
+    /// Not switches: the track that covered the object before is still within the
+    /// radius, but another track's point is nearer (two tracks on one spot). A rule that
+    /// always takes the nearest point would count these as switches as well.
+    pub crowded: usize,
+    /// Switches where the track that covered it before is reported on this frame, but
+    /// outside the radius.
+    pub moved_away: usize,
+    /// Switches where the track that covered it before is not reported on this frame.
+    pub absent: usize,
+    /// Switches back to the object's own track (the reference feature's).
+    pub back_to_own: usize,
+    /// Object-frames covered by the object's own track (share of covered object-frames).
+    pub own_share: f64,
 }
 
 /// Exact identity of a surface point for de-duplicating geodesic sources.
@@ -323,7 +346,10 @@ pub fn score_tracks(
     let mut switches_at = vec![0usize; order.len()];
     let mut coverage_frames = 0usize;
     let mut total_switches = 0usize;
-    for slots in &cover_slot {
+    let mut causes = SwitchCauses::default();
+    let (mut own_frames, mut covered_frames) = (0usize, 0usize);
+    for (o, slots) in cover_slot.iter().enumerate() {
+        let own = order.get(obj_pos).map(|&i| frames[i].features[o].track);
         let mut last: Option<u64> = None;
         let mut covered = 0usize;
         for (pos, &fi) in order.iter().enumerate() {
@@ -337,12 +363,43 @@ pub fn score_tracks(
                     best = Some((dist, frames[fi].features[j].track));
                 }
             }
-            if let Some((_, t)) = best {
+            // Where the track that covered the object last is now, if reported.
+            let last_dist = last.and_then(|l| {
+                slots[pos]
+                    .iter()
+                    .enumerate()
+                    .filter(|&(j, _)| frames[fi].features[j].track == l)
+                    .map(|(_, &slot)| d[slot])
+                    .min_by(f64::total_cmp)
+            });
+            // CLEAR MOT: a correspondence stays while it is valid (within the radius),
+            // even if another track's point came nearer.
+            let cover = match (last, last_dist, best) {
+                (Some(l), Some(x), Some((_, t))) if x <= radius => {
+                    if t != l {
+                        causes.crowded += 1;
+                    }
+                    Some(l)
+                }
+                (_, _, b) => b.map(|(_, t)| t),
+            };
+            if let Some(t) = cover {
                 covered += 1;
+                covered_frames += 1;
+                if Some(t) == own {
+                    own_frames += 1;
+                }
                 if let Some(l) = last {
                     if l != t {
                         switches_at[pos] += 1;
                         total_switches += 1;
+                        match last_dist {
+                            Some(_) => causes.moved_away += 1,
+                            None => causes.absent += 1,
+                        }
+                        if Some(t) == own {
+                            causes.back_to_own += 1;
+                        }
                     }
                 }
                 last = Some(t);
@@ -503,6 +560,14 @@ pub fn score_tracks(
             0.0
         },
         objects: objects.len(),
+        switch_causes: SwitchCauses {
+            own_share: if covered_frames > 0 {
+                own_frames as f64 / covered_frames as f64
+            } else {
+                0.0
+            },
+            ..causes
+        },
         track_length,
         drift: Drift {
             window,
@@ -589,6 +654,18 @@ pub fn format_score(s: &TrackScore) -> String {
         o,
         "identity switches: {} over {} reference objects ({:.2} per 100 object-frames)",
         s.identity_switches, s.objects, s.switches_per_100_frames
+    );
+    let c = &s.switch_causes;
+    let _ = writeln!(
+        o,
+        "switches: {} with the old track moved away, {} with it absent; {} back to the object's \
+         own track; own track covers {:.1}% of covered object-frames; {} more by a nearest-point \
+         rule (another track nearer while the old one is within the radius)",
+        c.moved_away,
+        c.absent,
+        c.back_to_own,
+        100.0 * c.own_share,
+        c.crowded
     );
     let hist: Vec<String> = l
         .histogram
