@@ -105,6 +105,9 @@ pub struct FrameStatsRecord {
     pub continued: usize,
     /// Tracks started in this frame.
     pub new_tracks: usize,
+    /// Ended tracks resumed in this frame (their reference feature matched again).
+    #[serde(default)]
+    pub resumed_tracks: usize,
     /// Tracks that ended after this frame.
     pub ended_tracks: usize,
     /// Tracks alive after this frame.

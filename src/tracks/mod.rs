@@ -23,8 +23,13 @@
 //!   dance, previous-frame matches were 97 % right and reference matches 71 %;
 //! * proposals are granted greedily by vote, each track to at most one feature per
 //!   frame; a feature that gets nothing starts a new track;
-//! * a track not seen for more than `max_gap` good frames ends. If its reference feature
-//!   is matched again later, that starts a new track anchored at the same feature.
+//! * a track not seen (no feature given to it, no confident location noted with
+//!   [`TrackState::note_located`]) for more than `max_gap` good frames ends. If its
+//!   reference feature is matched again later, the track resumes under its old id: a
+//!   reference feature is one surface point, and a body part that turns out of view and
+//!   back is the same part (on two simulated dances, with locations keeping tracks alive,
+//!   mean accuracy 74.1 / 78.1 -> 75.0 / 79.4 %, switches 21.2 / 14.6 -> 20.9 / 10.8 per
+//!   100 object-frames).
 //!
 //! Everything here is deterministic (ordered maps, ties broken by vertex index) and
 //! serialisable, so the daemon can save the state after each frame and resume exactly.
@@ -223,6 +228,9 @@ pub struct FrameStats {
     pub continued: usize,
     /// New tracks started.
     pub new_tracks: usize,
+    /// Ended tracks resumed by a match to their reference feature.
+    #[serde(default)]
+    pub resumed_tracks: usize,
     /// Tracks that ended after this frame.
     pub ended_tracks: usize,
     /// Tracks alive after this frame.
@@ -303,6 +311,11 @@ pub struct TrackState {
     pub previous: BTreeMap<usize, u64>,
     /// Run totals.
     pub totals: TrackTotals,
+    /// Ended tracks anchored at a reference feature, by that reference vertex: a later
+    /// match to the feature resumes the track under its id (one surface point, one id).
+    /// At most one entry per reference feature.
+    #[serde(default)]
+    pub resumable: BTreeMap<usize, (u64, TrackInfo)>,
 }
 
 /// What a proposal asks for.
@@ -392,6 +405,7 @@ impl TrackState {
             anchors: BTreeMap::new(),
             previous: BTreeMap::new(),
             totals: TrackTotals::default(),
+            resumable: BTreeMap::new(),
         }
     }
 
@@ -564,9 +578,16 @@ impl TrackState {
                     (t, c, s)
                 }
                 Some((Key::NewAnchor(r), c, s)) => {
-                    let t = self.start_track(input.frame, Some(r));
-                    stats.new_tracks += 1;
-                    (t, c, s)
+                    if let Some((id, info)) = self.resumable.remove(&r) {
+                        self.tracks.insert(id, info);
+                        self.anchors.insert(r, id);
+                        stats.resumed_tracks += 1;
+                        (id, c, s)
+                    } else {
+                        let t = self.start_track(input.frame, Some(r));
+                        stats.new_tracks += 1;
+                        (t, c, s)
+                    }
                 }
                 None => {
                     let t = self.start_track(input.frame, None);
@@ -620,6 +641,7 @@ impl TrackState {
             if let Some(r) = info.anchor {
                 if self.anchors.get(&r) == Some(id) {
                     self.anchors.remove(&r);
+                    self.resumable.insert(r, (*id, info.clone()));
                 }
             }
             self.totals.ended += 1;
@@ -645,14 +667,17 @@ impl TrackState {
     }
 
     /// A live track no feature continued was located on this frame at `position`: it is
-    /// reported there (with [`Source::Located`]) and its last position moves, but it is not
-    /// an observation (a track only located ends after `max_gap` frames like any other).
-    /// Returns whether the track is live.
+    /// reported there (with [`Source::Located`]), its last position moves and it counts as
+    /// seen for the gap (a confident location is evidence that the surface point is in
+    /// view; on two simulated dances this kept reference tracks alive and cut drift from
+    /// -12.8 / -1.2 to -4.6 / +1.2 points), though not as an observation (the track's
+    /// length counts detected features). Returns whether the track is live.
     pub fn note_located(&mut self, frame: u64, track: u64, position: [f64; 3]) -> bool {
         match self.tracks.get_mut(&track) {
             Some(t) => {
                 t.last_frame = frame;
                 t.position = Some(position.map(f64::to_bits));
+                t.last_good = self.good_frames;
                 true
             }
             None => false,
@@ -822,7 +847,7 @@ mod tests {
     }
 
     #[test]
-    fn unseen_tracks_end_after_max_gap_and_anchor_restarts() {
+    fn unseen_tracks_end_after_max_gap_and_anchor_resumes() {
         let mut st = TrackState::new(params(2));
         st.update(&FrameInput::reference(0, &[0, 1]));
         // Feature for anchor 1 keeps being seen; anchor 0 vanishes.
@@ -834,11 +859,23 @@ mod tests {
         assert_eq!(out.stats.ended_tracks, 1, "gap of 3 > 2 ends track 0");
         assert!(!st.tracks.contains_key(&0));
         assert!(!st.anchors.contains_key(&0));
-        // Anchor 0 seen again: a new track anchored at 0.
+        assert!(st.resumable.contains_key(&0));
+        // Anchor 0 seen again: its track resumes under its id, not a new one.
         let out = st.update(&input(4, &[7, 1], &[m(7, 0, 0.9), m(1, 1, 0.9)], &[]));
-        assert_eq!(out.assignments[0].track, 2, "ids are never reused");
-        assert_eq!(st.anchors.get(&0), Some(&2));
+        assert_eq!(
+            out.assignments[0].track, 0,
+            "the reference feature's own id"
+        );
+        assert_eq!(out.stats.resumed_tracks, 1);
+        assert_eq!(out.stats.new_tracks, 0);
+        assert_eq!(st.anchors.get(&0), Some(&0));
+        assert!(!st.resumable.contains_key(&0));
+        assert_eq!(st.tracks[&0].first_frame, 0);
         assert_eq!(st.totals.ended, 1);
+        assert_eq!(st.totals.created, 2);
+        // A new id only for a feature matched to nothing.
+        let out = st.update(&input(5, &[9], &[], &[]));
+        assert_eq!(out.assignments[0].track, 2, "ids are never reused");
     }
 
     #[test]
@@ -1029,21 +1066,29 @@ mod tests {
     }
 
     #[test]
-    fn a_located_track_moves_but_is_not_observed_and_still_ends() {
+    fn a_located_track_moves_and_stays_alive_but_is_not_observed() {
         let mut st = TrackState::new(TrackParams {
             max_gap: 1,
             ..TrackParams::default()
         });
         let r = st.update(&FrameInput::reference(0, &[0]).with_positions(&[at(0.0)]));
         let t = r.assignments[0].track;
-        st.update(&input(1, &[], &[], &[]));
-        assert!(st.note_located(1, t, at(3.0)));
-        assert_eq!(st.tracks[&t].last_position(), Some(at(3.0)));
-        assert_eq!(st.tracks[&t].observations, 1);
-        // Still ends after max_gap frames without a detected feature.
-        st.update(&input(2, &[], &[], &[]));
+        // Located on frames 1 and 2 (no feature continued it): alive past max_gap.
+        for f in 1..=2u64 {
+            st.update(&input(f, &[], &[], &[]));
+            assert!(st.note_located(f, t, at(f as f64)), "frame {f}");
+        }
+        assert_eq!(st.tracks[&t].last_position(), Some(at(2.0)));
+        assert_eq!(
+            st.tracks[&t].observations, 1,
+            "locations are not observations"
+        );
+        // Neither seen nor located for two frames: it ends.
+        st.update(&input(3, &[], &[], &[]));
+        assert!(st.tracks.contains_key(&t), "a gap of 1 is allowed");
+        st.update(&input(4, &[], &[], &[]));
         assert!(!st.tracks.contains_key(&t));
-        assert!(!st.note_located(3, t, at(4.0)));
+        assert!(!st.note_located(5, t, at(4.0)));
     }
 
     #[test]
