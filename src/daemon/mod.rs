@@ -54,6 +54,7 @@
 //! * Two trackers must not share one `OUT`.
 
 pub mod frames;
+mod placement;
 pub mod processor;
 pub mod state;
 
@@ -74,7 +75,7 @@ use crate::export::{
 use crate::hkt::Match;
 use crate::mesh::Mesh;
 use crate::tracks::quality::{eq8_error, Geodesics};
-use crate::tracks::{FrameInput, Prediction, TrackState};
+use crate::tracks::{FrameInput, TrackState};
 
 use frames::{natural_cmp, FrameFilter, SettleParams, Settler, Stamp};
 use processor::{AnalyseReport, FrameError, FrameProcessor, LoadedFrame, Stage};
@@ -989,15 +990,6 @@ struct Ctx<'a, S> {
     print: bool,
 }
 
-/// Where a track's point is looked for on the next frame: within this share of
-/// `sqrt(area)` of where it was (motion between frames at capture rates is well below).
-const PREDICT_RADIUS: f64 = 0.08;
-/// Where a track's reference point is looked for: within this share of `sqrt(area)` of
-/// the feature the track was given (a little beyond the scoring's correctness radius).
-const REFINE_RADIUS: f64 = 0.06;
-/// A new track's feature is looked for on the reference within its distance to the
-/// nearest landmark plus this share of `sqrt(area)` around that landmark's reference vertex.
-const BIRTH_MARGIN: f64 = 0.05;
 /// A track no feature continued is reported at its located point when at least this
 /// share of the landmarks agrees.
 const LOCATED_MIN_SCORE: f64 = 0.6;
@@ -1062,57 +1054,18 @@ fn commit_good<P: FrameProcessor>(
     // Feature positions let the tracker carry a feature that neither match covers by
     // where its track was last seen.
     let positions: Vec<[f64; 3]> = feats.iter().map(|&v| mesh.positions[v]).collect();
-    // Where the tracks of the previous frame are now: each one's point on the reference
-    // located on this frame, near where the track was, from the reference matches and the
-    // previous-frame matches carried to the reference (previous feature -> its track ->
-    // the track's reference point). This is where the position evidence looks for the
-    // track, the point it is exported at (a detected feature sits a few per cent from it:
-    // local HKS maxima move as the body deforms; a location from the reference does not
-    // drift the way one chained frame to frame does), and where a track no feature
-    // continues is reported.
-    let unit = mesh.total_area().sqrt();
-    let mut ref_located: BTreeMap<u64, (usize, f64)> = BTreeMap::new();
-    let mut predicted: Vec<Prediction> = Vec::new();
-    if let (Some(p), Some(r), false) = (c.previous, &*c.reference, is_reference) {
-        let carried = &c.st.tracks.previous;
-        let tracks = &c.st.tracks.tracks;
-        let ref_point = |t: &u64| tracks.get(t).and_then(|x| x.ref_point);
-        let mut landmarks: Vec<Match> = ref_matches.clone();
-        for m in &prev_matches {
-            if let Some(rp) = carried.get(&m.b).and_then(ref_point) {
-                if !landmarks.iter().any(|x| x.b == rp || x.a == m.a) {
-                    landmarks.push(Match {
-                        a: m.a,
-                        b: rp,
-                        score: m.score,
-                    });
-                }
-            }
-        }
-        let pm = proc.mesh(p);
-        let (mut queries, mut near, mut ids) = (Vec::new(), Vec::new(), Vec::new());
-        for (&pv, t) in carried {
-            if let Some(rp) = ref_point(t) {
-                queries.push(rp);
-                // Between frames a point moves little: look near where it was.
-                near.push((pm.positions[pv], PREDICT_RADIUS * unit));
-                ids.push(*t);
-            }
-        }
-        for (&t, m) in ids
-            .iter()
-            .zip(proc.locate(shape, r, &landmarks, &queries, &near))
-        {
-            if let Some(m) = m {
-                ref_located.insert(t, (m.a, m.score));
-                predicted.push(Prediction {
-                    track: t,
-                    vertex: m.a,
-                    position: mesh.positions[m.a],
-                });
-            }
-        }
-    }
+    let (ref_located, predicted) = match (c.previous, &*c.reference, is_reference) {
+        (Some(p), Some(r), false) => placement::locate_previous_tracks(
+            proc,
+            shape,
+            p,
+            r,
+            &c.st.tracks,
+            &ref_matches,
+            &prev_matches,
+        ),
+        _ => Default::default(),
+    };
     let input = if is_reference {
         FrameInput::reference(job.index, feats)
     } else {
@@ -1144,114 +1097,19 @@ fn commit_good<P: FrameProcessor>(
             .and_then(|rg| eq8_error(&mut geo, rg, &pairs(&ref_matches)))
             .map(|q| q.mean)
     };
-    // The point each track is exported at: its reference point as located before the
-    // update; a track that was not carried from the previous frame (revived by a
-    // reference match) is located now, near the feature it was given, with the other
-    // tracks' features and the reference matches as landmarks. A track born on this frame
-    // gets its reference point the other way round (its feature located on the
-    // reference), where the reference saw that surface.
-    let mut point_of: Vec<usize> = out.assignments.iter().map(|a| a.vertex).collect();
-    if let (Some(r), false) = (&*c.reference, is_reference) {
-        for (k, a) in out.assignments.iter().enumerate() {
-            if let Some(&(v, _)) = ref_located.get(&a.track) {
-                point_of[k] = v;
-            }
-        }
-        let ref_points: Vec<Option<usize>> = out
-            .assignments
-            .iter()
-            .map(|a| c.st.tracks.tracks.get(&a.track).and_then(|t| t.ref_point))
-            .collect();
-        // The rest (tracks without a located prediction), near the feature the track was
-        // given.
-        let todo: Vec<usize> = (0..out.assignments.len())
-            .filter(|&k| {
-                ref_points[k].is_some() && !ref_located.contains_key(&out.assignments[k].track)
-            })
-            .collect();
-        // Tracks born on this frame: their feature located on the reference, looked for
-        // around the nearest landmark's reference vertex (bodies move piecewise rigidly,
-        // so the feature lies about as far from that vertex as from the landmark here).
-        let born: Vec<usize> = (0..out.assignments.len())
-            .filter(|&k| {
-                ref_points[k].is_none()
-                    && c.st
-                        .tracks
-                        .tracks
-                        .get(&out.assignments[k].track)
-                        .map(|t| t.first_frame)
-                        == Some(job.index)
-            })
-            .collect();
-        // Landmarks for both (only when there is something to locate): the reference
-        // matches and the tracks' features with their reference points.
-        let mut landmarks: Vec<Match> = Vec::new();
-        if !(todo.is_empty() && born.is_empty()) {
-            landmarks.extend_from_slice(&ref_matches);
-            for (a, rp) in out.assignments.iter().zip(&ref_points) {
-                if let Some(rv) = rp {
-                    if !landmarks.iter().any(|m| m.b == *rv || m.a == a.vertex) {
-                        landmarks.push(Match {
-                            a: a.vertex,
-                            b: *rv,
-                            score: a.confidence,
-                        });
-                    }
-                }
-            }
-        }
-        if !todo.is_empty() {
-            let queries: Vec<usize> = todo.iter().filter_map(|&k| ref_points[k]).collect();
-            let near: Vec<([f64; 3], f64)> = todo
-                .iter()
-                .map(|&k| {
-                    (
-                        mesh.positions[out.assignments[k].vertex],
-                        REFINE_RADIUS * unit,
-                    )
-                })
-                .collect();
-            for (&k, m) in todo
-                .iter()
-                .zip(proc.locate(shape, r, &landmarks, &queries, &near))
-            {
-                if let Some(m) = m {
-                    point_of[k] = m.a;
-                }
-            }
-        }
-        let ref_pos = &proc.mesh(r).positions;
-        if !born.is_empty() {
-            let swapped: Vec<Match> = landmarks
-                .iter()
-                .map(|m| Match {
-                    a: m.b,
-                    b: m.a,
-                    score: m.score,
-                })
-                .collect();
-            let q: Vec<usize> = born.iter().map(|&k| out.assignments[k].vertex).collect();
-            let near: Vec<([f64; 3], f64)> = q
-                .iter()
-                .map(|&v| {
-                    let x = mesh.positions[v];
-                    landmarks
-                        .iter()
-                        .map(|m| (crate::mesh::dist(mesh.positions[m.a], x), m.b))
-                        .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
-                        .map_or(([0.0; 3], 0.0), |(d, b)| {
-                            (ref_pos[b], d + BIRTH_MARGIN * unit)
-                        })
-                })
-                .collect();
-            for (&k, m) in born.iter().zip(proc.locate(r, shape, &swapped, &q, &near)) {
-                if let Some(m) = m {
-                    c.st.tracks
-                        .set_reference_point(out.assignments[k].track, m.a);
-                }
-            }
-        }
-    }
+    let point_of = match (&*c.reference, is_reference) {
+        (Some(r), false) => placement::place_tracks(
+            proc,
+            shape,
+            r,
+            &mut c.st.tracks,
+            &out,
+            &ref_located,
+            &ref_matches,
+            job.index,
+        ),
+        _ => out.assignments.iter().map(|a| a.vertex).collect(),
+    };
     let tracks_ms = ms(t);
 
     // Records in file numbering.
