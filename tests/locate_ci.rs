@@ -100,3 +100,45 @@ fn points_outside_the_other_view_are_rarely_located_and_too_few_landmarks_locate
     let few = locate(&a, &b, &lm[..2], &a.features, &lp);
     assert!(few.iter().all(|l| l.is_none()));
 }
+
+#[test]
+fn the_early_stopping_scan_locates_exactly_what_scoring_every_candidate_does() {
+    // locate_near stops scoring a candidate once its votes cannot reach the peak of the
+    // best seen so far; that must change nothing, to the bit, against the full scan.
+    use hkt_track::hkt::locate::{locate_near, locate_near_exhaustive};
+    let full = hand();
+    let (lo, hi) = full.bounding_box().unwrap();
+    let ext = (0..3).map(|i| hi[i] - lo[i]).fold(0.0, f64::max);
+    let part = half_space(&full, [0.0, 0.0, 1.0], -0.1 * ext);
+    let p = MatchParams::default();
+    let (a, b) = (prepare(&full, K, &p), prepare(&part, K, &p));
+    let lm = landmarks(&a, &b, 2);
+    let unit = b.mesh.total_area().sqrt();
+    // Priors: the true position (radius 8 %), and for every third query one 5 % off it,
+    // so the vertex nearest to the prior is not the answer.
+    let (mut queries, mut near) = (Vec::new(), Vec::new());
+    for (i, &v) in a.features.iter().enumerate() {
+        if let Some(w) = vertex_of(&b, a.mesh.source_index[v]) {
+            let mut c = b.mesh.positions[w];
+            if i % 3 == 0 {
+                c[0] += 0.05 * unit;
+            }
+            queries.push(v);
+            near.push((c, 0.08 * unit));
+        }
+    }
+    for lp in [
+        LocateParams::default(),
+        LocateParams {
+            locality: 0.3,
+            max_spread: 0.05,
+            ..LocateParams::default()
+        },
+    ] {
+        let fast = locate_near(&a, &b, &lm, &queries, &near, &lp);
+        let slow = locate_near_exhaustive(&a, &b, &lm, &queries, &near, &lp);
+        let n = fast.iter().flatten().count();
+        assert!(n * 2 >= queries.len(), "{n} of {} located", queries.len());
+        assert_eq!(fast, slow);
+    }
+}

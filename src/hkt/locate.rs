@@ -41,10 +41,18 @@
 //! right.
 //!
 //! Cost: one dense product (destination rows x eigenpairs x landmarks; eigenpairs whose
-//! heat weight is below 1e-10 are skipped) for the destination's distances, then for each
+//! heat weight is below 1e-10 are skipped) for the destination's kernels, then for each
 //! query a scan over the candidate vertices that first checks the `gate` landmarks nearest
-//! to the query and stops at the first that disagrees by more than `3 sigma`; most
-//! vertices stop there.
+//! to the query and stops at the first that disagrees by more than `3 sigma`. Within a
+//! prior's radius that gate rarely stops anything (3 sigma is about the radius), so the
+//! scan also stops a vertex as soon as its votes so far plus the most the remaining
+//! landmarks could add fall below `PEAK` (0.9) times the best votes seen: such a vertex is
+//! neither the best nor in the peak, so the result is the same, to the bit, as scoring
+//! every landmark (`locate_near_exhaustive`, tested). The vertex nearest to the prior's
+//! centre is scored first to start that bound. Kernels become distances (a logarithm and
+//! a square root each) only when the scan asks for them. On the daemon_bench captures
+//! (10k vertices, 57 points, 32 landmarks, radius 8 %) a scan scores 11k candidates but
+//! sums 135k votes instead of 350k, and converts 103k kernels instead of 350k.
 //!
 //! ```
 //! use hkt_track::hkt::locate::LocateParams;
@@ -130,15 +138,22 @@ fn varadhan(h4: f64, t: f64, eps_h: f64) -> f64 {
     }
 }
 
-/// Distances (physical units) from the vertices `rows` of `shape` (all when `None`) to
-/// each vertex in `targets`, row-major `rows x targets.len()`, at physical time `t`.
-fn distances_to(
-    shape: &Shape,
-    rows: Option<&[Vec<(usize, f64)>]>,
-    targets: &[usize],
-    t: f64,
-    eps_h: f64,
-) -> Vec<f64> {
+/// Rows of a distance table: blends of vertices (weights summing to one), or plain
+/// vertices.
+#[derive(Clone, Copy)]
+enum Rows<'a> {
+    /// Every vertex of the shape.
+    All,
+    /// Blends of vertices.
+    Blends(&'a [Vec<(usize, f64)>]),
+    /// Single vertices.
+    Vertices(&'a [usize]),
+}
+
+/// Normalised kernels `4 pi t h` between the rows `rows` of `shape` and each vertex in
+/// `targets` at physical time `t`, as a `targets x rows` matrix (each row's kernels to
+/// the targets contiguous in its column).
+fn kernels_to(shape: &Shape, rows: Rows<'_>, targets: &[usize], t: f64) -> Mat<f64> {
     let ns = &shape.spectral;
     let (k, m) = (ns.k, targets.len());
     let area = ns.area;
@@ -156,8 +171,8 @@ fn distances_to(
     let blocks = [keep(0..ns.neumann_k.min(k)), keep(ns.neumann_k.min(k)..k)];
     let gathered: Vec<f64>;
     let phi = match rows {
-        None => MatRef::from_row_major_slice(&ns.phi, ns.vertex_count(), k),
-        Some(r) => {
+        Rows::All => MatRef::from_row_major_slice(&ns.phi, ns.vertex_count(), k),
+        Rows::Blends(r) => {
             let mut g = vec![0.0; r.len() * k];
             for (i, mix) in r.iter().enumerate() {
                 let dst = &mut g[i * k..(i + 1) * k];
@@ -170,11 +185,19 @@ fn distances_to(
             gathered = g;
             MatRef::from_row_major_slice(&gathered, r.len(), k)
         }
+        Rows::Vertices(r) => {
+            let mut g = Vec::with_capacity(r.len() * k);
+            for &x in r {
+                g.extend_from_slice(ns.row(x));
+            }
+            gathered = g;
+            MatRef::from_row_major_slice(&gathered, r.len(), k)
+        }
     };
     let n = phi.nrows();
     // Normalised kernel 4 pi tau sum_c w_c phi~_c(x) phi~_c(y) with phi~ = phi sqrt(A),
     // lambda~ = lambda A: the same number as 4 pi t h(x, y). Computed as targets x rows
-    // (column-major, so each row's kernels to the targets are contiguous below).
+    // (column-major, so each row's kernels to the targets are contiguous).
     let mut out = Mat::<f64>::zeros(m, n);
     let mut accum = Accum::Replace;
     for blk in blocks.iter().filter(|b| !b.is_empty()) {
@@ -196,14 +219,60 @@ fn distances_to(
         );
         accum = Accum::Add;
     }
+    out
+}
+
+/// Distances (physical units) from the rows `rows` of `shape` to each vertex in
+/// `targets`, row-major `rows x targets.len()`, at physical time `t`.
+fn distances_to(shape: &Shape, rows: Rows<'_>, targets: &[usize], t: f64, eps_h: f64) -> Vec<f64> {
+    let mut lazy = LazyDistances::new(kernels_to(shape, rows, targets, t), t, eps_h);
+    let (n, m) = (lazy.rows(), targets.len());
     let mut d = vec![f64::NAN; n * m];
     for x in 0..n {
-        let col = out.col(x);
         for j in 0..m {
-            d[x * m + j] = varadhan(col[j], t, eps_h);
+            d[x * m + j] = lazy.get(x, j);
         }
     }
     d
+}
+
+/// Distances from a kernel table, each converted (a logarithm and a square root) when
+/// first asked for: a scan that rejects most of its candidates after a few landmarks
+/// needs few of them.
+struct LazyDistances {
+    /// `targets x rows` normalised kernels.
+    h: Mat<f64>,
+    /// Row-major `rows x targets`; `UNSET` where not converted yet.
+    d: Vec<f64>,
+    t: f64,
+    eps_h: f64,
+}
+
+/// Marks a distance not converted yet (distances are NaN or >= 0).
+const UNSET: f64 = -1.0;
+
+impl LazyDistances {
+    fn new(h: Mat<f64>, t: f64, eps_h: f64) -> Self {
+        let d = vec![UNSET; h.nrows() * h.ncols()];
+        Self { h, d, t, eps_h }
+    }
+
+    fn rows(&self) -> usize {
+        self.h.ncols()
+    }
+
+    /// Distance from row `x` to target `j`.
+    #[inline]
+    fn get(&mut self, x: usize, j: usize) -> f64 {
+        let i = x * self.h.nrows() + j;
+        let d = self.d[i];
+        if d != UNSET {
+            return d;
+        }
+        let d = varadhan(self.h[(j, x)], self.t, self.eps_h);
+        self.d[i] = d;
+        d
+    }
 }
 
 /// Locate each of `queries` (vertices of `src`) on `dst`, given `landmarks` as pairs
@@ -230,7 +299,7 @@ pub fn locate_points(
     queries: &[Vec<(usize, f64)>],
     p: &LocateParams,
 ) -> Vec<Option<Located>> {
-    locate_core(src, dst, landmarks, queries, None, p)
+    locate_core(src, dst, landmarks, queries, None, p, true)
 }
 
 /// [`locate`] with a prior: query `i` is looked for only among the destination's
@@ -244,6 +313,32 @@ pub fn locate_near(
     queries: &[usize],
     near: &[([f64; 3], f64)],
     p: &LocateParams,
+) -> Vec<Option<Located>> {
+    locate_near_with(src, dst, landmarks, queries, near, p, true)
+}
+
+/// [`locate_near`] scoring every candidate to the end (no early stop on the votes):
+/// the reference the stopping scan must agree with exactly (tests).
+#[doc(hidden)]
+pub fn locate_near_exhaustive(
+    src: &Shape,
+    dst: &Shape,
+    landmarks: &[(usize, usize)],
+    queries: &[usize],
+    near: &[([f64; 3], f64)],
+    p: &LocateParams,
+) -> Vec<Option<Located>> {
+    locate_near_with(src, dst, landmarks, queries, near, p, false)
+}
+
+fn locate_near_with(
+    src: &Shape,
+    dst: &Shape,
+    landmarks: &[(usize, usize)],
+    queries: &[usize],
+    near: &[([f64; 3], f64)],
+    p: &LocateParams,
+    prune: bool,
 ) -> Vec<Option<Located>> {
     assert_eq!(queries.len(), near.len(), "one prior per query");
     let q: Vec<Vec<(usize, f64)>> = queries.iter().map(|&v| vec![(v, 1.0)]).collect();
@@ -266,6 +361,7 @@ pub fn locate_near(
     for (v, x) in pos.iter().enumerate() {
         grid.entry(key(x)).or_default().push(v);
     }
+    let mut seeds: Vec<Option<usize>> = Vec::with_capacity(near.len());
     let candidates: Vec<Vec<usize>> = near
         .iter()
         .map(|(c, r)| {
@@ -285,10 +381,28 @@ pub fn locate_near(
                 }
             }
             out.sort_unstable();
+            seeds.push(
+                out.iter()
+                    .map(|&v| (crate::mesh::dist(pos[v], *c), v))
+                    .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+                    .map(|x| x.1),
+            );
             out
         })
         .collect();
-    locate_core(src, dst, landmarks, &q, Some(&candidates), p)
+    let c = Candidates {
+        lists: &candidates,
+        seeds: &seeds,
+    };
+    locate_core(src, dst, landmarks, &q, Some(c), p, prune)
+}
+
+/// Candidate vertices of a scan with a prior: per query, the destination vertices to
+/// consider (ascending) and the one nearest to the prior's centre, whose votes bound the
+/// scan from the start (see [`locate_core`]).
+struct Candidates<'a> {
+    lists: &'a [Vec<usize>],
+    seeds: &'a [Option<usize>],
 }
 
 fn locate_core(
@@ -296,8 +410,9 @@ fn locate_core(
     dst: &Shape,
     landmarks: &[(usize, usize)],
     queries: &[Vec<(usize, f64)>],
-    candidates: Option<&[Vec<usize>]>,
+    candidates: Option<Candidates<'_>>,
     p: &LocateParams,
+    prune: bool,
 ) -> Vec<Option<Located>> {
     let mut out = vec![None; queries.len()];
     let nl = landmarks.len();
@@ -308,25 +423,30 @@ fn locate_core(
     let t_dst = t * p.time_ratio;
     let src_l: Vec<usize> = landmarks.iter().map(|l| l.0).collect();
     let dst_l: Vec<usize> = landmarks.iter().map(|l| l.1).collect();
-    let d_src = distances_to(src, Some(queries), &src_l, t, p.eps_h);
-    // Destination rows: every vertex, or only the candidates (and the landmarks).
+    let d_src = distances_to(src, Rows::Blends(queries), &src_l, t, p.eps_h);
+    // Destination rows: every vertex, or only the candidates (and the landmarks); their
+    // distances converted as the scan asks for them.
     let n = dst.spectral.vertex_count();
-    let (d_dst, row_of) = match candidates {
+    let (mut d_dst, row_of) = match &candidates {
         None => (
-            distances_to(dst, None, &dst_l, t_dst, p.eps_h),
+            LazyDistances::new(kernels_to(dst, Rows::All, &dst_l, t_dst), t_dst, p.eps_h),
             (0..n).collect::<Vec<usize>>(),
         ),
         Some(c) => {
             let mut row_of = vec![usize::MAX; n];
-            let mut rows: Vec<Vec<(usize, f64)>> = Vec::new();
-            for &v in c.iter().flatten().chain(&dst_l) {
+            let mut rows: Vec<usize> = Vec::new();
+            for &v in c.lists.iter().flatten().chain(&dst_l) {
                 if row_of[v] == usize::MAX {
                     row_of[v] = rows.len();
-                    rows.push(vec![(v, 1.0)]);
+                    rows.push(v);
                 }
             }
             (
-                distances_to(dst, Some(&rows), &dst_l, t_dst, p.eps_h),
+                LazyDistances::new(
+                    kernels_to(dst, Rows::Vertices(&rows), &dst_l, t_dst),
+                    t_dst,
+                    p.eps_h,
+                ),
                 row_of,
             )
         }
@@ -338,12 +458,11 @@ fn locate_core(
     };
     // Length ratio dst / src from the landmarks' own distances (1 for frames of one
     // capture; absorbs a scale change and a time shift between scans otherwise).
-    let ll: Vec<Vec<(usize, f64)>> = src_l.iter().map(|&v| vec![(v, 1.0)]).collect();
-    let d_ll = distances_to(src, Some(&ll), &src_l, t, p.eps_h);
+    let d_ll = distances_to(src, Rows::Vertices(&src_l), &src_l, t, p.eps_h);
     let mut ratios = Vec::new();
     for x in 0..nl {
         for y in x + 1..nl {
-            let (ds, dd) = (d_ll[x * nl + y], d_dst[row_of[dst_l[x]] * nl + y]);
+            let (ds, dd) = (d_ll[x * nl + y], d_dst.get(row_of[dst_l[x]], y));
             if ds.is_finite() && dd.is_finite() && ds > 0.0 && dd > 0.0 {
                 ratios.push(dd / ds);
             }
@@ -358,6 +477,7 @@ fn locate_core(
     let mut votes_of: Vec<(usize, f64)> = Vec::new();
     let mut dq: Vec<f64> = vec![f64::NAN; nl];
     let mut wl: Vec<f64> = vec![1.0; nl];
+    let mut rest: Vec<f64> = Vec::with_capacity(nl + 1);
     let locality = p.locality * src.spectral.area.sqrt() * r;
     for (qi, query) in queries.iter().enumerate() {
         for l in 0..nl {
@@ -377,7 +497,6 @@ fn locate_core(
         }
         order.sort_by(|&x, &y| dq[x].total_cmp(&dq[y]).then(x.cmp(&y)));
         let gate = &order[..p.gate.min(order.len())];
-        let mut best: Option<(f64, usize, usize, f64)> = None;
         // Nearer landmarks weigh more: a deformation that is not quite isometric changes
         // long distances by more than short ones.
         for l in 0..nl {
@@ -388,35 +507,71 @@ fn locate_core(
                 1.0
             };
         }
-        votes_of.clear();
-        let scan = candidates.map_or(all.as_slice(), |c| c[qi].as_slice());
-        for &v in scan {
+        // rest[i]: the most the landmarks order[i..] can still add to a vertex's votes
+        // (each vote is at most its weight).
+        rest.clear();
+        rest.resize(order.len() + 1, 0.0);
+        for i in (0..order.len()).rev() {
+            rest[i] = rest[i + 1] + wl[order[i]];
+        }
+        // Votes, weight and landmarks seen of vertex `v`, `None` where the gate rejects
+        // it, fewer than `min_anchors` landmarks see it, or its votes cannot exceed
+        // `bound`: checked before each landmark, so a vertex far from the point stops
+        // after a few. A vertex that is not stopped sums its votes in the same order as
+        // an exhaustive scan, to the same bits.
+        let mut score = |v: usize, bound: f64| -> Option<(f64, f64, usize)> {
             let row = row_of[v];
-            let dv = &d_dst[row * nl..(row + 1) * nl];
-            if gate
-                .iter()
-                .any(|&l| !dv[l].is_finite() || (dv[l] - dq[l]).abs() > reject)
-            {
-                continue;
+            for &l in gate {
+                let d = d_dst.get(row, l);
+                if !d.is_finite() || (d - dq[l]).abs() > reject {
+                    return None;
+                }
             }
             let mut votes = 0.0;
             let mut weight = 0.0;
             let mut seen = 0usize;
-            for &l in &order {
-                if dv[l].is_finite() {
-                    let e = dv[l] - dq[l];
+            for (i, &l) in order.iter().enumerate() {
+                // The margin covers the rounding of the sums (relative 1e-16 per term).
+                if (votes + rest[i]) * (1.0 + 1e-9) < bound {
+                    return None;
+                }
+                let d = d_dst.get(row, l);
+                if d.is_finite() {
+                    let e = d - dq[l];
                     votes += wl[l] * (-e * e * inv2s2).exp();
                     weight += wl[l];
                     seen += 1;
                 }
             }
-            if seen < p.min_anchors {
-                continue;
+            (seen >= p.min_anchors).then_some((votes, weight, seen))
+        };
+        // A vertex whose votes stay below PEAK of the best is neither the best nor in the
+        // peak, so the scan may stop it as soon as it cannot reach PEAK times the best
+        // votes seen so far. The vertex nearest to the prior starts that bound (the point
+        // is usually near where it was); it is scored again in its place below.
+        let mut best_votes = 0.0f64;
+        if prune {
+            if let Some(v) = candidates.as_ref().and_then(|c| c.seeds[qi]) {
+                if let Some((votes, _, _)) = score(v, 0.0) {
+                    best_votes = votes;
+                }
             }
+        }
+        let mut best: Option<(f64, usize, usize, f64)> = None;
+        votes_of.clear();
+        let scan = candidates
+            .as_ref()
+            .map_or(all.as_slice(), |c| c.lists[qi].as_slice());
+        for &v in scan {
+            let bound = if prune { PEAK * best_votes } else { 0.0 };
+            let Some((votes, weight, seen)) = score(v, bound) else {
+                continue;
+            };
             votes_of.push((v, votes));
             if best.is_none_or(|(b, _, _, _)| votes > b) {
                 best = Some((votes, v, seen, weight));
             }
+            best_votes = best_votes.max(votes);
         }
         if let Some((votes, v, seen, weight)) = best {
             let share = votes / weight;
