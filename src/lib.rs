@@ -27,3 +27,4 @@ pub mod render;
 pub mod simulate;
 pub mod spectrum;
 pub mod tracks;
+pub mod vzero;

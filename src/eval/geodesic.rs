@@ -191,6 +191,8 @@ impl GeodesicSolver {
         };
         let heat = build(t, 1.0)?;
         let poisson = build(1.0, eps)?;
+        // Supernodal factors run faer's dense kernels (see crate::vzero).
+        crate::vzero::clear();
 
         let component = components(n, &mesh.faces);
         let ncomp = component.iter().copied().max().map_or(0, |m| m + 1);
@@ -295,6 +297,7 @@ impl GeodesicSolver {
             }
         }
         self.heat.solve_in_place(u.as_mut());
+        crate::vzero::clear();
         let mut div = Mat::<f64>::zeros(self.n, m);
         for s in 0..m {
             let ucol = u.col(s);
@@ -339,6 +342,7 @@ impl GeodesicSolver {
             }
         }
         self.poisson.solve_in_place(div.as_mut());
+        crate::vzero::clear();
         div
     }
 

@@ -260,7 +260,11 @@ pub fn hks(ns: &NormalSpectrum, taus: &[f64]) -> Vec<f64> {
         .zip(ns.phi.par_chunks(k))
         .with_min_len(256)
         .for_each_init(
-            || vec![0.0; k],
+            || {
+                // A rayon worker may come dirty from faer (see crate::vzero).
+                crate::vzero::clear();
+                vec![0.0; k]
+            },
             |sq, (o, row)| {
                 for l in 0..k {
                     sq[l] = row[l] * row[l];

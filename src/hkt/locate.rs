@@ -219,6 +219,8 @@ fn kernels_to(shape: &Shape, rows: Rows<'_>, targets: &[usize], t: f64) -> Mat<f
         );
         accum = Accum::Add;
     }
+    // faer's kernels leave the upper register state dirty (see crate::vzero).
+    crate::vzero::clear();
     out
 }
 

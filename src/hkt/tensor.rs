@@ -239,6 +239,9 @@ pub fn build(
     let per_tri: Vec<Nearest> = triangles
         .par_iter()
         .map(|&[i, j, k]| {
+            // A rayon worker may come dirty from faer's parallel dense kernels (see
+            // crate::vzero); the angles below are scalar SSE code.
+            crate::vzero::clear();
             let mut best = [([0u32; 3], f64::INFINITY); MAX_KEEP];
             let mut nb = 0usize;
             let Some((ta, oa)) = a.triangle(i, j, k) else {
@@ -429,6 +432,7 @@ impl<'s> Verifier<'s> {
         let rows: Vec<(Vec<f64>, Vec<usize>)> = (0..n)
             .into_par_iter()
             .map(|i| {
+                crate::vzero::clear();
                 let mut s = vec![0.0; n];
                 let mut c = vec![0usize; n];
                 for j in i + 1..n {

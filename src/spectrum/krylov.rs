@@ -101,6 +101,8 @@ fn ms(t: Instant) -> f64 {
 #[inline]
 fn gemm(dst: MatMut<'_, f64>, accum: Accum, a: MatRef<'_, f64>, b: MatRef<'_, f64>, alpha: f64) {
     matmul(dst, accum, a, b, alpha, crate::spectrum::par());
+    // faer's kernels leave the upper register state dirty (see crate::vzero).
+    crate::vzero::clear();
 }
 
 /// M-norm of column j.
@@ -490,7 +492,9 @@ pub fn krylov_schur(
                 hs[(j, i)] = val;
             }
         }
-        let evd = match hs.as_ref().self_adjoint_eigen(faer::Side::Lower) {
+        let evd = hs.as_ref().self_adjoint_eigen(faer::Side::Lower);
+        crate::vzero::clear();
+        let evd = match evd {
             Ok(e) => e,
             Err(_) => {
                 return KrylovOutput {

@@ -183,6 +183,7 @@ impl ShiftInvert {
             par,
             MemStack::new(&mut sc.1),
         );
+        crate::vzero::clear();
     }
 
     /// Non-zeros of the Cholesky factor (fill).
@@ -296,6 +297,7 @@ pub fn factorise(
             Default::default(),
         )
         .map_err(|e| SpectrumError::Factorisation(format!("{e:?}")))?;
+    crate::vzero::clear();
     let numeric_ms = ms(t);
     Ok((
         ShiftInvert {
@@ -595,6 +597,7 @@ pub fn solve_pencil(
                 -1.0,
                 par,
             );
+            crate::vzero::clear();
             return;
         }
         let mut sums = vec![0.0; ncomp];
@@ -819,6 +822,7 @@ pub fn solve_pencil(
             1.0,
             crate::spectrum::par(),
         );
+        crate::vzero::clear();
         let mut kp = cold_params(tuning.warm_basis_factor, params.seed ^ 0x77a7);
         kp.block = width;
         kp.max_restarts = tuning.warm_restarts;

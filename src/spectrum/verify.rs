@@ -127,6 +127,7 @@ pub fn rayleigh_ritz_pencil(
     let q = evd.U();
     matmul(phi_out.rb_mut(), Accum::Replace, phi, q, 1.0, par);
     matmul(lphi_out.rb_mut(), Accum::Replace, lphi, q, 1.0, par);
+    crate::vzero::clear();
     let s = evd.S().column_vector();
     Some((0..nev).map(|i| s[i]).collect())
 }
@@ -163,6 +164,7 @@ pub fn m_orthogonality_error(phi: MatRef<'_, f64>, mass: &[f64]) -> f64 {
         1.0,
         crate::spectrum::par(),
     );
+    crate::vzero::clear();
     let mut err: f64 = 0.0;
     for j in 0..k {
         for i in 0..k {
@@ -199,6 +201,7 @@ pub fn dense_pencil(
         .as_ref()
         .self_adjoint_eigen(Side::Lower)
         .map_err(|e| SpectrumError::NotConverged(format!("dense EVD: {e:?}")))?;
+    crate::vzero::clear();
     let s = evd.S().column_vector();
     let u = evd.U();
     let nev = nev.min(n);
