@@ -257,6 +257,14 @@ pub fn point_sqdist(a: &PointSet, i: usize, b: &PointSet, j: usize, half: i32) -
 /// finite and strictly satisfy the triangle inequality.
 #[inline]
 pub fn angles(a: f64, b: f64, c: f64) -> Option<[f64; 3]> {
+    cosines(a, b, c).map(angles_of)
+}
+
+/// The cosines of the first two angles of [`angles`] (opposite `a` and `b`), clamped to
+/// [-1, 1], under the same conditions. Since `|acos x - acos y| >= |x - y|`, their
+/// differences bound the angles' differences from below without an `acos`.
+#[inline]
+pub fn cosines(a: f64, b: f64, c: f64) -> Option<[f64; 2]> {
     if !(a.is_finite() && b.is_finite() && c.is_finite()) {
         return None;
     }
@@ -267,9 +275,15 @@ pub fn angles(a: f64, b: f64, c: f64) -> Option<[f64; 3]> {
     }
     let ca = ((b * b + c * c - a * a) / (2.0 * b * c)).clamp(-1.0, 1.0);
     let cb = ((a * a + c * c - b * b) / (2.0 * a * c)).clamp(-1.0, 1.0);
+    Some([ca, cb])
+}
+
+/// [`angles`] from its [`cosines`].
+#[inline]
+pub fn angles_of([ca, cb]: [f64; 2]) -> [f64; 3] {
     let ta = ca.acos();
     let tb = cb.acos();
-    Some([ta, tb, std::f64::consts::PI - ta - tb])
+    [ta, tb, std::f64::consts::PI - ta - tb]
 }
 
 #[cfg(test)]
@@ -286,6 +300,29 @@ mod tests {
         assert!((r[2] - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         assert!(angles(1.0, 1.0, 2.5).is_none());
         assert!(angles(1.0, f64::NAN, 1.0).is_none());
+    }
+
+    #[test]
+    fn cosine_differences_bound_angle_differences_from_below() {
+        // The tensor build skips a candidate triangle on this bound before its acos.
+        let sides = |s: u64| {
+            let f = |k: u64| 0.2 + ((s * 2654435761 + k * 40503) % 1000) as f64 / 500.0;
+            (f(1), f(2), f(3))
+        };
+        let mut pairs = 0;
+        for s in 0..400u64 {
+            let ((a, b, c), (x, y, z)) = (sides(s), sides(s + 1000));
+            let (Some(ca), Some(cb)) = (cosines(a, b, c), cosines(x, y, z)) else {
+                continue;
+            };
+            let (ta, tb) = (angles(a, b, c).unwrap(), angles(x, y, z).unwrap());
+            assert_eq!(angles_of(ca), ta);
+            let da: f64 = (0..3).map(|i| (ta[i] - tb[i]).powi(2)).sum();
+            let lb = (ca[0] - cb[0]).powi(2) + (ca[1] - cb[1]).powi(2);
+            assert!(lb <= da + 1e-12, "bound {lb} above {da}");
+            pairs += 1;
+        }
+        assert!(pairs > 50, "{pairs} valid pairs");
     }
 
     #[test]

@@ -247,6 +247,9 @@ pub fn build(
             let Some((ta, oa)) = a.triangle(i, j, k) else {
                 return (best, 0);
             };
+            let Some(ca) = super::points::cosines(a.d(j, k), a.d(i, k), a.d(i, j)) else {
+                return (best, 0);
+            };
             for vi in cand.offsets[i]..cand.offsets[i + 1] {
                 let bi = cand.targets[vi];
                 for vj in cand.offsets[j]..cand.offsets[j + 1] {
@@ -259,10 +262,22 @@ pub fn build(
                         if bk == bi || bk == bj {
                             continue;
                         }
-                        let Some(tb) = super::points::angles(b.d(bj, bk), b.d(bi, bk), b.d(bi, bj))
+                        let Some(cb) =
+                            super::points::cosines(b.d(bj, bk), b.d(bi, bk), b.d(bi, bj))
                         else {
                             continue;
                         };
+                        // Full buffer: the cosines bound the angle term from below
+                        // (|acos x - acos y| >= |x - y|); a candidate whose bound already
+                        // loses (with a margin far above the rounding of both sides) is
+                        // skipped before its two acos, as the test below would skip it.
+                        if nb == keep
+                            && (ca[0] - cb[0]).powi(2) + (ca[1] - cb[1]).powi(2)
+                                > best[nb - 1].1 + 1e-9
+                        {
+                            continue;
+                        }
+                        let tb = super::points::angles_of(cb);
                         let da = (ta[0] - tb[0]).powi(2)
                             + (ta[1] - tb[1]).powi(2)
                             + (ta[2] - tb[2]).powi(2);
