@@ -18,6 +18,20 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// CPU time of the whole process so far (all threads), ms (10 ms ticks).
+fn cpu_ms() -> f64 {
+    let s = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // Fields after the command name (which ends with ')'): utime and stime are 14 and 15.
+    let rest = s.rsplit_once(')').map_or("", |x| x.1);
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let tick = |i: usize| {
+        f.get(i)
+            .and_then(|x| x.parse::<f64>().ok())
+            .unwrap_or(f64::NAN)
+    };
+    (tick(11) + tick(12)) * 10.0
+}
+
 fn timed<T>(runs: usize, mut f: impl FnMut() -> T) -> (T, f64) {
     let mut ts = Vec::new();
     let mut out = None;
@@ -57,6 +71,7 @@ fn main() -> anyhow::Result<()> {
     hkt_track::simulate::write_sequence(tmp.path(), &sim)?;
     let mut out = String::new();
     let mut shapes: Vec<hkt_track::hkt::Shape> = Vec::new();
+    let mut c_an = Vec::new();
     let (mut t_eig, mut t_prev, mut t_ref, mut t_loc) = (vec![], vec![], vec![], vec![]);
     for i in 0..frames {
         let path = tmp.path().join(hkt_track::simulate::frame_name(i));
@@ -65,15 +80,18 @@ fn main() -> anyhow::Result<()> {
             .map_err(|e| anyhow::anyhow!("{e}"))?
             .mesh;
         let t = Instant::now();
+        let c0 = cpu_ms();
         let (shape, rep) = proc
             .analyse(mesh, shapes.last())
             .map_err(|e| anyhow::anyhow!("{e}"))?;
         let total = t.elapsed().as_secs_f64() * 1e3;
+        let cpu = cpu_ms() - c0;
         if i > 0 {
             t_eig.push(rep.eigen_ms);
+            c_an.push(cpu);
         }
         eprintln!(
-            "frame {i}: {} vertices, analyse {total:.0} ms (operator {:.0}, eigen {:.0}, features {:.0}), {} features",
+            "frame {i}: {} vertices, analyse {total:.0} ms, cpu {cpu:.0} ms (operator {:.0}, eigen {:.0}, features {:.0}), {} features",
             shape.mesh.positions.len(),
             rep.operator_ms,
             rep.eigen_ms,
@@ -122,6 +140,7 @@ fn main() -> anyhow::Result<()> {
         serde_json::json!({
             "median_ms": {
                 "eigen": median(t_eig),
+                "analyse_cpu": median(c_an),
                 "match_prev": median(t_prev),
                 "match_ref": median(t_ref),
                 "locate_near": median(t_loc),
