@@ -300,6 +300,8 @@ fn cholqr(mut w: MatMut<'_, f64>, mut mw: MatMut<'_, f64>, m: &[f64]) -> Option<
         w.rb_mut().transpose_mut(),
         crate::spectrum::par(),
     );
+    // The dense Cholesky and triangular solve run faer's kernels too (see crate::vzero).
+    crate::vzero::clear();
     Some(l.transpose().to_owned())
 }
 
