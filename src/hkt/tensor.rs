@@ -239,9 +239,15 @@ pub fn build(
     let per_tri: Vec<Nearest> = triangles
         .par_iter()
         .map(|&[i, j, k]| {
+            // A rayon worker may come dirty from faer's parallel dense kernels (see
+            // crate::vzero); the angles below are scalar SSE code.
+            crate::vzero::clear();
             let mut best = [([0u32; 3], f64::INFINITY); MAX_KEEP];
             let mut nb = 0usize;
             let Some((ta, oa)) = a.triangle(i, j, k) else {
+                return (best, 0);
+            };
+            let Some(ca) = super::points::cosines(a.d(j, k), a.d(i, k), a.d(i, j)) else {
                 return (best, 0);
             };
             for vi in cand.offsets[i]..cand.offsets[i + 1] {
@@ -256,10 +262,22 @@ pub fn build(
                         if bk == bi || bk == bj {
                             continue;
                         }
-                        let Some(tb) = super::points::angles(b.d(bj, bk), b.d(bi, bk), b.d(bi, bj))
+                        let Some(cb) =
+                            super::points::cosines(b.d(bj, bk), b.d(bi, bk), b.d(bi, bj))
                         else {
                             continue;
                         };
+                        // Full buffer: the cosines bound the angle term from below
+                        // (|acos x - acos y| >= |x - y|); a candidate whose bound already
+                        // loses (with a margin far above the rounding of both sides) is
+                        // skipped before its two acos, as the test below would skip it.
+                        if nb == keep
+                            && (ca[0] - cb[0]).powi(2) + (ca[1] - cb[1]).powi(2)
+                                > best[nb - 1].1 + 1e-9
+                        {
+                            continue;
+                        }
+                        let tb = super::points::angles_of(cb);
                         let da = (ta[0] - tb[0]).powi(2)
                             + (ta[1] - tb[1]).powi(2)
                             + (ta[2] - tb[2]).powi(2);
@@ -429,6 +447,7 @@ impl<'s> Verifier<'s> {
         let rows: Vec<(Vec<f64>, Vec<usize>)> = (0..n)
             .into_par_iter()
             .map(|i| {
+                crate::vzero::clear();
                 let mut s = vec![0.0; n];
                 let mut c = vec![0usize; n];
                 for j in i + 1..n {
