@@ -29,6 +29,19 @@ fn landmarks(a: &Shape, b: &Shape, step: usize) -> Vec<(usize, usize)> {
         .collect()
 }
 
+/// The hand, its faces with centroid z above the centroid minus 10 % of its extent, and true
+/// landmarks for every second feature of the hand present in the part.
+fn hand_and_cut() -> (Shape, Shape, Vec<(usize, usize)>) {
+    let full = hand();
+    let (lo, hi) = full.bounding_box().unwrap();
+    let ext = (0..3).map(|i| hi[i] - lo[i]).fold(0.0, f64::max);
+    let part = half_space(&full, [0.0, 0.0, 1.0], -0.1 * ext);
+    let p = MatchParams::default();
+    let (a, b) = (prepare(&full, K, &p), prepare(&part, K, &p));
+    let lm = landmarks(&a, &b, 2);
+    (a, b, lm)
+}
+
 #[test]
 fn features_are_located_on_a_shuffled_copy_from_true_landmarks() {
     let full = hand();
@@ -64,13 +77,7 @@ fn features_are_located_on_a_shuffled_copy_from_true_landmarks() {
 
 #[test]
 fn points_outside_the_other_view_are_rarely_located_and_too_few_landmarks_locate_nothing() {
-    let full = hand();
-    let (lo, hi) = full.bounding_box().unwrap();
-    let ext = (0..3).map(|i| hi[i] - lo[i]).fold(0.0, f64::max);
-    let part = half_space(&full, [0.0, 0.0, 1.0], -0.1 * ext);
-    let p = MatchParams::default();
-    let (a, b) = (prepare(&full, K, &p), prepare(&part, K, &p));
-    let lm = landmarks(&a, &b, 2);
+    let (a, b, lm) = hand_and_cut();
     assert!(lm.len() >= 8, "{} landmarks", lm.len());
     let lp = LocateParams {
         locality: 0.3,
@@ -106,13 +113,7 @@ fn the_early_stopping_scan_locates_exactly_what_scoring_every_candidate_does() {
     // locate_near stops scoring a candidate once its votes cannot reach the peak of the
     // best seen so far; that must change nothing, to the bit, against the full scan.
     use hkt_track::hkt::locate::{locate_near, locate_near_exhaustive};
-    let full = hand();
-    let (lo, hi) = full.bounding_box().unwrap();
-    let ext = (0..3).map(|i| hi[i] - lo[i]).fold(0.0, f64::max);
-    let part = half_space(&full, [0.0, 0.0, 1.0], -0.1 * ext);
-    let p = MatchParams::default();
-    let (a, b) = (prepare(&full, K, &p), prepare(&part, K, &p));
-    let lm = landmarks(&a, &b, 2);
+    let (a, b, lm) = hand_and_cut();
     let unit = b.mesh.total_area().sqrt();
     // Priors: the true position (radius 8 %), and for every third query one 5 % off it,
     // so the vertex nearest to the prior is not the answer.
