@@ -29,7 +29,8 @@
 //!   reference feature is one surface point, and a body part that turns out of view and
 //!   back is the same part (on two simulated dances, with locations keeping tracks alive,
 //!   mean accuracy 74.1 / 78.1 -> 75.0 / 79.4 %, switches 21.2 / 14.6 -> 20.9 / 10.8 per
-//!   100 object-frames).
+//!   100 object-frames; about neutral on the demo's dance, 76.2 -> 75.1 %, while the
+//!   objects' own tracks cover them in 24 instead of 19 % of the frames).
 //!
 //! Everything here is deterministic (ordered maps, ties broken by vertex index) and
 //! serialisable, so the daemon can save the state after each frame and resume exactly.
@@ -579,6 +580,12 @@ impl TrackState {
                 }
                 Some((Key::NewAnchor(r), c, s)) => {
                     if let Some((id, info)) = self.resumable.remove(&r) {
+                        // No longer an ended track in the totals.
+                        self.totals.ended = self.totals.ended.saturating_sub(1);
+                        self.totals.ended_observations = self
+                            .totals
+                            .ended_observations
+                            .saturating_sub(info.observations);
                         self.tracks.insert(id, info);
                         self.anchors.insert(r, id);
                         stats.resumed_tracks += 1;
@@ -871,7 +878,11 @@ mod tests {
         assert_eq!(st.anchors.get(&0), Some(&0));
         assert!(!st.resumable.contains_key(&0));
         assert_eq!(st.tracks[&0].first_frame, 0);
-        assert_eq!(st.totals.ended, 1);
+        assert_eq!(
+            st.totals.ended, 0,
+            "a resumed track is not counted as ended"
+        );
+        assert_eq!(st.totals.ended_observations, 0);
         assert_eq!(st.totals.created, 2);
         // A new id only for a feature matched to nothing.
         let out = st.update(&input(5, &[9], &[], &[]));
