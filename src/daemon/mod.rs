@@ -1106,7 +1106,6 @@ fn commit_good<P: FrameProcessor>(
             &out,
             &ref_located,
             &ref_matches,
-            job.index,
         ),
         _ => out.assignments.iter().map(|a| a.vertex).collect(),
     };

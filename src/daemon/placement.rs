@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 
 use super::processor::FrameProcessor;
 use crate::hkt::Match;
-use crate::tracks::{FrameTracks, Prediction, TrackState};
+use crate::tracks::{FrameTracks, Prediction, Source, TrackState};
 
 /// Where a track's point is looked for on the next frame: within this share of
 /// `sqrt(area)` of where it was (motion between frames at capture rates is well below).
@@ -91,9 +91,8 @@ pub(super) fn locate_previous_tracks<P: FrameProcessor>(
 /// reference match) is located now, near the feature it was given, with the other
 /// tracks' features and the reference matches as landmarks. A track born on this frame
 /// gets its reference point the other way round (its feature located on the
-/// reference), where the reference saw that surface. `r` is the reference, `out` the
-/// track update of frame `frame`; returns one vertex of `shape` per assignment.
-#[allow(clippy::too_many_arguments)]
+/// reference), where the reference saw that surface. `r` is the reference, `out` this
+/// frame's track update; returns one vertex of `shape` per assignment.
 pub(super) fn place_tracks<P: FrameProcessor>(
     proc: &P,
     shape: &P::Shape,
@@ -102,7 +101,6 @@ pub(super) fn place_tracks<P: FrameProcessor>(
     out: &FrameTracks,
     ref_located: &LocatedTracks,
     ref_matches: &[Match],
-    frame: u64,
 ) -> Vec<usize> {
     let mesh = proc.mesh(shape);
     let unit = mesh.total_area().sqrt();
@@ -127,15 +125,9 @@ pub(super) fn place_tracks<P: FrameProcessor>(
     // Tracks born on this frame: their feature located on the reference, looked for
     // around the nearest landmark's reference vertex (bodies move piecewise rigidly,
     // so the feature lies about as far from that vertex as from the landmark here).
+    // (A new track without an anchor is exactly one with source `New`.)
     let born: Vec<usize> = (0..out.assignments.len())
-        .filter(|&k| {
-            ref_points[k].is_none()
-                && state
-                    .tracks
-                    .get(&out.assignments[k].track)
-                    .map(|t| t.first_frame)
-                    == Some(frame)
-        })
+        .filter(|&k| out.assignments[k].source == Source::New)
         .collect();
     // Landmarks for both (only when there is something to locate): the reference
     // matches and the tracks' features with their reference points.
