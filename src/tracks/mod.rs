@@ -676,9 +676,10 @@ impl TrackState {
     /// A live track no feature continued was located on this frame at `position`: it is
     /// reported there (with [`Source::Located`]), its last position moves and it counts as
     /// seen for the gap (a confident location is evidence that the surface point is in
-    /// view; on two simulated dances this kept reference tracks alive and cut drift from
-    /// -12.8 / -1.2 to -4.6 / +1.2 points), though not as an observation (the track's
-    /// length counts detected features). Returns whether the track is live.
+    /// view; together with resuming ended reference tracks it moved drift on two
+    /// simulated dances from -12.8 / -1.2 to -4.6 / +1.2 points, alone to -10.1 / +0.3),
+    /// though not as an observation (the track's length counts detected features).
+    /// Returns whether the track is live.
     pub fn note_located(&mut self, frame: u64, track: u64, position: [f64; 3]) -> bool {
         match self.tracks.get_mut(&track) {
             Some(t) => {
