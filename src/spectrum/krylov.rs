@@ -9,7 +9,9 @@
 //! matrix–matrix products (BLAS-3 via faer's gemm): a first pass against the columns
 //! the Lanczos recurrence couples (last two blocks, the kept Ritz vectors after a
 //! restart), then one full pass against the whole basis (a third only if the norms drop
-//! by half: "twice is enough"), then Cholesky-QR twice inside the block. The projected
+//! by half: "twice is enough"; its subtraction skipped when the coefficients are at
+//! rounding level, see [`ORTHO_SKIP`]), then Cholesky-QR twice inside the block. The
+//! coefficients `V^T M W` come from a streaming kernel ([`crate::spectrum::tsgemm`]). The projected
 //! matrix `H = V^T M T V` comes for free from the Gram–Schmidt coefficients. Restarts keep
 //! the best Ritz vectors (Krylov–Schur), so memory stays at `max_basis` columns.
 //!
@@ -26,6 +28,7 @@
 // loops over several parallel arrays read better than zipped iterators.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
+use crate::spectrum::tsgemm::inner_products;
 use faer::linalg::matmul::matmul;
 use faer::prelude::*;
 use faer::{Accum, Mat, MatMut, MatRef};
@@ -137,6 +140,25 @@ fn weigh(mut mw: MatMut<'_, f64>, w: MatRef<'_, f64>, m: &[f64]) {
     }
 }
 
+/// Largest M-inner product, relative to the M-norm of the block's shortest column,
+/// that the full Gram–Schmidt pass may leave in place instead of subtracting. After the
+/// local pass (the columns the recurrence couples), what the full pass finds is rounding
+/// that the recurrence spread into the older columns: measured on the daemon_bench
+/// captures at tol 1e-4 (431 blocks, two warm frames), every coefficient was 1e-17 to
+/// 1e-13 of the column norm. Computing them is one read of the basis, subtracting them a
+/// second; skipping the second when they are far below any tolerance the solver is run
+/// at (1e-8 and looser) halves the pass. The coefficients are still computed for every
+/// block, so a loss of orthogonality that grows (converged Ritz vectors) is removed as
+/// soon as it exceeds this; the returned Ritz vectors are checked for M-orthonormality
+/// (1e-8) regardless.
+const ORTHO_SKIP: f64 = 1e-10;
+
+/// Whether every coefficient in `coef` is below [`ORTHO_SKIP`] times `norm`.
+fn negligible(coef: MatRef<'_, f64>, norm: f64) -> bool {
+    let bound = ORTHO_SKIP * norm;
+    (0..coef.ncols()).all(|j| (0..coef.nrows()).all(|i| coef[(i, j)].abs() < bound))
+}
+
 /// Scratch for [`orthonormalise`].
 struct OrthoScratch<'a> {
     coef: MatMut<'a, f64>,
@@ -179,7 +201,7 @@ fn orthonormalise(
             let vs = v.subcols(s0, len);
             let mut t = tmp.rb_mut().subrows_mut(s0, len);
             weigh(mw.rb_mut(), w.rb(), m);
-            gemm(t.rb_mut(), Accum::Replace, vs.transpose(), mw.rb(), 1.0);
+            inner_products(t.rb_mut(), vs, mw.rb());
             gemm(w.rb_mut(), Accum::Add, vs, t.rb(), -1.0);
             for j in 0..b {
                 for i in 0..len {
@@ -195,7 +217,11 @@ fn orthonormalise(
                 .map(|j| col_norm(w.rb(), j, m))
                 .fold(f64::INFINITY, f64::min);
             weigh(mw.rb_mut(), w.rb(), m);
-            gemm(tmp.rb_mut(), Accum::Replace, v.transpose(), mw.rb(), 1.0);
+            inner_products(tmp.rb_mut(), v, mw.rb());
+            if !local.is_empty() && passes == 0 && negligible(tmp.rb(), before) {
+                // The first pass left nothing worth removing (see ORTHO_SKIP).
+                break;
+            }
             gemm(w.rb_mut(), Accum::Add, v, tmp.rb(), -1.0);
             for j in 0..b {
                 for i in 0..c {
@@ -246,13 +272,7 @@ fn orthonormalise(
                 if c > 0 {
                     weigh(mw.rb_mut().subcols_mut(0, 1), w.rb().subcols(j, 1), m);
                     let mut cj = tmp.rb_mut().subcols_mut(0, 1);
-                    gemm(
-                        cj.rb_mut(),
-                        Accum::Replace,
-                        v.transpose(),
-                        mw.rb().subcols(0, 1),
-                        1.0,
-                    );
+                    inner_products(cj.rb_mut(), v, mw.rb().subcols(0, 1));
                     gemm(w.rb_mut().subcols_mut(j, 1), Accum::Add, v, cj.rb(), -1.0);
                 }
                 for i in 0..j {
@@ -283,7 +303,7 @@ fn cholqr(mut w: MatMut<'_, f64>, mut mw: MatMut<'_, f64>, m: &[f64]) -> Option<
     let b = w.ncols();
     let mut g = Mat::<f64>::zeros(b, b);
     weigh(mw.rb_mut(), w.rb(), m);
-    gemm(g.as_mut(), Accum::Replace, w.rb().transpose(), mw.rb(), 1.0);
+    inner_products(g.as_mut(), w.rb(), mw.rb());
     let llt = g.as_ref().llt(faer::Side::Lower).ok()?;
     let l = llt.L();
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);

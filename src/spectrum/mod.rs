@@ -59,6 +59,7 @@
 
 pub mod krylov;
 pub mod solver;
+pub mod tsgemm;
 pub mod verify;
 pub mod warm;
 

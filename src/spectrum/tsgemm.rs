@@ -1,0 +1,206 @@
+//! Tall-skinny inner products `V^T X` for block Gram–Schmidt.
+//!
+//! The Krylov basis `V` is n x c (c up to ~3.6 nev, 10k x 360 doubles = 29 MB at the
+//! tracker's size) and each new block `X` is n x b (b = 8). The projection
+//! coefficients `V^T X` are c x b dot products of length n: the work is reading `V`
+//! once, so the product is bound by memory bandwidth, not by flops. faer's general
+//! matrix product packs `V^T` into panels first, which costs a second pass over `V`:
+//! measured on the project's AVX-512 Xeon (n = 10k, b = 8, one thread, medians of 31,
+//! `examples/gs_probe`) faer took 3.76 ms at c = 300 (6.4 GB/s of `V`), the streaming
+//! kernel below 2.41 ms (9.9 GB/s); 1.72 against 1.25 ms at c = 200, 0.61 against 0.55 ms
+//! at c = 100, where `V` still fits in cache.
+//!
+//! The kernel streams two columns of `V` against four of `X` at a time (eight AVX2 FMA
+//! accumulators over four rows each), so each element of `V` is loaded from memory once
+//! per group of four `X` columns and the second group reads it from cache. It needs
+//! AVX2 and FMA at run time and unit row stride; anything else goes to faer's product.
+//! Results agree with faer's to rounding (the sums are associated differently).
+//!
+//! ```
+//! use faer::Mat;
+//! use hkt_track::spectrum::tsgemm::inner_products;
+//! let v = Mat::<f64>::from_fn(1000, 7, |i, j| ((i + 3 * j) % 11) as f64);
+//! let x = Mat::<f64>::from_fn(1000, 3, |i, j| ((2 * i + j) % 5) as f64);
+//! let mut out = Mat::<f64>::zeros(7, 3);
+//! inner_products(out.as_mut(), v.as_ref(), x.as_ref());
+//! let direct: f64 = (0..1000).map(|t| v[(t, 4)] * x[(t, 2)]).sum();
+//! assert!((out[(4, 2)] - direct).abs() <= 1e-9 * direct.abs());
+//! ```
+
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef};
+
+/// `out <- V^T X` (`out` c x b, `v` n x c, `x` n x b).
+pub fn inner_products(out: MatMut<'_, f64>, v: MatRef<'_, f64>, x: MatRef<'_, f64>) {
+    assert_eq!(v.nrows(), x.nrows(), "V and X need the same rows");
+    assert_eq!(out.nrows(), v.ncols(), "out needs one row per column of V");
+    assert_eq!(
+        out.ncols(),
+        x.ncols(),
+        "out needs one column per column of X"
+    );
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2_fma() && v.row_stride() == 1 && x.row_stride() == 1 && out.row_stride() == 1 {
+        // SAFETY: AVX2 and FMA are present (checked above); the kernel reads
+        // `v`, `x` and writes `out` only within their shapes, through their strides.
+        unsafe { avx2::inner_products(out, v, x) };
+        return;
+    }
+    matmul(
+        out,
+        Accum::Replace,
+        v.transpose(),
+        x,
+        1.0,
+        crate::spectrum::par(),
+    );
+    crate::vzero::clear();
+}
+
+#[cfg(target_arch = "x86_64")]
+fn has_avx2_fma() -> bool {
+    use std::sync::OnceLock;
+    static HAS: OnceLock<bool> = OnceLock::new();
+    *HAS.get_or_init(|| {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    })
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use faer::{MatMut, MatRef};
+    use std::arch::x86_64::*;
+
+    /// Sum of the four lanes.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn hsum(a: __m256d) -> f64 {
+        let lo = _mm256_castpd256_pd128(a);
+        let hi = _mm256_extractf128_pd(a, 1);
+        let s = _mm_add_pd(lo, hi);
+        let h = _mm_unpackhi_pd(s, s);
+        _mm_cvtsd_f64(_mm_add_sd(s, h))
+    }
+
+    /// Dot products of `VC` columns of `v` (from `i`) with `XC` columns of `x` (from `j`),
+    /// into `out[(i + p, j + q)]`.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn tile<const VC: usize, const XC: usize>(
+        out: &mut MatMut<'_, f64>,
+        v: MatRef<'_, f64>,
+        x: MatRef<'_, f64>,
+        i: usize,
+        j: usize,
+    ) {
+        let n = v.nrows();
+        let vp: [*const f64; VC] = std::array::from_fn(|p| v.ptr_at(0, i + p));
+        let xp: [*const f64; XC] = std::array::from_fn(|q| x.ptr_at(0, j + q));
+        let mut acc = [[_mm256_setzero_pd(); XC]; VC];
+        let mut t = 0;
+        while t + 4 <= n {
+            let vs: [__m256d; VC] = std::array::from_fn(|p| _mm256_loadu_pd(vp[p].add(t)));
+            for q in 0..XC {
+                let xq = _mm256_loadu_pd(xp[q].add(t));
+                for p in 0..VC {
+                    acc[p][q] = _mm256_fmadd_pd(vs[p], xq, acc[p][q]);
+                }
+            }
+            t += 4;
+        }
+        for p in 0..VC {
+            for q in 0..XC {
+                let mut s = hsum(acc[p][q]);
+                for r in t..n {
+                    s += *vp[p].add(r) * *xp[q].add(r);
+                }
+                out[(i + p, j + q)] = s;
+            }
+        }
+    }
+
+    /// `out <- V^T X` for unit row strides.
+    #[target_feature(enable = "avx2,fma")]
+    pub unsafe fn inner_products(mut out: MatMut<'_, f64>, v: MatRef<'_, f64>, x: MatRef<'_, f64>) {
+        let (c, b) = (v.ncols(), x.ncols());
+        let mut i = 0;
+        while i < c {
+            let two = i + 2 <= c;
+            let mut j = 0;
+            while j < b {
+                match (two, b - j) {
+                    (true, r) if r >= 4 => tile::<2, 4>(&mut out, v, x, i, j),
+                    (true, 3) => tile::<2, 3>(&mut out, v, x, i, j),
+                    (true, 2) => tile::<2, 2>(&mut out, v, x, i, j),
+                    (true, _) => tile::<2, 1>(&mut out, v, x, i, j),
+                    (false, r) if r >= 4 => tile::<1, 4>(&mut out, v, x, i, j),
+                    (false, 3) => tile::<1, 3>(&mut out, v, x, i, j),
+                    (false, 2) => tile::<1, 2>(&mut out, v, x, i, j),
+                    (false, _) => tile::<1, 1>(&mut out, v, x, i, j),
+                }
+                j += (b - j).min(4);
+            }
+            i += if two { 2 } else { 1 };
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::Mat;
+
+    fn reference(v: MatRef<'_, f64>, x: MatRef<'_, f64>) -> Mat<f64> {
+        Mat::from_fn(v.ncols(), x.ncols(), |i, j| {
+            (0..v.nrows()).map(|t| v[(t, i)] * x[(t, j)]).sum()
+        })
+    }
+
+    #[test]
+    fn agrees_with_direct_sums_on_ragged_shapes() {
+        // Odd row counts (tail rows), odd column counts (1-column tiles), b not a multiple
+        // of four, and sub-views with a column stride larger than the row count.
+        for &(n, c, b) in &[
+            (1, 1, 1),
+            (7, 3, 5),
+            (1003, 9, 8),
+            (4096, 16, 3),
+            (513, 2, 7),
+        ] {
+            let big = Mat::<f64>::from_fn(n + 5, c + 2, |i, j| {
+                (((i * 31 + j * 17) % 23) as f64 - 11.0) / 7.0
+            });
+            let v = big.as_ref().submatrix(2, 1, n, c);
+            let x = Mat::<f64>::from_fn(n, b, |i, j| (((i * 13 + j * 5) % 19) as f64 - 9.0) / 3.0);
+            let mut out = Mat::<f64>::from_fn(c, b, |_, _| f64::NAN);
+            inner_products(out.as_mut(), v, x.as_ref());
+            let want = reference(v, x.as_ref());
+            for i in 0..c {
+                for j in 0..b {
+                    let scale = (0..n).map(|t| (v[(t, i)] * x[(t, j)]).abs()).sum::<f64>();
+                    let err = (out[(i, j)] - want[(i, j)]).abs();
+                    assert!(
+                        err <= 1e-13 * scale.max(1.0),
+                        "n={n} c={c} b={b} ({i},{j}): {err}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn strided_rows_take_the_general_product() {
+        // A transposed view has non-unit row stride: the faer path must give the same.
+        let vt = Mat::<f64>::from_fn(4, 50, |i, j| (i + 2 * j) as f64);
+        let v = vt.as_ref().transpose();
+        let x = Mat::<f64>::from_fn(50, 2, |i, j| (i * j) as f64 + 1.0);
+        let mut out = Mat::<f64>::zeros(4, 2);
+        inner_products(out.as_mut(), v, x.as_ref());
+        let want = reference(v, x.as_ref());
+        for i in 0..4 {
+            for j in 0..2 {
+                assert!((out[(i, j)] - want[(i, j)]).abs() <= 1e-9 * want[(i, j)].abs().max(1.0));
+            }
+        }
+    }
+}
