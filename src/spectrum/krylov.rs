@@ -10,7 +10,7 @@
 //! the Lanczos recurrence couples (last two blocks, the kept Ritz vectors after a
 //! restart), then one full pass against the whole basis (a third only if the norms drop
 //! by half: "twice is enough"; its subtraction skipped when the coefficients are at
-//! rounding level, see [`ORTHO_SKIP`]), then Cholesky-QR twice inside the block. The
+//! rounding level, see `ORTHO_SKIP`), then Cholesky-QR twice inside the block. The
 //! coefficients `V^T M W` come from a streaming kernel ([`crate::spectrum::tsgemm`]). The projected
 //! matrix `H = V^T M T V` comes for free from the Gram–Schmidt coefficients. Restarts keep
 //! the best Ritz vectors (Krylov–Schur), so memory stays at `max_basis` columns.
@@ -63,6 +63,25 @@ pub struct KrylovParams {
     pub max_restarts: usize,
     /// Seed for random start/replacement vectors.
     pub seed: u64,
+    /// Largest M-inner product, relative to the M-norm of the block's shortest column,
+    /// that the full Gram–Schmidt pass may leave in place instead of subtracting (0:
+    /// always subtract). After the local pass (the columns the recurrence couples), what
+    /// the full pass finds is rounding that the recurrence spread into the older columns:
+    /// on the daemon_bench captures at tol 1e-4 (431 blocks, two warm frames) every
+    /// coefficient was 1e-17 to 1e-13 of the column norm. Computing them is one read of
+    /// the basis, subtracting them a second, so skipping the second halves the pass. The
+    /// coefficients are still computed for every block, so a loss of orthogonality that
+    /// grows is removed once it exceeds this. What is left in stays in the Ritz vectors,
+    /// amplified in their relative residuals by the spread of the eigenvalues: at 1e-10
+    /// the tol-1e-8 solve of a 9.6k capture stalled at 3e-7, so the solver sets
+    /// [`ortho_skip_for`] (tol / 1e6) and its retry 0.
+    pub ortho_skip: f64,
+}
+
+/// [`KrylovParams::ortho_skip`] for a residual target `tol`: `tol * 1e-6`, at most
+/// 1e-10 (stall ~3000 x the threshold measured, so a margin of 300 below `tol`).
+pub fn ortho_skip_for(tol: f64) -> f64 {
+    (tol * 1e-6).min(1e-10)
 }
 
 /// What the callback says about the current Ritz pairs.
@@ -140,22 +159,9 @@ fn weigh(mut mw: MatMut<'_, f64>, w: MatRef<'_, f64>, m: &[f64]) {
     }
 }
 
-/// Largest M-inner product, relative to the M-norm of the block's shortest column,
-/// that the full Gram–Schmidt pass may leave in place instead of subtracting. After the
-/// local pass (the columns the recurrence couples), what the full pass finds is rounding
-/// that the recurrence spread into the older columns: measured on the daemon_bench
-/// captures at tol 1e-4 (431 blocks, two warm frames), every coefficient was 1e-17 to
-/// 1e-13 of the column norm. Computing them is one read of the basis, subtracting them a
-/// second; skipping the second when they are far below any tolerance the solver is run
-/// at (1e-8 and looser) halves the pass. The coefficients are still computed for every
-/// block, so a loss of orthogonality that grows (converged Ritz vectors) is removed as
-/// soon as it exceeds this; the returned Ritz vectors are checked for M-orthonormality
-/// (1e-8) regardless.
-const ORTHO_SKIP: f64 = 1e-10;
-
-/// Whether every coefficient in `coef` is below [`ORTHO_SKIP`] times `norm`.
-fn negligible(coef: MatRef<'_, f64>, norm: f64) -> bool {
-    let bound = ORTHO_SKIP * norm;
+/// Whether every coefficient in `coef` is below `skip` times `norm`.
+fn negligible(coef: MatRef<'_, f64>, norm: f64, skip: f64) -> bool {
+    let bound = skip * norm;
     (0..coef.ncols()).all(|j| (0..coef.nrows()).all(|i| coef[(i, j)].abs() < bound))
 }
 
@@ -178,6 +184,7 @@ fn orthonormalise(
     mut w: MatMut<'_, f64>,
     sc: &mut OrthoScratch<'_>,
     m: &[f64],
+    skip: f64,
     rng: &mut ChaCha8Rng,
 ) -> usize {
     let c = v.ncols();
@@ -218,8 +225,9 @@ fn orthonormalise(
                 .fold(f64::INFINITY, f64::min);
             weigh(mw.rb_mut(), w.rb(), m);
             inner_products(tmp.rb_mut(), v, mw.rb());
-            if !local.is_empty() && passes == 0 && negligible(tmp.rb(), before) {
-                // The first pass left nothing worth removing (see ORTHO_SKIP).
+            if skip > 0.0 && !local.is_empty() && passes == 0 && negligible(tmp.rb(), before, skip)
+            {
+                // The first pass left nothing worth removing (KrylovParams::ortho_skip).
                 break;
             }
             gemm(w.rb_mut(), Accum::Add, v, tmp.rb(), -1.0);
@@ -412,6 +420,7 @@ pub fn krylov_schur(
             mw: mw.as_mut(),
         },
         weight,
+        0.0,
         &mut rng,
     );
     v.as_mut().subcols_mut(0, bw).copy_from(w.as_ref());
@@ -473,6 +482,7 @@ pub fn krylov_schur(
                     mw: mw.as_mut(),
                 },
                 weight,
+                params.ortho_skip,
                 &mut rng,
             );
             orthogonalise_ms += ms(t);

@@ -6,7 +6,7 @@
 // loops over several parallel arrays read better than zipped iterators.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
-use super::krylov::{krylov_schur, KrylovParams, Verdict};
+use super::krylov::{krylov_schur, ortho_skip_for, KrylovParams, Verdict};
 use super::verify::{self, Residuals};
 use super::{EigenParams, SolveReport, Spectrum, SpectrumError, WarmStart};
 use crate::mesh::Mesh;
@@ -791,6 +791,7 @@ pub fn solve_pencil(
             first_basis: 0,
             first_check: 0,
             check_step: 0,
+            ortho_skip: ortho_skip_for(params.tol),
         }
     };
 
@@ -862,15 +863,16 @@ pub fn solve_pencil(
             report
                 .rejected
                 .push(format!("krylov-schur: {}", describe(&a)));
-            let a2 = run(
-                None,
-                &cold_params(
+            // The retry also subtracts every Gram–Schmidt coefficient (ortho_skip 0), in
+            // case what the first run left in stalled it.
+            let retry = KrylovParams {
+                ortho_skip: 0.0,
+                ..cold_params(
                     tuning.basis_factor * 2.0,
                     params.seed.wrapping_add(0x9e37_79b9),
-                ),
-                params.tol,
-                &mut solves,
-            );
+                )
+            };
+            let a2 = run(None, &retry, params.tol, &mut solves);
             if a2.converged {
                 attempt = Some((a2, "krylov-schur-retry"));
             } else {
