@@ -289,14 +289,17 @@ fn watch_takes_frames_as_they_land_survives_sigterm_and_matches_a_batch_run() {
 fn kill_9_at_any_moment_then_restart_equals_an_uninterrupted_run() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("capture");
-    make_frames(&dir, 10);
+    // 20 frames: long enough a run that several of the kills below land mid-run on a
+    // fast machine too (with 10, after the session-5 eigensolver speed-up, a run could
+    // finish before enough kills had landed).
+    make_frames(&dir, 20);
     fs::write(dir.join("frame_0004b.ply"), CORRUPT).unwrap();
     let cfg = write_config(tmp.path(), "");
     let reference = tmp.path().join("reference");
     run_to_end(&dir, &reference, &cfg);
     let expected = outputs(&reference, &dir);
     let total = done_count(&reference);
-    assert_eq!(total, 11);
+    assert_eq!(total, 21);
     // The real pipeline found features and chained them: rows for many frames per track.
     let csv = fs::read_to_string(reference.join("tracks.csv")).unwrap();
     let rows = csv.lines().count() - 1;
