@@ -217,6 +217,8 @@ pub struct TracksSection {
     pub locate: bool,
     /// Also report live tracks no feature continued, at their located point.
     pub report_located: bool,
+    /// Reference matches fewer than this share of the smaller feature set are not used.
+    pub ref_min_share: f64,
 }
 
 impl Default for TracksSection {
@@ -231,6 +233,7 @@ impl Default for TracksSection {
             position_ratio: t.position_ratio,
             locate: true,
             report_located: t.report_located,
+            ref_min_share: t.ref_min_share,
         }
     }
 }
@@ -246,6 +249,7 @@ impl TracksSection {
             position_weight: self.position_weight,
             position_ratio: self.position_ratio,
             report_located: self.report_located,
+            ref_min_share: self.ref_min_share,
         }
     }
 }
@@ -364,6 +368,12 @@ impl Config {
             return Err(bad(
                 "tracks.position_ratio",
                 format!("{} is not in (0, 1]", t.position_ratio),
+            ));
+        }
+        if !(0.0..=1.0).contains(&t.ref_min_share) {
+            return Err(bad(
+                "tracks.ref_min_share",
+                format!("{} is not in [0, 1]", t.ref_min_share),
             ));
         }
         if t.max_gap > 1_000_000 {

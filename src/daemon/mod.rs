@@ -1034,6 +1034,24 @@ fn commit_good<P: FrameProcessor>(
         }),
         _ => Vec::new(),
     };
+    // A reference match set too small for the matcher to have grown it is mostly wrong
+    // (TrackParams::ref_min_share): this frame tracks by the previous frame alone.
+    let ref_features = c.reference.as_ref().map_or(0, |r| proc.features(r).len());
+    let ref_matches_dropped =
+        if c.st
+            .tracks
+            .params
+            .reference_usable(ref_matches.len(), feats.len(), ref_features)
+        {
+            0
+        } else {
+            ref_matches.len()
+        };
+    let ref_matches = if ref_matches_dropped > 0 {
+        Vec::new()
+    } else {
+        ref_matches
+    };
     let match_ref_ms = ms(t);
 
     // Tracks and quality.
@@ -1178,6 +1196,7 @@ fn commit_good<P: FrameProcessor>(
         stats: FrameStatsRecord {
             features: feats.len(),
             matches_ref: ref_matches.len(),
+            matches_ref_dropped: ref_matches_dropped,
             matches_prev: prev_matches.len(),
             continued: s.continued,
             new_tracks: s.new_tracks,
@@ -1277,6 +1296,7 @@ fn commit_good<P: FrameProcessor>(
         vertices = mesh.vertex_count(),
         features = feats.len(),
         matches_ref = ref_matches.len(),
+        matches_ref_dropped = ref_matches_dropped,
         matches_prev = prev_matches.len(),
         live_tracks = s.live_tracks,
         new_tracks = s.new_tracks,

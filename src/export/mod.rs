@@ -97,8 +97,12 @@ pub struct EigenRecord {
 pub struct FrameStatsRecord {
     /// Feature vertices.
     pub features: usize,
-    /// Matches to the reference.
+    /// Matches to the reference (used for tracking).
     pub matches_ref: usize,
+    /// Matches to the reference found but not used: too few to trust
+    /// (`tracks.ref_min_share`).
+    #[serde(default)]
+    pub matches_ref_dropped: usize,
     /// Matches to the previous good frame.
     pub matches_prev: usize,
     /// Features that continued an existing track.

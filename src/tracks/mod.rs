@@ -84,6 +84,11 @@ pub struct TrackParams {
     /// ([`Source::Located`]), where the caller located them.
     #[serde(default = "default_report_located")]
     pub report_located: bool,
+    /// A frame's reference matches are used only when there are at least this share of
+    /// the smaller feature set (the frame's or the reference's); fewer are dropped for
+    /// that frame ([`TrackParams::reference_usable`]).
+    #[serde(default = "default_ref_min_share")]
+    pub ref_min_share: f64,
 }
 
 fn default_prev_weight() -> f64 {
@@ -101,6 +106,9 @@ fn default_position_ratio() -> f64 {
 fn default_report_located() -> bool {
     TrackParams::default().report_located
 }
+fn default_ref_min_share() -> f64 {
+    TrackParams::default().ref_min_share
+}
 
 impl Default for TrackParams {
     fn default() -> Self {
@@ -117,7 +125,26 @@ impl Default for TrackParams {
             position_weight: 2.0,
             position_ratio: 0.9,
             report_located: true,
+            // The matcher grows a reference match set from its tensor seeds only when
+            // they are at least 6 and a fifth of the smaller feature set
+            // (MatchParams::grow_min_seed_share); below that it returns the bare seeds.
+            // On the simulated dances the counts split there: 24-35 reference matches,
+            // ~90 % within the 5 % radius, or 4-9 (frames with the arms up or folded,
+            // far from the reference pose), ~45 % within it. Those few steered tracks
+            // and located points wrong; dropping them (share 0.2, the same for any
+            // threshold from 10 to 22 matches): accuracy 75.0 -> 80.0 % and 79.4 ->
+            // 81.9 %, switches 20.9 -> 10.0 and 10.8 -> 8.1 per 100 object-frames, drift
+            // -4.6 -> -6.9 and +1.2 -> -3.0 points (40 / 30 frames, seeds 0 / 1).
+            ref_min_share: 0.2,
         }
+    }
+}
+
+impl TrackParams {
+    /// Whether `matches` reference matches between scans of `features_a` and
+    /// `features_b` features are enough to use ([`TrackParams::ref_min_share`]).
+    pub fn reference_usable(&self, matches: usize, features_a: usize, features_b: usize) -> bool {
+        matches as f64 >= self.ref_min_share * features_a.min(features_b) as f64
     }
 }
 
@@ -725,6 +752,21 @@ impl TrackState {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn reference_matches_below_the_share_of_the_smaller_feature_set_are_unusable() {
+        let p = TrackParams::default();
+        assert_eq!(p.ref_min_share, 0.2);
+        // 55 features here, 57 on the reference: 11 needed (0.2 * 55).
+        assert!(p.reference_usable(11, 55, 57));
+        assert!(!p.reference_usable(10, 55, 57));
+        assert!(!p.reference_usable(10, 80, 55));
+        let off = TrackParams {
+            ref_min_share: 0.0,
+            ..p
+        };
+        assert!(off.reference_usable(0, 55, 57));
+    }
     use super::*;
 
     fn m(a: usize, b: usize, score: f64) -> Match {
@@ -1149,6 +1191,7 @@ mod tests {
             "ref_weight",
             "position_weight",
             "position_ratio",
+            "ref_min_share",
         ] {
             p.remove(k);
         }
