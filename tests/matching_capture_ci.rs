@@ -39,7 +39,16 @@ fn capture_pair_meets_precision_with_enough_matches() {
     // Measured (2026-12-14): 24 matches, precision@5 % 1.00, none hallucinated; hks-nn 0.20.
     // With relocation (features of A located on B's vertices from the verified matches):
     // 36 matches at 0.97, none hallucinated (feature to feature alone: 28 at 0.96).
-    assert!(hkt.score.matches >= 30, "{:?}", hkt.score.matches);
+    // Neither capture has three cluster centres (the first eigenfunctions of an open scan
+    // peak on its cut boundary), so there is no upper level and two-level is one-level
+    // matching, at the one-level time (2026-12-15: 44 matches at 0.93, none
+    // hallucinated; at the lower level's time without clusters it was 36 at 0.97).
+    let one = by("hkt-1level");
+    assert_eq!(
+        (hkt.score.matches, hkt.score.correct_5),
+        (one.score.matches, one.score.correct_5)
+    );
+    assert!(hkt.score.matches >= 40, "{:?}", hkt.score.matches);
     assert!(hkt.score.precision_5 >= 0.9, "{}", hkt.score.precision_5);
     assert!(hkt.score.hallucinated_share <= 0.05);
     assert!(nn.score.precision_5 < 0.5, "{}", nn.score.precision_5);

@@ -6,6 +6,9 @@
 //!    eigenfunctions ([`hierarchy`]), an HKT on the centres at time `tau_upper`, and for
 //!    every first-shape centre the second-shape centres scoring `>= relax * best`
 //!    (the paper's 80 % rule). Features belong to the centre with the largest heat kernel.
+//!    With fewer than three centres on either scan (open scans: the first eigenfunctions
+//!    peak on the cut boundary, where no centre may sit) there is no upper level and
+//!    the rest is one-level matching, at the one-level time `tau_one`.
 //! 2. Candidate matches: for every feature of A the `candidates` nearest features of B
 //!    in log-HKS space, restricted (two-level) to features of B in clusters allowed for
 //!    the feature's cluster. One tensor is built over all these restricted candidates, so
@@ -690,13 +693,6 @@ fn match_directed(a: &Shape, b: &Shape, params: &MatchParams) -> Result<Matching
         Method::HksNn => Ok(hks_nn(a, b, half, stats)),
         Method::Hkt => {
             let t0 = Instant::now();
-            let tau = if params.one_level || a.cluster.is_empty() || b.cluster.is_empty() {
-                params.tau_one
-            } else {
-                params.tau_two
-            };
-            let pa = a.points.at_time(tau, params.eps_h);
-            let pb = b.points.at_time(tau * shift.exp(), params.eps_h);
             let tp = tensor_params(params);
             let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
             // Upper level: which clusters of B each cluster of A may map to.
@@ -717,6 +713,19 @@ fn match_directed(a: &Shape, b: &Shape, params: &MatchParams) -> Result<Matching
                 None
             };
             stats.upper_ms = ms(t0);
+            // The lower level's shorter time is for matching within clusters; where the
+            // upper level could not be built (fewer than three centres on a scan: on open
+            // scans the eigenfunctions peak on the cut boundary, where no centre may sit)
+            // this is one-level matching and takes the one-level time. Measured on the
+            // capture pair: tau_two without clusters gave 36 matches at 0.97, tau_one 44
+            // at 0.93; on james 128 at 0.93 against 129 at 0.98.
+            let tau = if allowed.is_some() {
+                params.tau_two
+            } else {
+                params.tau_one
+            };
+            let pa = a.points.at_time(tau, params.eps_h);
+            let pb = b.points.at_time(tau * shift.exp(), params.eps_h);
 
             let t1 = Instant::now();
             let ok = |i: usize, j: usize| {

@@ -1,0 +1,154 @@
+//! Stage-by-stage diagnosis of the matcher on evaluation pairs: the tensor's verified
+//! matches, after growth, after relocation, for two-level and one-level, each scored
+//! against ground truth; plus, per A feature with a true partner among B's features,
+//! whether the upper level allows its cluster pair.
+//!
+//! ```text
+//! cargo run --release --example diag_match -- [PAIR ...]
+//! ```
+
+use hkt_track::eval::geodesic::GeodesicSolver;
+use hkt_track::eval::metrics::score_matching;
+use hkt_track::eval::pairs::{build_pair, Library, PairParams};
+use hkt_track::eval::SurfacePoint;
+use hkt_track::hkt::{self, MatchParams, Shape};
+use hkt_track::spectrum::{self, EigenParams};
+
+fn main() -> anyhow::Result<()> {
+    let names: Vec<String> = std::env::args().skip(1).collect();
+    let names = if names.is_empty() {
+        vec!["partial-partial".to_string(), "james".to_string()]
+    } else {
+        names
+    };
+    let mut lib = Library::new(std::path::Path::new("/work/shared/data"));
+    let ep = EigenParams::default();
+    for name in names {
+        let pair = build_pair(&name, &mut lib, &PairParams::default())?;
+        let (sa, _) = spectrum::solve(&pair.a, &ep, None)?;
+        let (sb, _) = spectrum::solve(&pair.b, &ep, None)?;
+        let base = MatchParams::default();
+        let da = hkt_track::features::boundary::dirichlet_for(&pair.a, &ep, &base.features)?
+            .map(|x| x.0);
+        let db = hkt_track::features::boundary::dirichlet_for(&pair.b, &ep, &base.features)?
+            .map(|x| x.0);
+        let solver = GeodesicSolver::new(&pair.target.mesh)?;
+        let sqrt_area = pair.target.mesh.total_area().sqrt();
+        for one_level in [false, true] {
+            let p = MatchParams {
+                one_level,
+                ..base.clone()
+            };
+            let a = hkt::prepare_shape_mixed(pair.a.clone(), sa.clone(), da.clone(), &p)?;
+            let b = hkt::prepare_shape_mixed(pair.b.clone(), sb.clone(), db.clone(), &p)?;
+            let src = |s: &Shape, v: usize| s.mesh.source_index[v] as usize;
+            let score = |m: &hkt::Matching| {
+                let mm: Vec<(usize, usize)> = m
+                    .matches
+                    .iter()
+                    .map(|x| (src(&a, x.a), src(&b, x.b)))
+                    .collect();
+                score_matching(
+                    &mm,
+                    &pair.truth_a,
+                    &pair.truth_b,
+                    &pair.present_a,
+                    &pair.target.mesh,
+                    &solver,
+                )
+            };
+            let stages = [
+                (
+                    "tensor",
+                    MatchParams {
+                        grow_rounds: 0,
+                        relocate: false,
+                        ..p.clone()
+                    },
+                ),
+                (
+                    "grow",
+                    MatchParams {
+                        relocate: false,
+                        ..p.clone()
+                    },
+                ),
+                ("relocate", p.clone()),
+            ];
+            println!(
+                "== {name} {} features {}/{}",
+                if one_level { "1level" } else { "2level" },
+                a.features.len(),
+                b.features.len()
+            );
+            println!(
+                "  centres {}/{} clusters {}/{}",
+                a.centres.len(),
+                b.centres.len(),
+                a.cluster.len(),
+                b.cluster.len()
+            );
+            for (label, sp) in &stages {
+                let m = hkt::match_shapes(&a, &b, sp)?;
+                let s = score(&m);
+                println!(
+                    "  {label:<9} matches {:>3} correct5 {:>3} P@5 {:.2} halluc {} eq8 {:.2} | disc {} grown {} reloc {} two_level {} centres {:?}",
+                    s.matches,
+                    s.correct_5,
+                    s.precision_5,
+                    s.hallucinated,
+                    s.eq8_mean,
+                    m.stats.discretised,
+                    m.stats.grown,
+                    m.stats.relocated,
+                    m.stats.two_level,
+                    m.stats.centres
+                );
+                if *label == "relocate" || *label == "tensor" {
+                    let wrong: Vec<String> = m
+                        .matches
+                        .iter()
+                        .zip(&s.per_match_error)
+                        .filter(|(_, &e)| e > 0.05)
+                        .map(|(x, e)| {
+                            format!(
+                                "a{}->b{} e={:.3} s={:.2}",
+                                src(&a, x.a),
+                                src(&b, x.b),
+                                e,
+                                x.score
+                            )
+                        })
+                        .collect();
+                    println!("    wrong: {}", wrong.join(", "));
+                }
+            }
+            // Features of A with a true partner among B's features (within 5 %).
+            let srcs: Vec<SurfacePoint> = a
+                .features
+                .iter()
+                .map(|&v| pair.truth_a[src(&a, v)])
+                .collect();
+            let d = solver.distances_from_points(&srcs);
+            let mut with_partner = 0;
+            let mut present = 0;
+            for (i, &v) in a.features.iter().enumerate() {
+                if pair.present_a[src(&a, v)] {
+                    present += 1;
+                }
+                let best = b
+                    .features
+                    .iter()
+                    .map(|&w| pair.truth_b[src(&b, w)].interpolate(|u| d[i][u]) / sqrt_area)
+                    .fold(f64::INFINITY, f64::min);
+                if best <= 0.05 {
+                    with_partner += 1;
+                }
+            }
+            println!(
+                "  A features present in B {present}, with a B feature within 5 %: {with_partner}"
+            );
+        }
+    }
+    Ok(())
+}
