@@ -119,3 +119,56 @@ fn mesh_without_faces_is_a_typed_error() {
     let m = Mesh::new(vec![[0.0; 3]; 3], vec![]);
     assert!(GeodesicSolver::new(&m).is_err());
 }
+
+/// Far from the source the heat at `t = h^2` is rounding noise; on the 12k-vertex body
+/// (half its faces obtuse) its gradient directions made distances fall below the
+/// straight-line distance (18 % of the pairs below 0.95x) or to zero (one source with
+/// 9751 vertices at zero), and d(x, y) differ from d(y, x) by over 10 % on 31 % of
+/// the pairs. Longer heat times carry the direction there.
+#[test]
+fn body_distances_respect_the_euclidean_floor_and_symmetry() {
+    let body = hkt_track::simulate::Body::default_body();
+    let m = body.template();
+    let mesh = Mesh::new(m.positions.clone(), m.faces.clone());
+    let solver = GeodesicSolver::new(&mesh).unwrap();
+    let n = mesh.vertex_count();
+    let src: Vec<usize> = (0..60).map(|i| (i * 7919 + 13) % n).collect();
+    let pts: Vec<SurfacePoint> = src
+        .iter()
+        .map(|&v| SurfacePoint::vertex(v as u32))
+        .collect();
+    let d = solver.distances_from_points(&pts);
+    let (mut below, mut asym, mut total) = (0, 0, 0);
+    for x in 0..src.len() {
+        // No field collapses: only the source itself sits at zero.
+        assert_eq!(
+            d[x].iter().filter(|&&v| v == 0.0).count(),
+            1,
+            "source {}",
+            src[x]
+        );
+        for y in 0..src.len() {
+            if x == y {
+                continue;
+            }
+            total += 1;
+            let e = norm(hkt_track::mesh::sub(
+                mesh.positions[src[x]],
+                mesh.positions[src[y]],
+            ));
+            let (dxy, dyx) = (d[x][src[y]], d[y][src[x]]);
+            if dxy < 0.95 * e {
+                below += 1;
+            }
+            if (dxy - dyx).abs() > 0.1 * dxy.max(dyx) {
+                asym += 1;
+            }
+        }
+    }
+    // Measured (2026-12-15): 17 and 36 of 3540 (before: 640 and 1116).
+    assert!(
+        below * 100 < total,
+        "{below} of {total} below 0.95x Euclidean"
+    );
+    assert!(asym * 50 < total, "{asym} of {total} asymmetric by > 10 %");
+}

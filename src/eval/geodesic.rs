@@ -4,6 +4,9 @@
 //! `t = h^2` (`h` the mean edge length); (2) take the normalised negative gradient
 //! `X = -grad u / |grad u|` on every face; (3) solve the Poisson problem `L phi = -div X`
 //! (L positive semi-definite, so the sign flips against Crane's `Delta phi = div X`).
+//! Where the heat at `t = h^2` has decayed below rounding noise (far from the source), the
+//! direction of step (2) comes from the heat at a longer time (`16 t`, `256 t`), see
+//! `HEAT_FLOOR`.
 //! Both matrices are factored once by sparse Cholesky in [`GeodesicSolver::new`]; each
 //! source then costs two pairs of triangular solves, and many sources are solved as the
 //! columns of one right-hand side.
@@ -54,11 +57,26 @@ struct FaceGeom {
     cot: [f64; 3],
 }
 
+/// Heat levels: times `h^2`, `HEAT_STEP h^2`, ... (`h` the mean edge length).
+const HEAT_LEVELS: usize = 3;
+/// Ratio of successive heat times (4x the diffusion length).
+const HEAT_STEP: f64 = 16.0;
+/// A face takes its direction from the shortest heat time whose heat on all its corners
+/// exceeds this share of that time's peak. Far from the source the heat at `t = h^2`
+/// decays like `exp(-d / h)`: some 40 edges away it is below the solves' rounding error,
+/// its gradient points anywhere, and the Poisson step integrated those directions into
+/// distances that fell below the Euclidean distance or to zero (on the 12k-vertex body
+/// 18 % of vertex pairs below 0.95x Euclidean, one source with 9751 of 12272 vertices at
+/// zero). Longer times carry the direction there (their gradients are smoother but
+/// still point along the geodesics).
+const HEAT_FLOOR: f64 = 1e-9;
+
 /// Factored heat-method solver for one mesh; reuse it for many sources.
 pub struct GeodesicSolver {
     n: usize,
     faces: Vec<FaceGeom>,
-    heat: Llt<usize, f64>,
+    /// Heat systems at times `t * HEAT_STEP^k`, k = 0..HEAT_LEVELS (see [`HEAT_FLOOR`]).
+    heat: Vec<Llt<usize, f64>>,
     poisson: Llt<usize, f64>,
     /// Connected component of every vertex (isolated vertices get their own).
     component: Vec<usize>,
@@ -189,7 +207,9 @@ impl GeodesicSolver {
             a.sp_cholesky(Side::Lower)
                 .map_err(|e| EvalError::Geodesic(format!("sparse Cholesky: {e:?}")))
         };
-        let heat = build(t, 1.0)?;
+        let heat = (0..HEAT_LEVELS)
+            .map(|k| build(t * HEAT_STEP.powi(k as i32), 1.0))
+            .collect::<Result<Vec<_>, _>>()?;
         let poisson = build(1.0, eps)?;
         // Supernodal factors run faer's dense kernels (see crate::vzero).
         crate::vzero::clear();
@@ -296,13 +316,32 @@ impl GeodesicSolver {
                 }
             }
         }
-        self.heat.solve_in_place(u.as_mut());
+        let us: Vec<Mat<f64>> = self
+            .heat
+            .iter()
+            .map(|h| {
+                let mut x = u.clone();
+                h.solve_in_place(x.as_mut());
+                x
+            })
+            .collect();
         crate::vzero::clear();
         let mut div = Mat::<f64>::zeros(self.n, m);
         for s in 0..m {
-            let ucol = u.col(s);
+            let cols: Vec<_> = us.iter().map(|x| x.col(s)).collect();
+            // Per level, the heat below which its gradient is rounding noise.
+            let floors: Vec<f64> = cols
+                .iter()
+                .map(|c| HEAT_FLOOR * c.iter().fold(0.0f64, |a, &x| a.max(x)))
+                .collect();
             let mut dcol = div.col_mut(s);
             for f in &self.faces {
+                // The shortest time whose heat is well above its noise floor on the whole
+                // face (the longest where none is).
+                let level = (0..cols.len())
+                    .find(|&l| f.v.iter().all(|&v| cols[l][v] > floors[l]))
+                    .unwrap_or(cols.len() - 1);
+                let ucol = cols[level];
                 let mut gr = [0.0; 3];
                 for k in 0..3 {
                     let uk = ucol[f.v[k]];
@@ -368,7 +407,7 @@ impl GeodesicSolver {
         rhs[0] = 1.0;
         let mut x = Mat::<f64>::zeros(n, 1);
         x[(0, 0)] = 1.0;
-        self.heat.solve_in_place(x.as_mut());
+        self.heat[0].solve_in_place(x.as_mut());
         let xs: Vec<f64> = (0..n).map(|i| x[(i, 0)]).collect();
         let r1 = rel(&apply(self.t, 1.0, &xs), &rhs);
         // Poisson system with a generic right-hand side.
