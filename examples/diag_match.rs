@@ -104,6 +104,73 @@ fn main() -> anyhow::Result<()> {
                     m.stats.two_level,
                     m.stats.centres
                 );
+                let e_bar = solver.mean_edge_length();
+                let edges: Vec<f64> = s
+                    .per_match_error
+                    .iter()
+                    .map(|e| e * sqrt_area / e_bar)
+                    .collect();
+                let mut sorted = edges.clone();
+                sorted.sort_by(|x, y| x.total_cmp(y));
+                let fb: std::collections::HashSet<usize> = b.features.iter().copied().collect();
+                let (mut nf, mut sf, mut nv, mut sv) = (0, 0.0, 0, 0.0);
+                for (x, e) in m.matches.iter().zip(&edges) {
+                    if fb.contains(&x.b) {
+                        nf += 1;
+                        sf += e;
+                    } else {
+                        nv += 1;
+                        sv += e;
+                    }
+                }
+                println!(
+                    "    error in edges: mean {:.2} median {:.2} p90 {:.2}; at B features {} mean {:.2}, elsewhere {} mean {:.2}; 5 % = {:.1} edges",
+                    edges.iter().sum::<f64>() / edges.len().max(1) as f64,
+                    sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN),
+                    sorted.get(sorted.len() * 9 / 10).copied().unwrap_or(f64::NAN),
+                    nf,
+                    sf / nf.max(1) as f64,
+                    nv,
+                    sv / nv.max(1) as f64,
+                    0.05 * sqrt_area / e_bar
+                );
+                if *label == "relocate" {
+                    // Eq. 8 per match, as metrics.rs computes it.
+                    let pa: Vec<SurfacePoint> = m
+                        .matches
+                        .iter()
+                        .map(|x| pair.truth_a[src(&a, x.a)])
+                        .collect();
+                    let pb: Vec<SurfacePoint> = m
+                        .matches
+                        .iter()
+                        .map(|x| pair.truth_b[src(&b, x.b)])
+                        .collect();
+                    let dda = solver.distances_from_points(&pa);
+                    let ddb = solver.distances_from_points(&pb);
+                    let mut rows = Vec::new();
+                    for i in 0..pa.len() {
+                        let j = (0..pa.len())
+                            .filter(|&j| j != i)
+                            .min_by(|&x, &y| {
+                                pa[x]
+                                    .interpolate(|v| dda[i][v])
+                                    .total_cmp(&pa[y].interpolate(|v| dda[i][v]))
+                            })
+                            .unwrap();
+                        let d1 = pa[j].interpolate(|v| dda[i][v]);
+                        let d2 = pb[j].interpolate(|v| ddb[i][v]);
+                        rows.push(((d1 - d2).abs() / e_bar, i, j, d1 / e_bar, d2 / e_bar));
+                    }
+                    rows.sort_by(|x, y| y.0.total_cmp(&x.0));
+                    for r in rows.iter().take(6) {
+                        let (i, j) = (r.1, r.2);
+                        println!("    eq8 {:.2} i{} j{} dA {:.2} dB {:.2} ei {:.2} ej {:.2} | a {} {} b {} {} | ta {:?} {:?} tb {:?} {:?} | dA(j->i) {:.2} dB(j->i) {:.2}", r.0, i, j, r.3, r.4, edges[i], edges[j],
+                            src(&a, m.matches[i].a), src(&a, m.matches[j].a), src(&b, m.matches[i].b), src(&b, m.matches[j].b),
+                            pa[i].verts, pa[j].verts, pb[i].verts, pb[j].verts,
+                            pa[i].interpolate(|v| dda[j][v]) / e_bar, pb[i].interpolate(|v| ddb[j][v]) / e_bar);
+                    }
+                }
                 if *label == "relocate" || *label == "tensor" {
                     let wrong: Vec<String> = m
                         .matches
