@@ -2,7 +2,7 @@
 //! and HKT (`match_shapes`), medians of several runs, printed as one JSON object.
 //!
 //! ```text
-//! cargo run --release --example bench_match -- [MESH] [--k K] [--runs R]
+//! cargo run --release --example bench_match -- [MESH] [--k K] [--runs R] [--refine-radius X]
 //! ```
 //!
 //! MESH defaults to `/work/shared/data/makehuman/notoes.obj` (12.3k vertices); the second
@@ -26,10 +26,12 @@ fn main() -> anyhow::Result<()> {
     let mut path = "/work/shared/data/makehuman/notoes.obj".to_string();
     let mut k = 200usize;
     let mut runs = 7usize;
+    let mut refine = MatchParams::default().refine_radius;
     while let Some(a) = args.next() {
         match a.as_str() {
             "--k" => k = args.next().unwrap_or_default().parse()?,
             "--runs" => runs = args.next().unwrap_or_default().parse()?,
+            "--refine-radius" => refine = args.next().unwrap_or_default().parse()?,
             _ => path = a,
         }
     }
@@ -59,7 +61,7 @@ fn main() -> anyhow::Result<()> {
         .collect();
     let (cut, _) = hkt_track::eval::perturb::compact(&full, &faces);
     for (label, part) in [("camera", camera), ("half_cut", cut)] {
-        bench(&path, label, &full, &part, k, runs)?;
+        bench(&path, label, &full, &part, k, runs, refine)?;
     }
     Ok(())
 }
@@ -71,6 +73,7 @@ fn bench(
     part: &hkt_track::mesh::Mesh,
     k: usize,
     runs: usize,
+    refine_radius: f64,
 ) -> anyhow::Result<()> {
     let ep = EigenParams {
         k,
@@ -89,6 +92,7 @@ fn bench(
         let p = MatchParams {
             method,
             one_level,
+            refine_radius,
             ..MatchParams::default()
         };
         let (mut hks, mut hkt_ms, mut total) = (Vec::new(), Vec::new(), Vec::new());
@@ -140,6 +144,7 @@ fn bench(
         "vertices": [full.vertex_count(), part.vertex_count()],
         "k": k,
         "runs": runs,
+        "refine_radius": refine_radius,
         "threads": rayon::current_num_threads(),
         "eigensolve_ms_both_once": eigs_ms,
         "methods": out,

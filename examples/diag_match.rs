@@ -73,8 +73,16 @@ fn main() -> anyhow::Result<()> {
                         ..p.clone()
                     },
                 ),
-                ("relocate", p.clone()),
+                (
+                    "relocate",
+                    MatchParams {
+                        refine_radius: 0.0,
+                        ..p.clone()
+                    },
+                ),
+                ("refine", p.clone()),
             ];
+            let mut before: std::collections::HashMap<usize, (usize, f64)> = Default::default();
             println!(
                 "== {name} {} features {}/{}",
                 if one_level { "1level" } else { "2level" },
@@ -134,6 +142,30 @@ fn main() -> anyhow::Result<()> {
                     sv / nv.max(1) as f64,
                     0.05 * sqrt_area / e_bar
                 );
+                if *label == "relocate" {
+                    before = m
+                        .matches
+                        .iter()
+                        .zip(&s.per_match_error)
+                        .map(|(x, &e)| (x.a, (x.b, e)))
+                        .collect();
+                }
+                if *label == "refine" {
+                    for (x, &e) in m.matches.iter().zip(&s.per_match_error) {
+                        if let Some(&(b0, e0)) = before.get(&x.a) {
+                            if b0 != x.b {
+                                println!(
+                                    "    moved a{} b{} -> b{}: error {:.2} -> {:.2} edges",
+                                    src(&a, x.a),
+                                    src(&b, b0),
+                                    src(&b, x.b),
+                                    e0 * sqrt_area / e_bar,
+                                    e * sqrt_area / e_bar
+                                );
+                            }
+                        }
+                    }
+                }
                 if *label == "relocate" {
                     // Eq. 8 per match, as metrics.rs computes it.
                     let pa: Vec<SurfacePoint> = m

@@ -4,7 +4,7 @@
 
 mod matching_util;
 
-use hkt_track::hkt::locate::{locate, LocateParams};
+use hkt_track::hkt::locate::{locate, locate_near, score_at, LocateParams};
 use hkt_track::hkt::{MatchParams, Shape};
 use hkt_track::mesh::{dist, Mesh};
 use matching_util::*;
@@ -142,4 +142,45 @@ fn the_early_stopping_scan_locates_exactly_what_scoring_every_candidate_does() {
         assert!(n * 2 >= queries.len(), "{n} of {} located", queries.len());
         assert_eq!(fast, slow);
     }
+}
+
+/// `score_at` scores a given correspondence as `locate_near` scores its best vertex: at the
+/// vertex `locate_near` picks the two agree, and no other vertex within the radius scores
+/// higher (the refinement step of the matcher compares the two).
+#[test]
+fn score_at_agrees_with_the_located_vertex_and_bounds_the_others() {
+    let (a, b, lm) = hand_and_cut();
+    let p = LocateParams {
+        min_fraction: 0.0,
+        ..LocateParams::default()
+    };
+    let r = 0.05 * b.area.sqrt();
+    let queries: Vec<usize> = lm.iter().map(|x| x.0).collect();
+    let near: Vec<([f64; 3], f64)> = lm.iter().map(|x| (b.mesh.positions[x.1], r)).collect();
+    let located = locate_near(&a, &b, &lm, &queries, &near, &p);
+    let at: Vec<usize> = located
+        .iter()
+        .zip(&lm)
+        .map(|(l, x)| l.as_ref().map_or(x.1, |l| l.vertex))
+        .collect();
+    let scores = score_at(&a, &b, &lm, &queries, &at, &p);
+    let truth = score_at(
+        &a,
+        &b,
+        &lm,
+        &queries,
+        &lm.iter().map(|x| x.1).collect::<Vec<_>>(),
+        &p,
+    );
+    let mut checked = 0;
+    for ((l, s), t) in located.iter().zip(&scores).zip(&truth) {
+        if let Some(l) = l {
+            let s = s.expect("a located vertex has a score");
+            assert!((s - l.score).abs() < 1e-12, "{s} vs {}", l.score);
+            // The true vertex lies within the radius, so it scores no higher.
+            assert!(t.unwrap_or(0.0) <= l.score + 1e-12);
+            checked += 1;
+        }
+    }
+    assert!(checked * 2 >= lm.len(), "{checked} of {}", lm.len());
 }

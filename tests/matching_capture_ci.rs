@@ -12,8 +12,16 @@ use hkt_track::hkt::MatchParams;
 fn capture_pair_meets_precision_with_enough_matches() {
     let mut lib = Library::new(std::path::Path::new("/nonexistent: the body is embedded"));
     let pair = build_pair("partial-partial", &mut lib, &PairParams::default()).unwrap();
+    let mut methods = MethodSpec::standard(&MatchParams::default());
+    methods.push(MethodSpec {
+        label: "hkt-unrefined".into(),
+        params: MatchParams {
+            refine_radius: 0.0,
+            ..MatchParams::default()
+        },
+    });
     let params = EvalParams {
-        methods: MethodSpec::standard(&MatchParams::default()),
+        methods,
         ..EvalParams::default()
     };
     let mut ev = Evaluator::new();
@@ -42,14 +50,26 @@ fn capture_pair_meets_precision_with_enough_matches() {
     // Neither capture has three cluster centres (the first eigenfunctions of an open scan
     // peak on its cut boundary), so there is no upper level and two-level is one-level
     // matching, at the one-level time (2026-12-15: 44 matches at 0.93, none
-    // hallucinated; at the lower level's time without clusters it was 36 at 0.97).
+    // hallucinated; at the lower level's time without clusters it was 36 at 0.97; with
+    // the refinement 44 at 0.98).
     let one = by("hkt-1level");
     assert_eq!(
         (hkt.score.matches, hkt.score.correct_5),
         (one.score.matches, one.score.correct_5)
     );
     assert!(hkt.score.matches >= 40, "{:?}", hkt.score.matches);
-    assert!(hkt.score.precision_5 >= 0.9, "{}", hkt.score.precision_5);
+    assert!(hkt.score.precision_5 >= 0.95, "{}", hkt.score.precision_5);
+    // The refinement (B ends moved to the best-agreeing vertex nearby), measured
+    // 2026-12-15: Eq. 8 1.35 -> 0.87 mean edge lengths, 41 -> 43 of 44 within 5 %.
+    let raw = by("hkt-unrefined");
+    println!(
+        "refined eq8 {:.2} p5 {:.3}; unrefined eq8 {:.2} p5 {:.3}",
+        hkt.score.eq8_mean, hkt.score.precision_5, raw.score.eq8_mean, raw.score.precision_5
+    );
+    assert_eq!(hkt.score.matches, raw.score.matches);
+    assert!(hkt.score.eq8_mean <= 1.0, "{}", hkt.score.eq8_mean);
+    assert!(hkt.score.eq8_mean < 0.8 * raw.score.eq8_mean);
+    assert!(hkt.score.correct_5 > raw.score.correct_5);
     assert!(hkt.score.hallucinated_share <= 0.05);
     assert!(nn.score.precision_5 < 0.5, "{}", nn.score.precision_5);
 }

@@ -399,6 +399,36 @@ fn locate_near_with(
     locate_core(src, dst, landmarks, &q, Some(c), p, prune)
 }
 
+/// The score [`locate`] gives query `queries[i]` at the destination vertex `at[i]`
+/// (share of the landmarks seen from both that agree there; `None` with too few seen):
+/// how well a given correspondence agrees with the landmarks.
+pub fn score_at(
+    src: &Shape,
+    dst: &Shape,
+    landmarks: &[(usize, usize)],
+    queries: &[usize],
+    at: &[usize],
+    p: &LocateParams,
+) -> Vec<Option<f64>> {
+    assert_eq!(queries.len(), at.len(), "one vertex per query");
+    let q: Vec<Vec<(usize, f64)>> = queries.iter().map(|&v| vec![(v, 1.0)]).collect();
+    let lists: Vec<Vec<usize>> = at.iter().map(|&v| vec![v]).collect();
+    let seeds: Vec<Option<usize>> = at.iter().map(|&v| Some(v)).collect();
+    let c = Candidates {
+        lists: &lists,
+        seeds: &seeds,
+    };
+    let p = LocateParams {
+        min_fraction: 0.0,
+        max_spread: 0.0,
+        ..p.clone()
+    };
+    locate_core(src, dst, landmarks, &q, Some(c), &p, false)
+        .into_iter()
+        .map(|l| l.map(|l| l.score))
+        .collect()
+}
+
 /// Candidate vertices of a scan with a prior: per query, the destination vertices to
 /// consider (ascending) and the one nearest to the prior's centre, whose votes bound the
 /// scan from the start (see [`locate_core`]).

@@ -29,6 +29,13 @@
 //!    match is its share of agreeing matches (in [0, 1]); without one it stays the
 //!    triangle support of step 4.
 //!
+//! 6. Relocation ([`locate`]): with enough matches, every unmatched feature of A is
+//!    located on B's vertices from them (`relocate`).
+//! 7. Refinement: every match's B end may move within `refine_radius` to the vertex
+//!    whose landmark distances agree clearly better with its A end's (`refine_*`). On the
+//!    eval pairs (2026-12-15) it lowered Eq. 8 on every pair (partial-partial 1.35 ->
+//!    0.87, james 0.43 -> 0.21 mean edge lengths) and the mean geodesic error.
+//!
 //! Times are relative to the scan's own area, `tau = t / A`: the defaults
 //! `tau_two = 0.006` and `tau_one = 0.01` play the role of the paper's t = 20 and t = 60
 //! (the paper does not say what its t is relative to). All quantities are
@@ -173,6 +180,16 @@ pub struct MatchParams {
     /// A located point whose vote peak spreads further than this (units of `sqrt(A)`
     /// of B) is ambiguous and dropped; 0 = no limit.
     pub locate_max_spread: f64,
+    /// After relocation, every match's B end moves to the vertex within this distance
+    /// (units of B's `sqrt(area)`, physical distance) whose landmark distances agree best
+    /// with those of its A end, the other matches being the landmarks; 0 = off.
+    pub refine_radius: f64,
+    /// ... when its agreement share there exceeds that at its current B end by this.
+    pub refine_margin: f64,
+    /// Agreement width when refining (units of B's `sqrt(area)`).
+    pub refine_sigma: f64,
+    /// Rounds of refinement (each round's ends are the next round's landmarks).
+    pub refine_rounds: usize,
 }
 
 impl Default for MatchParams {
@@ -215,6 +232,10 @@ impl Default for MatchParams {
             locate_min_fraction: 0.7,
             locate_locality: 0.3,
             locate_max_spread: 0.05,
+            refine_radius: 0.03,
+            refine_margin: 0.05,
+            refine_sigma: 0.02,
+            refine_rounds: 3,
         }
     }
 }
@@ -303,6 +324,10 @@ pub struct MatchStats {
     pub grown: usize,
     /// Matches added by locating unmatched features on the other scan ([`locate`]).
     pub relocated: usize,
+    /// Moves of matches' B ends by the refinement (step 7), all rounds together.
+    pub refined: usize,
+    /// Milliseconds: refinement (also counted in `relocate_ms`).
+    pub refine_ms: f64,
     /// Milliseconds: relocation.
     pub relocate_ms: f64,
     /// Milliseconds: upper level.
@@ -367,6 +392,19 @@ fn check_params(p: &MatchParams) -> Result<(), MatchError> {
     pos("eps_h", p.eps_h)?;
     pos("locate_tau", p.locate_tau)?;
     pos("locate_sigma", p.locate_sigma)?;
+    pos("refine_sigma", p.refine_sigma)?;
+    if !(p.refine_radius.is_finite() && p.refine_radius >= 0.0) {
+        return Err(MatchError::BadParam(
+            "refine_radius",
+            format!("{} must be >= 0", p.refine_radius),
+        ));
+    }
+    if !p.refine_margin.is_finite() {
+        return Err(MatchError::BadParam(
+            "refine_margin",
+            format!("{} must be finite", p.refine_margin),
+        ));
+    }
     if !(0.0..=1.0).contains(&p.locate_min_fraction) {
         return Err(MatchError::BadParam(
             "locate_min_fraction",
@@ -641,7 +679,64 @@ fn relocate(a: &Shape, b: &Shape, mut m: Matching, params: &MatchParams) -> Matc
         added += m.matches.len() - before;
     }
     m.stats.relocated = added;
+    let t = Instant::now();
+    m.stats.refined = refine(a, b, &mut m.matches, &lp, params);
+    m.stats.refine_ms = ms(t);
     m
+}
+
+/// Step 7: every match's B end moves to the vertex within `refine_radius` of it whose
+/// landmark distances (the other matches' ends, [`locate`] at `refine_sigma`) agree best
+/// with its A end's, when that vertex's agreement share beats the current end's by
+/// `refine_margin`; no two matches share an end. Features are detected on each scan
+/// alone, so a feature-to-feature match ends where B's detector put its maximum, often a
+/// few edges from the true point. Each round's ends are the next round's landmarks; it
+/// stops when nothing moves. Returns the number of moves.
+fn refine(
+    a: &Shape,
+    b: &Shape,
+    matches: &mut [Match],
+    lp: &locate::LocateParams,
+    params: &MatchParams,
+) -> usize {
+    if params.refine_radius <= 0.0 {
+        return 0;
+    }
+    let lp = locate::LocateParams {
+        sigma: params.refine_sigma,
+        min_fraction: 0.0,
+        max_spread: 0.0,
+        ..lp.clone()
+    };
+    let r = params.refine_radius * b.area.sqrt();
+    let mut moves = 0;
+    for _ in 0..params.refine_rounds {
+        let landmarks: Vec<(usize, usize)> = matches.iter().map(|x| (x.a, x.b)).collect();
+        let queries: Vec<usize> = matches.iter().map(|x| x.a).collect();
+        let at: Vec<usize> = matches.iter().map(|x| x.b).collect();
+        let near: Vec<([f64; 3], f64)> = at.iter().map(|&v| (b.mesh.positions[v], r)).collect();
+        let located = locate::locate_near(a, b, &landmarks, &queries, &near, &lp);
+        let now = locate::score_at(a, b, &landmarks, &queries, &at, &lp);
+        let mut taken: std::collections::BTreeSet<usize> = at.iter().copied().collect();
+        let before = moves;
+        for ((x, l), s) in matches.iter_mut().zip(&located).zip(&now) {
+            let Some(l) = l else { continue };
+            // No score at the current end: the landmarks nearest to it disagree there.
+            if l.vertex != x.b
+                && l.score >= s.unwrap_or(0.0) + params.refine_margin
+                && !taken.contains(&l.vertex)
+            {
+                taken.remove(&x.b);
+                taken.insert(l.vertex);
+                x.b = l.vertex;
+                moves += 1;
+            }
+        }
+        if moves == before {
+            break;
+        }
+    }
+    moves
 }
 
 /// Steps 1-5: feature-to-feature matches (both ends detected features).
