@@ -100,7 +100,7 @@ fn main() -> anyhow::Result<()> {
                 let m = hkt::match_shapes(&a, &b, sp)?;
                 let s = score(&m);
                 println!(
-                    "  {label:<9} matches {:>3} correct5 {:>3} P@5 {:.2} halluc {} eq8 {:.2} | disc {} grown {} reloc {} two_level {} centres {:?}",
+                    "  {label:<9} matches {:>3} correct5 {:>3} P@5 {:.2} halluc {} eq8 {:.2} | disc {} grown {} reloc {} two_level {} centres {:?} relocate_ms {:.1} refine_ms {:.1} refined {}",
                     s.matches,
                     s.correct_5,
                     s.precision_5,
@@ -110,7 +110,10 @@ fn main() -> anyhow::Result<()> {
                     m.stats.grown,
                     m.stats.relocated,
                     m.stats.two_level,
-                    m.stats.centres
+                    m.stats.centres,
+                    m.stats.relocate_ms,
+                    m.stats.refine_ms,
+                    m.stats.refined
                 );
                 let e_bar = solver.mean_edge_length();
                 let edges: Vec<f64> = s

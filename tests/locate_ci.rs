@@ -145,8 +145,9 @@ fn the_early_stopping_scan_locates_exactly_what_scoring_every_candidate_does() {
 }
 
 /// `score_at` scores a given correspondence as `locate_near` scores its best vertex: at the
-/// vertex `locate_near` picks the two agree, and no other vertex within the radius scores
-/// higher (the refinement step of the matcher compares the two).
+/// vertex `locate_near` picks the two agree, no other vertex within the radius scores
+/// higher, and `at_prior` is the score at the prior's centre (the refinement step of the
+/// matcher compares the last two).
 #[test]
 fn score_at_agrees_with_the_located_vertex_and_bounds_the_others() {
     let (a, b, lm) = hand_and_cut();
@@ -177,8 +178,10 @@ fn score_at_agrees_with_the_located_vertex_and_bounds_the_others() {
         if let Some(l) = l {
             let s = s.expect("a located vertex has a score");
             assert!((s - l.score).abs() < 1e-12, "{s} vs {}", l.score);
-            // The true vertex lies within the radius, so it scores no higher.
+            // The true vertex lies within the radius, so it scores no higher; it is the
+            // prior's centre, whose share the located point carries.
             assert!(t.unwrap_or(0.0) <= l.score + 1e-12);
+            assert_eq!(l.at_prior, *t);
             checked += 1;
         }
     }

@@ -121,6 +121,10 @@ pub struct Located {
     /// blend is a sub-vertex estimate of the point (a query for the next frame that
     /// does not round to the nearest vertex every time).
     pub peak: Vec<(usize, f64)>,
+    /// With a prior ([`locate_near`]): the share of the landmarks that agree at the
+    /// vertex nearest to the prior's centre (the score [`score_at`] gives it); `None`
+    /// without a prior or where the landmarks nearest to the point disagree there.
+    pub at_prior: Option<f64>,
 }
 
 /// Vertices whose votes exceed this share of the best form the peak.
@@ -582,9 +586,11 @@ fn locate_core(
         // votes seen so far. The vertex nearest to the prior starts that bound (the point
         // is usually near where it was); it is scored again in its place below.
         let mut best_votes = 0.0f64;
-        if prune {
-            if let Some(v) = candidates.as_ref().and_then(|c| c.seeds[qi]) {
-                if let Some((votes, _, _)) = score(v, 0.0) {
+        let mut at_prior = None;
+        if let Some(v) = candidates.as_ref().and_then(|c| c.seeds[qi]) {
+            if let Some((votes, weight, _)) = score(v, 0.0) {
+                at_prior = Some((votes / weight).clamp(0.0, 1.0));
+                if prune {
                     best_votes = votes;
                 }
             }
@@ -634,6 +640,7 @@ fn locate_core(
                     score: share.clamp(0.0, 1.0),
                     seen,
                     peak,
+                    at_prior,
                 });
             }
         }

@@ -715,15 +715,16 @@ fn refine(
         let queries: Vec<usize> = matches.iter().map(|x| x.a).collect();
         let at: Vec<usize> = matches.iter().map(|x| x.b).collect();
         let near: Vec<([f64; 3], f64)> = at.iter().map(|&v| (b.mesh.positions[v], r)).collect();
+        // The vertex nearest to each prior's centre is the current end itself, so
+        // `at_prior` is the current end's agreement share.
         let located = locate::locate_near(a, b, &landmarks, &queries, &near, &lp);
-        let now = locate::score_at(a, b, &landmarks, &queries, &at, &lp);
         let mut taken: std::collections::BTreeSet<usize> = at.iter().copied().collect();
         let before = moves;
-        for ((x, l), s) in matches.iter_mut().zip(&located).zip(&now) {
+        for (x, l) in matches.iter_mut().zip(&located) {
             let Some(l) = l else { continue };
             // No score at the current end: the landmarks nearest to it disagree there.
             if l.vertex != x.b
-                && l.score >= s.unwrap_or(0.0) + params.refine_margin
+                && l.score >= l.at_prior.unwrap_or(0.0) + params.refine_margin
                 && !taken.contains(&l.vertex)
             {
                 taken.remove(&x.b);
