@@ -121,6 +121,10 @@ pub struct Located {
     /// blend is a sub-vertex estimate of the point (a query for the next frame that
     /// does not round to the nearest vertex every time).
     pub peak: Vec<(usize, f64)>,
+    /// With a prior ([`locate_near`]): the share of the landmarks that agree at the
+    /// vertex nearest to the prior's centre (the score [`score_at`] gives it); `None`
+    /// without a prior or where the landmarks nearest to the point disagree there.
+    pub at_prior: Option<f64>,
 }
 
 /// Vertices whose votes exceed this share of the best form the peak.
@@ -399,6 +403,36 @@ fn locate_near_with(
     locate_core(src, dst, landmarks, &q, Some(c), p, prune)
 }
 
+/// The score [`locate`] gives query `queries[i]` at the destination vertex `at[i]`
+/// (share of the landmarks seen from both that agree there; `None` with too few seen):
+/// how well a given correspondence agrees with the landmarks.
+pub fn score_at(
+    src: &Shape,
+    dst: &Shape,
+    landmarks: &[(usize, usize)],
+    queries: &[usize],
+    at: &[usize],
+    p: &LocateParams,
+) -> Vec<Option<f64>> {
+    assert_eq!(queries.len(), at.len(), "one vertex per query");
+    let q: Vec<Vec<(usize, f64)>> = queries.iter().map(|&v| vec![(v, 1.0)]).collect();
+    let lists: Vec<Vec<usize>> = at.iter().map(|&v| vec![v]).collect();
+    let seeds: Vec<Option<usize>> = at.iter().map(|&v| Some(v)).collect();
+    let c = Candidates {
+        lists: &lists,
+        seeds: &seeds,
+    };
+    let p = LocateParams {
+        min_fraction: 0.0,
+        max_spread: 0.0,
+        ..p.clone()
+    };
+    locate_core(src, dst, landmarks, &q, Some(c), &p, false)
+        .into_iter()
+        .map(|l| l.map(|l| l.score))
+        .collect()
+}
+
 /// Candidate vertices of a scan with a prior: per query, the destination vertices to
 /// consider (ascending) and the one nearest to the prior's centre, whose votes bound the
 /// scan from the start (see [`locate_core`]).
@@ -552,9 +586,11 @@ fn locate_core(
         // votes seen so far. The vertex nearest to the prior starts that bound (the point
         // is usually near where it was); it is scored again in its place below.
         let mut best_votes = 0.0f64;
-        if prune {
-            if let Some(v) = candidates.as_ref().and_then(|c| c.seeds[qi]) {
-                if let Some((votes, _, _)) = score(v, 0.0) {
+        let mut at_prior = None;
+        if let Some(v) = candidates.as_ref().and_then(|c| c.seeds[qi]) {
+            if let Some((votes, weight, _)) = score(v, 0.0) {
+                at_prior = Some((votes / weight).clamp(0.0, 1.0));
+                if prune {
                     best_votes = votes;
                 }
             }
@@ -604,6 +640,7 @@ fn locate_core(
                     score: share.clamp(0.0, 1.0),
                     seen,
                     peak,
+                    at_prior,
                 });
             }
         }
