@@ -39,19 +39,21 @@ const RESOLUTION: usize = 256;
 // instead of 34), both with the tracker of 42a5f4c, (C) at ecc3362 (growth tuned), (D)
 // with grow_sigma 0.03, (E) with located track points (predictions and reference
 // points, 0ac44b4), (F) with undetected tracks also reported at their located points, and
-// (G) with ended reference tracks resuming and locations keeping tracks alive (session 4).
+// (G) with ended reference tracks resuming and locations keeping tracks alive (session 4),
+// (H) with the matcher's one-level time on open scans and too-small reference match sets
+// dropped (tracks.ref_min_share, session 5).
 
 /// Mean track accuracy (share of features on a correct track, reference frame left out).
-/// Measured (A) 69.7 %, (B) 66.6 %, (C) 68.8 %, (D) 70.5 %, (E) 70.4 %, (F) 74.3 %, (G) 74.0 %;
-/// margin about 7 points below the lowest.
+/// Measured (A) 69.7 %, (B) 66.6 %, (C) 68.8 %, (D) 70.5 %, (E) 70.4 %, (F) 74.3 %, (G) 74.0 %,
+/// (H) 79.9 %; margin about 10 points below the latest.
 /// (On 24-30 frame dances at 10k vertices the chaining without position evidence scored
 /// 46-61 % with matcher A and 47-55 % with B, where this one scores 71-84 % and 69-75 %.)
-const MIN_MEAN_ACCURACY: f64 = 0.60;
+const MIN_MEAN_ACCURACY: f64 = 0.70;
 /// Identity switches per 100 object-frames of coverage, by the CLEAR MOT rule (a track
 /// keeps its object while still within the radius). Measured (G) 20.0, and 45.8 with
-/// garbage matches; margin 10. (A)-(F) were counted by the nearest-point rule, which also
+/// garbage matches; (H) 10.1, and 44.9 with garbage; margin 10 above (H). (A)-(F) were counted by the nearest-point rule, which also
 /// counts two tracks within the radius trading places: 37.9, 56.1, 55.0, 56.1, 62.1, 50.9.
-const MAX_SWITCHES_PER_100: f64 = 30.0;
+const MAX_SWITCHES_PER_100: f64 = 20.0;
 /// Garbage matches must cost at least this much mean accuracy. Measured (A) 69.7 -> 40.8 %
 /// (29 points), (B) 66.6 -> 33.7 % (33 points), (E) 70.4 -> 31.6 %; positions alone still carry some tracks,
 /// which is what they are for. Margin 14 points below the lower.
@@ -186,7 +188,7 @@ fn seeded_dance_is_tracked_accurately_and_garbage_matches_are_not() {
         "{:.2} identity switches per 100 object-frames > {MAX_SWITCHES_PER_100}",
         real.switches_per_100_frames
     );
-    // The switch count must see garbage too (measured 45.8 against 20.0).
+    // The switch count must see garbage too (measured 44.9 against 10.1).
     assert!(
         garbage.switches_per_100_frames >= real.switches_per_100_frames + 10.0,
         "garbage matches give {:.2} switches per 100 (real {:.2})",
