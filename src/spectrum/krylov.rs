@@ -10,7 +10,7 @@
 //! the Lanczos recurrence couples (last two blocks, the kept Ritz vectors after a
 //! restart), then one full pass against the whole basis (a third only if the norms drop
 //! by half: "twice is enough"; its subtraction skipped when the coefficients are at
-//! rounding level, see `ORTHO_SKIP`), then Cholesky-QR twice inside the block. The
+//! rounding level, see [`KrylovParams::ortho_skip`]), then Cholesky-QR twice inside the block. The
 //! coefficients `V^T M W` come from a streaming kernel ([`crate::spectrum::tsgemm`]). The projected
 //! matrix `H = V^T M T V` comes for free from the Gram–Schmidt coefficients. Restarts keep
 //! the best Ritz vectors (Krylov–Schur), so memory stays at `max_basis` columns.
