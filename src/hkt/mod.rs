@@ -510,12 +510,26 @@ pub fn prepare_shape_mixed(
     let (taus, core) = features::extended_times(fp);
     let trunc = ns.truncation(taus[core.start]);
     if trunc > 1e-2 {
-        tracing::warn!(
-            k,
-            tau_min = taus[0],
-            truncation = trunc,
-            "too few eigenpairs to resolve the smallest HKS time; small-scale HKS is smoothed"
-        );
+        // Once per process as a warning: the tracker's defaults (k = 100 at 10k vertices)
+        // are chosen by measurement with this truncation, and a warning on every frame
+        // of a capture says nothing new after the first.
+        static WARNED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+        if !WARNED.swap(true, std::sync::atomic::Ordering::Relaxed) {
+            tracing::warn!(
+                k,
+                tau_min = taus[0],
+                truncation = trunc,
+                "too few eigenpairs to resolve the smallest HKS time; small-scale HKS is \
+                 smoothed (said once; later shapes log it at debug level)"
+            );
+        } else {
+            tracing::debug!(
+                k,
+                tau_min = taus[0],
+                truncation = trunc,
+                "too few eigenpairs to resolve the smallest HKS time"
+            );
+        }
     }
     let hks = features::hks(&ns, &taus);
     let hks_ms = ms(t0);
