@@ -127,14 +127,14 @@ impl Default for TrackParams {
             report_located: true,
             // The matcher grows a reference match set from its tensor seeds only when
             // they are at least 6 and a fifth of the smaller feature set
-            // (MatchParams::grow_min_seed_share); below that it returns the bare seeds.
-            // On the simulated dances the counts split there: 24-35 reference matches,
-            // ~90 % within the 5 % radius, or 4-9 (frames with the arms up or folded,
-            // far from the reference pose), ~45 % within it. Those few steered tracks
-            // and located points wrong; dropping them (share 0.2, the same for any
-            // threshold from 10 to 22 matches): accuracy 75.0 -> 80.0 % and 79.4 ->
-            // 81.9 %, switches 20.9 -> 10.0 and 10.8 -> 8.1 per 100 object-frames, drift
-            // -4.6 -> -6.9 and +1.2 -> -3.0 points (40 / 30 frames, seeds 0 / 1).
+            // (MatchParams::grow_min_seed_share), which is presumably why the counts
+            // split: on the 40-frame simulated dance (seed 0) frames had 24-35 reference
+            // matches, 93 % within the 5 % radius (285 of 306), or 4-9 (arms up or
+            // folded, far from the reference pose), 51 % within it (88 of 173). Those few
+            // steered tracks and located points wrong; dropping them (share 0.2; 12, 16
+            // and 22 matches gave the same tracks, 8 did not): accuracy 75.0 -> 80.0 % and
+            // 79.4 -> 81.9 %, switches 20.9 -> 10.0 and 10.8 -> 8.1 per 100 object-frames,
+            // drift -4.6 -> -6.9 and +1.2 -> -3.0 points (40 / 30 frames, seeds 0 / 1).
             ref_min_share: 0.2,
         }
     }
