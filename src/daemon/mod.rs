@@ -1034,24 +1034,15 @@ fn commit_good<P: FrameProcessor>(
         }),
         _ => Vec::new(),
     };
-    // A reference match set too small for the matcher to have grown it is mostly wrong
+    // A reference match set this small (far from the reference pose) is about half wrong
     // (TrackParams::ref_min_share): this frame tracks by the previous frame alone.
     let ref_features = c.reference.as_ref().map_or(0, |r| proc.features(r).len());
-    let ref_matches_dropped =
-        if c.st
-            .tracks
+    let usable =
+        c.st.tracks
             .params
-            .reference_usable(ref_matches.len(), feats.len(), ref_features)
-        {
-            0
-        } else {
-            ref_matches.len()
-        };
-    let ref_matches = if ref_matches_dropped > 0 {
-        Vec::new()
-    } else {
-        ref_matches
-    };
+            .reference_usable(ref_matches.len(), feats.len(), ref_features);
+    let ref_matches_dropped = if usable { 0 } else { ref_matches.len() };
+    let ref_matches = if usable { ref_matches } else { Vec::new() };
     let match_ref_ms = ms(t);
 
     // Tracks and quality.

@@ -57,13 +57,10 @@ pub fn inner_products(out: MatMut<'_, f64>, v: MatRef<'_, f64>, x: MatRef<'_, f6
     crate::vzero::clear();
 }
 
+/// (`is_x86_feature_detected!` caches what it finds, so this is cheap per call.)
 #[cfg(target_arch = "x86_64")]
 fn has_avx2_fma() -> bool {
-    use std::sync::OnceLock;
-    static HAS: OnceLock<bool> = OnceLock::new();
-    *HAS.get_or_init(|| {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-    })
+    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
 }
 
 #[cfg(target_arch = "x86_64")]
