@@ -1,6 +1,7 @@
 //! Block Gram–Schmidt shapes: faer's general product against the streaming kernel of
 //! `spectrum::tsgemm` for the projection coefficients `V^T X` (V n x c, X n x 8), and
-//! faer's update `X -= V C`, one thread. Prints one JSON object per basis size.
+//! faer's update `X -= V C` against the chunked kernel of the same module, one thread. Prints one
+//! JSON object per basis size.
 //!
 //! ```text
 //! cargo run --release --example gs_probe -- [--n N] [--reps R]
@@ -10,7 +11,7 @@
 
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, Par};
-use hkt_track::spectrum::tsgemm::inner_products;
+use hkt_track::spectrum::tsgemm::{inner_products, subtract_products};
 use std::time::Instant;
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -71,14 +72,19 @@ fn main() {
             );
             hkt_track::vzero::clear();
         });
+        let kernel_update = time(reps, || {
+            subtract_products(x.as_mut(), v.as_ref(), coef.as_ref())
+        });
         let gb = (n * c * 8) as f64 / 1e9;
         println!(
             "{}",
             serde_json::json!({
                 "n": n, "c": c, "b": b, "reps": reps,
                 "faer_vtx_ms": faer_vtx, "kernel_vtx_ms": kernel_vtx, "faer_update_ms": faer_update,
+                "kernel_update_ms": kernel_update,
                 "gb_per_s": {"faer_vtx": gb / faer_vtx * 1e3, "kernel_vtx": gb / kernel_vtx * 1e3,
-                             "faer_update": gb / faer_update * 1e3},
+                             "faer_update": gb / faer_update * 1e3,
+                             "kernel_update": gb / kernel_update * 1e3},
             })
         );
     }

@@ -28,7 +28,7 @@
 // loops over several parallel arrays read better than zipped iterators.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
-use crate::spectrum::tsgemm::inner_products;
+use crate::spectrum::tsgemm::{inner_products, subtract_products};
 use faer::linalg::matmul::matmul;
 use faer::prelude::*;
 use faer::{Accum, Mat, MatMut, MatRef};
@@ -209,7 +209,7 @@ fn orthonormalise(
             let mut t = tmp.rb_mut().subrows_mut(s0, len);
             weigh(mw.rb_mut(), w.rb(), m);
             inner_products(t.rb_mut(), vs, mw.rb());
-            gemm(w.rb_mut(), Accum::Add, vs, t.rb(), -1.0);
+            subtract_products(w.rb_mut(), vs, t.rb());
             for j in 0..b {
                 for i in 0..len {
                     coef[(s0 + i, j)] += t[(i, j)];
@@ -230,7 +230,7 @@ fn orthonormalise(
                 // The first pass left nothing worth removing (KrylovParams::ortho_skip).
                 break;
             }
-            gemm(w.rb_mut(), Accum::Add, v, tmp.rb(), -1.0);
+            subtract_products(w.rb_mut(), v, tmp.rb());
             for j in 0..b {
                 for i in 0..c {
                     coef[(i, j)] += tmp[(i, j)];

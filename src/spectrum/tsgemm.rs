@@ -1,20 +1,28 @@
-//! Tall-skinny inner products `V^T X` for block Gram–Schmidt.
+//! Tall-skinny products for block Gram–Schmidt: the coefficients `V^T X` and the update
+//! `W <- W - V C`.
 //!
 //! The Krylov basis `V` is n x c (c up to ~3.6 nev, 10k x 360 doubles = 29 MB at the
-//! tracker's size) and each new block `X` is n x b (b = 8). The projection
-//! coefficients `V^T X` are c x b dot products of length n: the work is reading `V`
-//! once, so the product is bound by memory bandwidth, not by flops. faer's general
-//! matrix product packs `V^T` into panels first, which costs a second pass over `V`:
-//! measured on the project's AVX-512 Xeon (n = 10k, b = 8, one thread, medians of 31,
-//! `examples/gs_probe`) faer took 3.76 ms at c = 300 (6.4 GB/s of `V`), the streaming
-//! kernel below 2.41 ms (9.9 GB/s); 1.72 against 1.25 ms at c = 200, 0.61 against 0.55 ms
-//! at c = 100, where `V` still fits in cache.
+//! tracker's size, 104k x 240 = 200 MB at 100k vertices) and each new block `X` is n x b
+//! (b = 8). Both products read `V` once and do 2 b flops per element of it, so they are
+//! bound by memory bandwidth, not by flops. faer's general matrix product packs `V^T`
+//! into panels first, which costs a second pass over `V`: measured on the project's
+//! AVX-512 Xeon (n = 10k, b = 8, one thread, medians of 31, `examples/gs_probe`) faer
+//! took 3.76 ms at c = 300 (6.4 GB/s of `V`), the streaming kernel below 2.41 ms
+//! (9.9 GB/s); 1.72 against 1.25 ms at c = 200, 0.61 against 0.55 ms at c = 100, where
+//! `V` still fits in cache.
 //!
-//! The kernel streams two columns of `V` against four of `X` at a time (eight AVX2 FMA
-//! accumulators over four rows each), so each element of `V` is loaded from memory once
-//! per group of four `X` columns and the second group reads it from cache. It needs
-//! AVX2 and FMA at run time and unit row stride; anything else goes to faer's product.
-//! Results agree with faer's to rounding (the sums are associated differently).
+//! The coefficient kernel streams two columns of `V` against four of `X` at a time (eight
+//! AVX2 FMA accumulators over four rows each), so each element of `V` is loaded from
+//! memory once per group of four `X` columns and the second group reads it from cache.
+//! It works through the rows in chunks of [`CHUNK`]: without them every pair of `V`'s
+//! columns streamed all of `X` again, which stays in cache at 10k rows (640 KB) but not
+//! at 104k (6.6 MB), and the kernel fell to 2.7 GB/s there, below faer (6.2 GB/s). With
+//! them, at n = 104k, c = 200: 23 ms against 62 ms before and faer's 27 ms (medians of 5,
+//! a helper's build running). The update kernel works the same way (chunks of
+//! [`UPDATE_CHUNK`] rows, two columns of `V` against four of `W`, `W`'s chunk in the
+//! first-level cache): 34 against faer's 59 ms at c = 200, 41 against 78 ms at c = 300.
+//! Both need AVX2 and FMA at run time and unit row stride; anything else goes to faer's
+//! product. Results agree with faer's to rounding (the sums are associated differently).
 //!
 //! ```
 //! use faer::Mat;
@@ -57,11 +65,42 @@ pub fn inner_products(out: MatMut<'_, f64>, v: MatRef<'_, f64>, x: MatRef<'_, f6
     crate::vzero::clear();
 }
 
+/// `w <- w - V C` (`w` n x b, `v` n x c, `coef` c x b): the Gram–Schmidt update, row
+/// chunk by row chunk like [`inner_products`] (faer's general product streamed `V` at
+/// 3.3 GB/s at n = 104k, c = 200, b = 8, the chunked kernel at about twice that, see
+/// `examples/gs_probe`).
+pub fn subtract_products(w: MatMut<'_, f64>, v: MatRef<'_, f64>, coef: MatRef<'_, f64>) {
+    assert_eq!(v.nrows(), w.nrows(), "V and W need the same rows");
+    assert_eq!(coef.nrows(), v.ncols(), "C needs one row per column of V");
+    assert_eq!(
+        coef.ncols(),
+        w.ncols(),
+        "C needs one column per column of W"
+    );
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2_fma() && v.row_stride() == 1 && w.row_stride() == 1 {
+        // SAFETY: AVX2 and FMA are present (checked above); the kernel reads `v`, `coef`
+        // and writes `w` only within their shapes, through their strides.
+        unsafe { avx2::subtract_products(w, v, coef) };
+        return;
+    }
+    matmul(w, Accum::Add, v, coef, -1.0, crate::spectrum::par());
+    crate::vzero::clear();
+}
+
 /// (`is_x86_feature_detected!` caches what it finds, so this is cheap per call.)
 #[cfg(target_arch = "x86_64")]
 fn has_avx2_fma() -> bool {
     std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
 }
+
+/// Rows per chunk of the coefficient kernel: X's chunk (CHUNK x 8 doubles = 64 KiB) stays
+/// in the core's cache while V's columns stream past it.
+const CHUNK: usize = 1024;
+
+/// Rows per chunk of the update kernel: W's chunk (256 x 8 doubles = 16 KiB) stays in the
+/// first-level cache.
+const UPDATE_CHUNK: usize = 256;
 
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
@@ -79,23 +118,25 @@ mod avx2 {
         _mm_cvtsd_f64(_mm_add_sd(s, h))
     }
 
-    /// Dot products of `VC` columns of `v` (from `i`) with `XC` columns of `x` (from `j`),
-    /// into `out[(i + p, j + q)]`.
+    /// Dot products of `VC` columns of `v` (from `i`) with `XC` columns of `x` (from `j`)
+    /// over rows `r0..r1`, added to `out[(i + p, j + q)]`.
     #[inline]
     #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
     unsafe fn tile<const VC: usize, const XC: usize>(
         out: &mut MatMut<'_, f64>,
         v: MatRef<'_, f64>,
         x: MatRef<'_, f64>,
         i: usize,
         j: usize,
+        r0: usize,
+        r1: usize,
     ) {
-        let n = v.nrows();
         let vp: [*const f64; VC] = std::array::from_fn(|p| v.ptr_at(0, i + p));
         let xp: [*const f64; XC] = std::array::from_fn(|q| x.ptr_at(0, j + q));
         let mut acc = [[_mm256_setzero_pd(); XC]; VC];
-        let mut t = 0;
-        while t + 4 <= n {
+        let mut t = r0;
+        while t + 4 <= r1 {
             let vs: [__m256d; VC] = std::array::from_fn(|p| _mm256_loadu_pd(vp[p].add(t)));
             for q in 0..XC {
                 let xq = _mm256_loadu_pd(xp[q].add(t));
@@ -108,36 +149,125 @@ mod avx2 {
         for p in 0..VC {
             for q in 0..XC {
                 let mut s = hsum(acc[p][q]);
-                for r in t..n {
+                for r in t..r1 {
                     s += *vp[p].add(r) * *xp[q].add(r);
                 }
-                out[(i + p, j + q)] = s;
+                out[(i + p, j + q)] += s;
             }
+        }
+    }
+
+    /// `w[r0..r1, j..j + XC] -= v[r0..r1, i..i + VC] coef[i..i + VC, j..j + XC]`.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn update<const VC: usize, const XC: usize>(
+        w: &mut MatMut<'_, f64>,
+        v: MatRef<'_, f64>,
+        coef: MatRef<'_, f64>,
+        i: usize,
+        j: usize,
+        r0: usize,
+        r1: usize,
+    ) {
+        let vp: [*const f64; VC] = std::array::from_fn(|p| v.ptr_at(0, i + p));
+        let wp: [*mut f64; XC] = std::array::from_fn(|q| {
+            w.as_ptr_mut()
+                .wrapping_offset((j + q) as isize * w.col_stride())
+        });
+        let cs: [[f64; XC]; VC] =
+            std::array::from_fn(|p| std::array::from_fn(|q| coef[(i + p, j + q)]));
+        let cb: [[__m256d; XC]; VC] =
+            std::array::from_fn(|p| std::array::from_fn(|q| _mm256_set1_pd(cs[p][q])));
+        let mut t = r0;
+        while t + 4 <= r1 {
+            let vs: [__m256d; VC] = std::array::from_fn(|p| _mm256_loadu_pd(vp[p].add(t)));
+            for q in 0..XC {
+                let mut x = _mm256_loadu_pd(wp[q].add(t));
+                for p in 0..VC {
+                    x = _mm256_fnmadd_pd(vs[p], cb[p][q], x);
+                }
+                _mm256_storeu_pd(wp[q].add(t), x);
+            }
+            t += 4;
+        }
+        for r in t..r1 {
+            for q in 0..XC {
+                let mut x = *wp[q].add(r);
+                for p in 0..VC {
+                    x -= *vp[p].add(r) * cs[p][q];
+                }
+                *wp[q].add(r) = x;
+            }
+        }
+    }
+
+    /// `w <- w - V C` for unit row strides of `w` and `v`.
+    #[target_feature(enable = "avx2,fma")]
+    pub unsafe fn subtract_products(
+        mut w: MatMut<'_, f64>,
+        v: MatRef<'_, f64>,
+        coef: MatRef<'_, f64>,
+    ) {
+        let (n, c, b) = (v.nrows(), v.ncols(), w.ncols());
+        // Row chunks small enough that W's chunk (UPDATE_CHUNK x b) stays in the first-level
+        // cache while V's columns stream past it.
+        let mut r0 = 0;
+        while r0 < n {
+            let r1 = (r0 + super::UPDATE_CHUNK).min(n);
+            let mut i = 0;
+            while i < c {
+                let two = i + 2 <= c;
+                let mut j = 0;
+                while j < b {
+                    match (two, b - j) {
+                        (true, r) if r >= 4 => update::<2, 4>(&mut w, v, coef, i, j, r0, r1),
+                        (true, 3) => update::<2, 3>(&mut w, v, coef, i, j, r0, r1),
+                        (true, 2) => update::<2, 2>(&mut w, v, coef, i, j, r0, r1),
+                        (true, _) => update::<2, 1>(&mut w, v, coef, i, j, r0, r1),
+                        (false, r) if r >= 4 => update::<1, 4>(&mut w, v, coef, i, j, r0, r1),
+                        (false, 3) => update::<1, 3>(&mut w, v, coef, i, j, r0, r1),
+                        (false, 2) => update::<1, 2>(&mut w, v, coef, i, j, r0, r1),
+                        (false, _) => update::<1, 1>(&mut w, v, coef, i, j, r0, r1),
+                    }
+                    j += (b - j).min(4);
+                }
+                i += if two { 2 } else { 1 };
+            }
+            r0 = r1;
         }
     }
 
     /// `out <- V^T X` for unit row strides.
     #[target_feature(enable = "avx2,fma")]
     pub unsafe fn inner_products(mut out: MatMut<'_, f64>, v: MatRef<'_, f64>, x: MatRef<'_, f64>) {
-        let (c, b) = (v.ncols(), x.ncols());
-        let mut i = 0;
-        while i < c {
-            let two = i + 2 <= c;
-            let mut j = 0;
-            while j < b {
-                match (two, b - j) {
-                    (true, r) if r >= 4 => tile::<2, 4>(&mut out, v, x, i, j),
-                    (true, 3) => tile::<2, 3>(&mut out, v, x, i, j),
-                    (true, 2) => tile::<2, 2>(&mut out, v, x, i, j),
-                    (true, _) => tile::<2, 1>(&mut out, v, x, i, j),
-                    (false, r) if r >= 4 => tile::<1, 4>(&mut out, v, x, i, j),
-                    (false, 3) => tile::<1, 3>(&mut out, v, x, i, j),
-                    (false, 2) => tile::<1, 2>(&mut out, v, x, i, j),
-                    (false, _) => tile::<1, 1>(&mut out, v, x, i, j),
+        let (n, c, b) = (v.nrows(), v.ncols(), x.ncols());
+        out.fill(0.0);
+        // Row chunks: the chunk of X (CHUNK x b) stays in cache while every column of V
+        // passes over it, so V and X are each read from memory once (see the module docs).
+        let mut r0 = 0;
+        while r0 < n {
+            let r1 = (r0 + super::CHUNK).min(n);
+            let mut i = 0;
+            while i < c {
+                let two = i + 2 <= c;
+                let mut j = 0;
+                while j < b {
+                    match (two, b - j) {
+                        (true, r) if r >= 4 => tile::<2, 4>(&mut out, v, x, i, j, r0, r1),
+                        (true, 3) => tile::<2, 3>(&mut out, v, x, i, j, r0, r1),
+                        (true, 2) => tile::<2, 2>(&mut out, v, x, i, j, r0, r1),
+                        (true, _) => tile::<2, 1>(&mut out, v, x, i, j, r0, r1),
+                        (false, r) if r >= 4 => tile::<1, 4>(&mut out, v, x, i, j, r0, r1),
+                        (false, 3) => tile::<1, 3>(&mut out, v, x, i, j, r0, r1),
+                        (false, 2) => tile::<1, 2>(&mut out, v, x, i, j, r0, r1),
+                        (false, _) => tile::<1, 1>(&mut out, v, x, i, j, r0, r1),
+                    }
+                    j += (b - j).min(4);
                 }
-                j += (b - j).min(4);
+                i += if two { 2 } else { 1 };
             }
-            i += if two { 2 } else { 1 };
+            r0 = r1;
         }
     }
 }
@@ -179,6 +309,39 @@ mod tests {
                     assert!(
                         err <= 1e-13 * scale.max(1.0),
                         "n={n} c={c} b={b} ({i},{j}): {err}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn update_agrees_with_direct_sums_on_ragged_shapes() {
+        for &(n, c, b) in &[
+            (1, 1, 1),
+            (7, 3, 5),
+            (1003, 9, 8),
+            (4096, 16, 3),
+            (513, 2, 7),
+        ] {
+            let big = Mat::<f64>::from_fn(n + 5, c + 2, |i, j| {
+                (((i * 31 + j * 17) % 23) as f64 - 11.0) / 7.0
+            });
+            let v = big.as_ref().submatrix(2, 1, n, c);
+            let coef = Mat::<f64>::from_fn(c, b, |i, j| ((i * 7 + j * 3) % 5) as f64 - 2.0);
+            let w0 = Mat::<f64>::from_fn(n, b, |i, j| (((i * 13 + j * 5) % 19) as f64 - 9.0) / 3.0);
+            let mut w = w0.clone();
+            subtract_products(w.as_mut(), v, coef.as_ref());
+            for t in 0..n {
+                for q in 0..b {
+                    let want = w0[(t, q)] - (0..c).map(|p| v[(t, p)] * coef[(p, q)]).sum::<f64>();
+                    let scale = 1.0
+                        + (0..c)
+                            .map(|p| (v[(t, p)] * coef[(p, q)]).abs())
+                            .sum::<f64>();
+                    assert!(
+                        (w[(t, q)] - want).abs() <= 1e-13 * scale,
+                        "n={n} c={c} b={b} ({t},{q})"
                     );
                 }
             }
