@@ -61,15 +61,25 @@ fn capture_pair_meets_precision_with_enough_matches() {
     assert!(hkt.score.precision_5 >= 0.95, "{}", hkt.score.precision_5);
     // The refinement (B ends moved to the best-agreeing vertex nearby), measured
     // 2026-12-15: Eq. 8 1.35 -> 0.87 mean edge lengths, 41 -> 43 of 44 within 5 %.
+    // Its final check drops the matches whose nearest other matches disagree with their
+    // end: the two with the largest errors (4.8 and 8.2 edges, the one beyond 5 %),
+    // Eq. 8 0.87 -> 0.70, 42 matches all within 5 %.
     let raw = by("hkt-unrefined");
     println!(
-        "refined eq8 {:.2} p5 {:.3}; unrefined eq8 {:.2} p5 {:.3}",
-        hkt.score.eq8_mean, hkt.score.precision_5, raw.score.eq8_mean, raw.score.precision_5
+        "refined eq8 {:.2} p5 {:.3} ({} matches); unrefined eq8 {:.2} p5 {:.3} ({})",
+        hkt.score.eq8_mean,
+        hkt.score.precision_5,
+        hkt.score.matches,
+        raw.score.eq8_mean,
+        raw.score.precision_5,
+        raw.score.matches
     );
-    assert_eq!(hkt.score.matches, raw.score.matches);
-    assert!(hkt.score.eq8_mean <= 1.0, "{}", hkt.score.eq8_mean);
-    assert!(hkt.score.eq8_mean < 0.8 * raw.score.eq8_mean);
+    assert!(hkt.score.matches <= raw.score.matches);
+    assert!(hkt.score.matches + 4 >= raw.score.matches);
+    assert!(hkt.score.eq8_mean <= 0.75, "{}", hkt.score.eq8_mean);
+    assert!(hkt.score.eq8_mean < 0.6 * raw.score.eq8_mean);
     assert!(hkt.score.correct_5 > raw.score.correct_5);
+    assert!(hkt.score.precision_5 >= 0.97, "{}", hkt.score.precision_5);
     assert!(hkt.score.hallucinated_share <= 0.05);
     assert!(nn.score.precision_5 < 0.5, "{}", nn.score.precision_5);
 }

@@ -34,7 +34,9 @@
 //! 7. Refinement: every match's B end may move within `refine_radius` to the vertex
 //!    whose landmark distances agree clearly better with its A end's (`refine_*`). On the
 //!    eval pairs (2026-12-15) it lowered Eq. 8 on every pair (partial-partial 1.35 ->
-//!    0.87, james 0.43 -> 0.21 mean edge lengths) and the mean geodesic error.
+//!    0.87, james 0.43 -> 0.21 mean edge lengths) and the mean geodesic error. Last, a
+//!    match whose nearest other matches still disagree with its end is dropped
+//!    (partial-partial: its two worst matches, Eq. 8 0.87 -> 0.70; james, pose: none).
 //!
 //! Times are relative to the scan's own area, `tau = t / A`: the defaults
 //! `tau_two = 0.006` and `tau_one = 0.01` play the role of the paper's t = 20 and t = 60
@@ -326,6 +328,9 @@ pub struct MatchStats {
     pub relocated: usize,
     /// Moves of matches' B ends by the refinement (step 7), all rounds together.
     pub refined: usize,
+    /// Matches dropped at the end of the refinement because the matches nearest to them
+    /// disagree with their end (step 7).
+    pub unscored: usize,
     /// Milliseconds: refinement (also counted in `relocate_ms`).
     pub refine_ms: f64,
     /// Milliseconds: relocation.
@@ -695,8 +700,35 @@ fn relocate(a: &Shape, b: &Shape, mut m: Matching, params: &MatchParams) -> Matc
     m.stats.relocated = added;
     let t = Instant::now();
     m.stats.refined = refine(a, b, &mut m.matches, &lp, params);
+    if params.refine_radius > 0.0 {
+        m.stats.unscored = drop_unscored(a, b, &mut m.matches, &lp);
+    }
     m.stats.refine_ms = ms(t);
     m
+}
+
+/// The end of step 7: a match whose B end the landmarks nearest to its A end disagree
+/// with ([`locate::score_at`] gives no agreement share there: one of the `gate` other
+/// matches nearest to it is off by more than 3 `sigma` at the relocation's width, or
+/// fewer than `min_anchors` are seen) is dropped; the refinement could not bring it
+/// into line with its neighbours. Measured on the eval pairs (2026-12-15): on
+/// partial-partial it drops the two matches with the largest errors (4.8 and 8.2 mean
+/// edge lengths, the only one beyond 5 %): Eq. 8 0.87 -> 0.70, P@5 0.98 -> 1.00, 44 -> 42
+/// matches; on james and pose it drops nothing. Returns the number dropped.
+fn drop_unscored(
+    a: &Shape,
+    b: &Shape,
+    matches: &mut Vec<Match>,
+    lp: &locate::LocateParams,
+) -> usize {
+    let landmarks: Vec<(usize, usize)> = matches.iter().map(|x| (x.a, x.b)).collect();
+    let queries: Vec<usize> = matches.iter().map(|x| x.a).collect();
+    let at: Vec<usize> = matches.iter().map(|x| x.b).collect();
+    let scored = locate::score_at(a, b, &landmarks, &queries, &at, lp);
+    let before = matches.len();
+    let mut it = scored.iter();
+    matches.retain(|_| it.next().is_some_and(|s| s.is_some()));
+    before - matches.len()
 }
 
 /// Step 7: every match's B end moves to the vertex within `refine_radius` of it whose
