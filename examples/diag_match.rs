@@ -145,6 +145,40 @@ fn main() -> anyhow::Result<()> {
                     sv / nv.max(1) as f64,
                     0.05 * sqrt_area / e_bar
                 );
+                if *label == "refine" || *label == "relocate" {
+                    for sig in [p.locate_sigma, p.refine_sigma] {
+                        let lp = hkt::locate::LocateParams {
+                            tau: p.locate_tau,
+                            sigma: sig,
+                            min_fraction: 0.0,
+                            eps_h: p.eps_h,
+                            time_ratio: m.stats.log_time_shift.exp() * b.area / a.area,
+                            locality: p.locate_locality,
+                            max_spread: 0.0,
+                            ..hkt::locate::LocateParams::default()
+                        };
+                        let lm: Vec<(usize, usize)> =
+                            m.matches.iter().map(|x| (x.a, x.b)).collect();
+                        let q: Vec<usize> = m.matches.iter().map(|x| x.a).collect();
+                        let at: Vec<usize> = m.matches.iter().map(|x| x.b).collect();
+                        let sh = hkt::locate::score_at(&a, &b, &lm, &q, &at, &lp);
+                        let mut rows: Vec<(f64, f64)> = sh
+                            .iter()
+                            .zip(&edges)
+                            .map(|(s, &e)| (s.unwrap_or(-1.0), e))
+                            .collect();
+                        rows.sort_by(|x, y| x.0.total_cmp(&y.0));
+                        let txt: Vec<String> = rows
+                            .iter()
+                            .take(12)
+                            .map(|r| format!("{:.2}/{:.1}", r.0, r.1))
+                            .collect();
+                        println!(
+                            "    share@sigma {sig} (share/error edges, lowest 12): {}",
+                            txt.join(" ")
+                        );
+                    }
+                }
                 if *label == "relocate" {
                     before = m
                         .matches
@@ -169,7 +203,7 @@ fn main() -> anyhow::Result<()> {
                         }
                     }
                 }
-                if *label == "relocate" {
+                if *label == "relocate" || *label == "refine" {
                     // Eq. 8 per match, as metrics.rs computes it.
                     let pa: Vec<SurfacePoint> = m
                         .matches
@@ -198,6 +232,13 @@ fn main() -> anyhow::Result<()> {
                         rows.push(((d1 - d2).abs() / e_bar, i, j, d1 / e_bar, d2 / e_bar));
                     }
                     rows.sort_by(|x, y| y.0.total_cmp(&x.0));
+                    let tot: f64 = rows.iter().map(|r| r.0).sum();
+                    println!(
+                        "    eq8 sum {:.2} over {}, top-6 share {:.2}",
+                        tot,
+                        rows.len(),
+                        rows.iter().take(6).map(|r| r.0).sum::<f64>() / tot
+                    );
                     for r in rows.iter().take(6) {
                         let (i, j) = (r.1, r.2);
                         println!("    eq8 {:.2} i{} j{} dA {:.2} dB {:.2} ei {:.2} ej {:.2} | a {} {} b {} {} | ta {:?} {:?} tb {:?} {:?} | dA(j->i) {:.2} dB(j->i) {:.2}", r.0, i, j, r.3, r.4, edges[i], edges[j],
