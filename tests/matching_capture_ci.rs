@@ -83,3 +83,37 @@ fn capture_pair_meets_precision_with_enough_matches() {
     assert!(hkt.score.hallucinated_share <= 0.05);
     assert!(nn.score.precision_5 < 0.5, "{}", nn.score.precision_5);
 }
+
+/// Complete body against single-view captures of it (rest pose and dance pose): the
+/// tensor verifies only a handful of matches here (too few to grow or relocate from; the
+/// capture's HKS ranks the true partner among the first six for about half of the
+/// features that have one, `examples/diag_shift.rs`), so what is guarded is that the few
+/// are right: the final check of the refinement drops partial-pose's hallucinated match
+/// (33 edges off; before it: 5 matches, 1 hallucinated, 3 within 10 %).
+#[test]
+fn complete_vs_capture_keeps_no_hallucination() {
+    let mut lib = Library::new(std::path::Path::new("/nonexistent: the body is embedded"));
+    let params = EvalParams {
+        methods: vec![MethodSpec {
+            label: "hkt".into(),
+            params: MatchParams::default(),
+        }],
+        ..EvalParams::default()
+    };
+    let mut ev = Evaluator::new();
+    // Measured 2026-12-15: partial 5 matches, 3 within 5 %, 5 within 10 %; partial-pose
+    // 4 matches, 2 within 5 %, 3 within 10 %; none hallucinated.
+    for (name, min_matches, min_correct_10) in [("partial", 5, 5), ("partial-pose", 4, 3)] {
+        let pair = build_pair(name, &mut lib, &PairParams::default()).unwrap();
+        let r = ev.evaluate(&pair, &params).unwrap();
+        let s = &r.results[0].score;
+        println!(
+            "{name}: {} matches, {} within 5 %, {} within 10 %, {} hallucinated",
+            s.matches, s.correct_5, s.correct_10, s.hallucinated
+        );
+        assert!(r.results[0].error.is_none(), "{:?}", r.results[0].error);
+        assert_eq!(s.hallucinated, 0, "{name}");
+        assert!(s.matches >= min_matches, "{name}: {}", s.matches);
+        assert!(s.correct_10 >= min_correct_10, "{name}: {}", s.correct_10);
+    }
+}
