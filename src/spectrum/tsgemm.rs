@@ -202,34 +202,26 @@ mod avx2 {
         }
     }
 
-    /// `w <- w - V C` for unit row strides of `w` and `v`.
-    #[target_feature(enable = "avx2,fma")]
-    pub unsafe fn subtract_products(
-        mut w: MatMut<'_, f64>,
-        v: MatRef<'_, f64>,
-        coef: MatRef<'_, f64>,
+    /// Calls `visit(two, rest, i, j, r0, r1)` for every tile of a chunked product over
+    /// `n` rows, `c` columns of V and `b` of the other matrix: rows `r0..r1` in chunks of
+    /// `chunk`, V's columns `i..` two at a time (`two`, else the last one alone), the
+    /// other's columns `j..` four at a time (`rest` columns left from `j`).
+    fn walk(
+        n: usize,
+        c: usize,
+        b: usize,
+        chunk: usize,
+        mut visit: impl FnMut(bool, usize, usize, usize, usize, usize),
     ) {
-        let (n, c, b) = (v.nrows(), v.ncols(), w.ncols());
-        // Row chunks small enough that W's chunk (UPDATE_CHUNK x b) stays in the first-level
-        // cache while V's columns stream past it.
         let mut r0 = 0;
         while r0 < n {
-            let r1 = (r0 + super::UPDATE_CHUNK).min(n);
+            let r1 = (r0 + chunk).min(n);
             let mut i = 0;
             while i < c {
                 let two = i + 2 <= c;
                 let mut j = 0;
                 while j < b {
-                    match (two, b - j) {
-                        (true, r) if r >= 4 => update::<2, 4>(&mut w, v, coef, i, j, r0, r1),
-                        (true, 3) => update::<2, 3>(&mut w, v, coef, i, j, r0, r1),
-                        (true, 2) => update::<2, 2>(&mut w, v, coef, i, j, r0, r1),
-                        (true, _) => update::<2, 1>(&mut w, v, coef, i, j, r0, r1),
-                        (false, r) if r >= 4 => update::<1, 4>(&mut w, v, coef, i, j, r0, r1),
-                        (false, 3) => update::<1, 3>(&mut w, v, coef, i, j, r0, r1),
-                        (false, 2) => update::<1, 2>(&mut w, v, coef, i, j, r0, r1),
-                        (false, _) => update::<1, 1>(&mut w, v, coef, i, j, r0, r1),
-                    }
+                    visit(two, b - j, i, j, r0, r1);
                     j += (b - j).min(4);
                 }
                 i += if two { 2 } else { 1 };
@@ -238,37 +230,59 @@ mod avx2 {
         }
     }
 
+    /// `$f::<VC, XC>(args)` for the tile shape that [`walk`] gives.
+    macro_rules! tile_shape {
+        ($f:ident, $two:expr, $rest:expr, $($arg:expr),*) => {
+            match ($two, $rest) {
+                (true, r) if r >= 4 => $f::<2, 4>($($arg),*),
+                (true, 3) => $f::<2, 3>($($arg),*),
+                (true, 2) => $f::<2, 2>($($arg),*),
+                (true, _) => $f::<2, 1>($($arg),*),
+                (false, r) if r >= 4 => $f::<1, 4>($($arg),*),
+                (false, 3) => $f::<1, 3>($($arg),*),
+                (false, 2) => $f::<1, 2>($($arg),*),
+                (false, _) => $f::<1, 1>($($arg),*),
+            }
+        };
+    }
+
+    /// `w <- w - V C` for unit row strides of `w` and `v`.
+    #[target_feature(enable = "avx2,fma")]
+    pub unsafe fn subtract_products(
+        mut w: MatMut<'_, f64>,
+        v: MatRef<'_, f64>,
+        coef: MatRef<'_, f64>,
+    ) {
+        // Row chunks small enough that W's chunk (UPDATE_CHUNK x b) stays in the first-level
+        // cache while V's columns stream past it.
+        walk(
+            v.nrows(),
+            v.ncols(),
+            w.ncols(),
+            super::UPDATE_CHUNK,
+            |two, rest, i, j, r0, r1| {
+                // SAFETY: the caller checked AVX2 and FMA; the tile stays within the shapes.
+                unsafe { tile_shape!(update, two, rest, &mut w, v, coef, i, j, r0, r1) }
+            },
+        );
+    }
+
     /// `out <- V^T X` for unit row strides.
     #[target_feature(enable = "avx2,fma")]
     pub unsafe fn inner_products(mut out: MatMut<'_, f64>, v: MatRef<'_, f64>, x: MatRef<'_, f64>) {
-        let (n, c, b) = (v.nrows(), v.ncols(), x.ncols());
         out.fill(0.0);
         // Row chunks: the chunk of X (CHUNK x b) stays in cache while every column of V
         // passes over it, so V and X are each read from memory once (see the module docs).
-        let mut r0 = 0;
-        while r0 < n {
-            let r1 = (r0 + super::CHUNK).min(n);
-            let mut i = 0;
-            while i < c {
-                let two = i + 2 <= c;
-                let mut j = 0;
-                while j < b {
-                    match (two, b - j) {
-                        (true, r) if r >= 4 => tile::<2, 4>(&mut out, v, x, i, j, r0, r1),
-                        (true, 3) => tile::<2, 3>(&mut out, v, x, i, j, r0, r1),
-                        (true, 2) => tile::<2, 2>(&mut out, v, x, i, j, r0, r1),
-                        (true, _) => tile::<2, 1>(&mut out, v, x, i, j, r0, r1),
-                        (false, r) if r >= 4 => tile::<1, 4>(&mut out, v, x, i, j, r0, r1),
-                        (false, 3) => tile::<1, 3>(&mut out, v, x, i, j, r0, r1),
-                        (false, 2) => tile::<1, 2>(&mut out, v, x, i, j, r0, r1),
-                        (false, _) => tile::<1, 1>(&mut out, v, x, i, j, r0, r1),
-                    }
-                    j += (b - j).min(4);
-                }
-                i += if two { 2 } else { 1 };
-            }
-            r0 = r1;
-        }
+        walk(
+            v.nrows(),
+            v.ncols(),
+            x.ncols(),
+            super::CHUNK,
+            |two, rest, i, j, r0, r1| {
+                // SAFETY: as above.
+                unsafe { tile_shape!(tile, two, rest, &mut out, v, x, i, j, r0, r1) }
+            },
+        );
     }
 }
 
