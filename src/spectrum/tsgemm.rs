@@ -297,20 +297,27 @@ mod tests {
         })
     }
 
+    /// (n, c, b): odd row counts (tail rows), odd column counts (1-column tiles), b not a
+    /// multiple of four, rows across chunk boundaries.
+    const SHAPES: [(usize, usize, usize); 5] = [
+        (1, 1, 1),
+        (7, 3, 5),
+        (1003, 9, 8),
+        (4096, 16, 3),
+        (513, 2, 7),
+    ];
+
+    /// An n x c basis inside a larger matrix (a sub-view whose column stride exceeds n).
+    fn basis(n: usize, c: usize) -> Mat<f64> {
+        Mat::<f64>::from_fn(n + 5, c + 2, |i, j| {
+            (((i * 31 + j * 17) % 23) as f64 - 11.0) / 7.0
+        })
+    }
+
     #[test]
     fn agrees_with_direct_sums_on_ragged_shapes() {
-        // Odd row counts (tail rows), odd column counts (1-column tiles), b not a multiple
-        // of four, and sub-views with a column stride larger than the row count.
-        for &(n, c, b) in &[
-            (1, 1, 1),
-            (7, 3, 5),
-            (1003, 9, 8),
-            (4096, 16, 3),
-            (513, 2, 7),
-        ] {
-            let big = Mat::<f64>::from_fn(n + 5, c + 2, |i, j| {
-                (((i * 31 + j * 17) % 23) as f64 - 11.0) / 7.0
-            });
+        for &(n, c, b) in &SHAPES {
+            let big = basis(n, c);
             let v = big.as_ref().submatrix(2, 1, n, c);
             let x = Mat::<f64>::from_fn(n, b, |i, j| (((i * 13 + j * 5) % 19) as f64 - 9.0) / 3.0);
             let mut out = Mat::<f64>::from_fn(c, b, |_, _| f64::NAN);
@@ -331,16 +338,8 @@ mod tests {
 
     #[test]
     fn update_agrees_with_direct_sums_on_ragged_shapes() {
-        for &(n, c, b) in &[
-            (1, 1, 1),
-            (7, 3, 5),
-            (1003, 9, 8),
-            (4096, 16, 3),
-            (513, 2, 7),
-        ] {
-            let big = Mat::<f64>::from_fn(n + 5, c + 2, |i, j| {
-                (((i * 31 + j * 17) % 23) as f64 - 11.0) / 7.0
-            });
+        for &(n, c, b) in &SHAPES {
+            let big = basis(n, c);
             let v = big.as_ref().submatrix(2, 1, n, c);
             let coef = Mat::<f64>::from_fn(c, b, |i, j| ((i * 7 + j * 3) % 5) as f64 - 2.0);
             let w0 = Mat::<f64>::from_fn(n, b, |i, j| (((i * 13 + j * 5) % 19) as f64 - 9.0) / 3.0);
