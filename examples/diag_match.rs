@@ -11,8 +11,9 @@ use hkt_track::eval::geodesic::GeodesicSolver;
 use hkt_track::eval::metrics::score_matching;
 use hkt_track::eval::pairs::{build_pair, Library, PairParams};
 use hkt_track::eval::SurfacePoint;
+use hkt_track::features::boundary::spectra_for;
 use hkt_track::hkt::{self, MatchParams, Shape};
-use hkt_track::spectrum::{self, EigenParams};
+use hkt_track::spectrum::EigenParams;
 
 fn main() -> anyhow::Result<()> {
     let names: Vec<String> = std::env::args().skip(1).collect();
@@ -25,13 +26,9 @@ fn main() -> anyhow::Result<()> {
     let ep = EigenParams::default();
     for name in names {
         let pair = build_pair(&name, &mut lib, &PairParams::default())?;
-        let (sa, _) = spectrum::solve(&pair.a, &ep, None)?;
-        let (sb, _) = spectrum::solve(&pair.b, &ep, None)?;
         let base = MatchParams::default();
-        let da = hkt_track::features::boundary::dirichlet_for(&pair.a, &ep, &base.features)?
-            .map(|x| x.0);
-        let db = hkt_track::features::boundary::dirichlet_for(&pair.b, &ep, &base.features)?
-            .map(|x| x.0);
+        let (sa, da) = spectra_for(&pair.a, &ep, &base.features)?;
+        let (sb, db) = spectra_for(&pair.b, &ep, &base.features)?;
         let solver = GeodesicSolver::new(&pair.target.mesh)?;
         let sqrt_area = pair.target.mesh.total_area().sqrt();
         for one_level in [false, true] {

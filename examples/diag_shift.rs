@@ -10,8 +10,9 @@
 use hkt_track::eval::geodesic::GeodesicSolver;
 use hkt_track::eval::pairs::{build_pair, Library, PairParams};
 use hkt_track::eval::SurfacePoint;
+use hkt_track::features::boundary::spectra_for;
 use hkt_track::hkt::{self, points, tensor, MatchParams, Shape};
-use hkt_track::spectrum::{self, EigenParams};
+use hkt_track::spectrum::EigenParams;
 
 fn main() -> anyhow::Result<()> {
     let names: Vec<String> = std::env::args().skip(1).collect();
@@ -19,17 +20,13 @@ fn main() -> anyhow::Result<()> {
     let ep = EigenParams::default();
     for name in names {
         let pair = build_pair(&name, &mut lib, &PairParams::default())?;
-        let (sa, _) = spectrum::solve(&pair.a, &ep, None)?;
-        let (sb, _) = spectrum::solve(&pair.b, &ep, None)?;
         let p = MatchParams::default();
-        let da =
-            hkt_track::features::boundary::dirichlet_for(&pair.a, &ep, &p.features)?.map(|x| x.0);
-        let db =
-            hkt_track::features::boundary::dirichlet_for(&pair.b, &ep, &p.features)?.map(|x| x.0);
+        let (sa, da) = spectra_for(&pair.a, &ep, &p.features)?;
+        let (sb, db) = spectra_for(&pair.b, &ep, &p.features)?;
         let solver = GeodesicSolver::new(&pair.target.mesh)?;
         let sqrt_t = pair.target.mesh.total_area().sqrt();
-        let a = hkt::prepare_shape_mixed(pair.a.clone(), sa.clone(), da.clone(), &p)?;
-        let b = hkt::prepare_shape_mixed(pair.b.clone(), sb.clone(), db.clone(), &p)?;
+        let a = hkt::prepare_shape_mixed(pair.a.clone(), sa, da, &p)?;
+        let b = hkt::prepare_shape_mixed(pair.b.clone(), sb, db, &p)?;
         let src = |s: &Shape, v: usize| s.mesh.source_index[v] as usize;
         let step = (a.taus[1] / a.taus[0]).ln();
         let ideal = (a.area / b.area).ln();

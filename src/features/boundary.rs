@@ -216,6 +216,18 @@ pub fn dirichlet_for(
     dirichlet_for_with(mesh, eigen, features, None, None)
 }
 
+/// Both spectra [`crate::hkt::prepare_shape_mixed`] takes for `mesh`: the (Neumann)
+/// spectrum at `eigen` and the Dirichlet one the feature parameters ask for ([`dirichlet_for`]).
+pub fn spectra_for(
+    mesh: &Mesh,
+    eigen: &EigenParams,
+    features: &FeatureParams,
+) -> Result<(Spectrum, Option<Spectrum>), SpectrumError> {
+    let (neumann, _) = crate::spectrum::solve(mesh, eigen, None)?;
+    let dirichlet = dirichlet_for(mesh, eigen, features)?.map(|d| d.0);
+    Ok((neumann, dirichlet))
+}
+
 /// [`dirichlet_for`] with prebuilt operators and a warm start (see [`solve_dirichlet_with`]).
 pub fn dirichlet_for_with(
     mesh: &Mesh,
