@@ -84,36 +84,60 @@ fn capture_pair_meets_precision_with_enough_matches() {
     assert!(nn.score.precision_5 < 0.5, "{}", nn.score.precision_5);
 }
 
-/// Complete body against single-view captures of it (rest pose and dance pose): the
-/// tensor verifies only a handful of matches here (too few to grow or relocate from; the
-/// capture's HKS ranks the true partner among the first six for about half of the
-/// features that have one, `examples/diag_shift.rs`), so what is guarded is that the few
-/// are right: the final check of the refinement drops partial-pose's hallucinated match
-/// (33 edges off; before it: 5 matches, 1 hallucinated, 3 within 10 %).
+/// Complete body against single-view captures of it (rest pose and dance pose). Matched
+/// directly, the tensor verifies only a handful of matches (the complete body's heat
+/// reaches its back, which the capture never saw); through virtual scans of the complete
+/// body (`hkt::views`) each becomes a partial-partial match. Measured 2026-12-15: direct
+/// 5 / 4 matches; through views partial 42 at P@5 1.00 (none hallucinated), partial-pose
+/// 40 at 0.93 (1 hallucinated).
 #[test]
-fn complete_vs_capture_keeps_no_hallucination() {
+fn complete_vs_capture_through_virtual_scans() {
     let mut lib = Library::new(std::path::Path::new("/nonexistent: the body is embedded"));
+    let direct = MatchParams {
+        views: hkt_track::hkt::views::ViewParams {
+            mode: hkt_track::hkt::views::ViewMode::Never,
+            ..Default::default()
+        },
+        ..MatchParams::default()
+    };
     let params = EvalParams {
-        methods: vec![MethodSpec {
-            label: "hkt".into(),
-            params: MatchParams::default(),
-        }],
+        methods: vec![
+            MethodSpec {
+                label: "hkt".into(),
+                params: MatchParams::default(),
+            },
+            MethodSpec {
+                label: "hkt-direct".into(),
+                params: direct,
+            },
+        ],
         ..EvalParams::default()
     };
     let mut ev = Evaluator::new();
-    // Measured 2026-12-15: partial 5 matches, 3 within 5 %, 5 within 10 %; partial-pose
-    // 4 matches, 2 within 5 %, 3 within 10 %; none hallucinated.
-    for (name, min_matches, min_correct_10) in [("partial", 5, 5), ("partial-pose", 4, 3)] {
+    for name in ["partial", "partial-pose"] {
         let pair = build_pair(name, &mut lib, &PairParams::default()).unwrap();
         let r = ev.evaluate(&pair, &params).unwrap();
-        let s = &r.results[0].score;
+        let (v, d) = (&r.results[0], &r.results[1]);
+        assert!(v.error.is_none(), "{:?}", v.error);
+        assert!(d.error.is_none(), "{:?}", d.error);
+        let (s, sd) = (&v.score, &d.score);
         println!(
-            "{name}: {} matches, {} within 5 %, {} within 10 %, {} hallucinated",
-            s.matches, s.correct_5, s.correct_10, s.hallucinated
+            "{name}: through views {} matches, P@5 {:.2}, {} hallucinated, Eq. 8 {:.2}; direct {} matches",
+            s.matches, s.precision_5, s.hallucinated, s.eq8_mean, sd.matches
         );
-        assert!(r.results[0].error.is_none(), "{:?}", r.results[0].error);
-        assert_eq!(s.hallucinated, 0, "{name}");
-        assert!(s.matches >= min_matches, "{name}: {}", s.matches);
-        assert!(s.correct_10 >= min_correct_10, "{name}: {}", s.correct_10);
+        let used = v.views.as_ref().expect("virtual scans used");
+        assert!(
+            used.tried >= 8 && used.best.matches == s.matches,
+            "{used:?}"
+        );
+        assert!(d.views.is_none());
+        assert!(s.matches >= 40, "{name}: {}", s.matches);
+        assert!(s.precision_5 >= 0.9, "{name}: {}", s.precision_5);
+        assert!(
+            s.hallucinated_share <= 0.05,
+            "{name}: {}",
+            s.hallucinated_share
+        );
+        assert!(sd.matches * 4 <= s.matches, "{name}: direct {}", sd.matches);
     }
 }

@@ -9,12 +9,17 @@
 //!  "b": {...},
 //!  "matches": [{"a": i, "b": j, "score": s}, ...],   // i, j: vertex numbers of the files
 //!  "timings_ms": {"load_a", "load_b", "eigs_a", "eigs_b", "hks_a", "hks_b",
-//!                 "features_a", "features_b", "kernels_a", "kernels_b", "hkt", "total"},
+//!                 "features_a", "features_b", "kernels_a", "kernels_b", "hkt", "total",
+//!                 "views" (only when virtual scans were used)},
+//!  "views": null or {"complete": "a"|"b", "best": {...}, "tried": [...], "direct_score"},
 //!  "params": {"match": {...}, "eigen": {...}},
 //!  "stats": {...}, "solve": {"a": {...}, "b": {...}}}
 //! ```
 //!
-//! `score` is the match's confidence in [0, 1]. `--config FILE` reads the `[match]` and
+//! `score` is the match's confidence in [0, 1]. A closed shape against an open scan (a
+//! complete body against a single-view capture) is matched through virtual scans of the
+//! closed one ([`crate::hkt::views`]); then `views` says from which direction, and the
+//! complete shape's `features` are its vertices under that scan's features. `--config FILE` reads the `[match]` and
 //! `[eigen]` tables of the configuration file (`config/hkt-track.toml`); flags override.
 
 use std::io::Write;
@@ -120,17 +125,29 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let (sa, rep_a, fva) = prep(&args.a, "a")?;
     let (sb, rep_b, fvb) = prep(&args.b, "b")?;
     let t = Instant::now();
-    let m = hkt::match_shapes(&sa, &sb, &mp).context("matching")?;
-    timings.insert("hkt".into(), json!(ms(t)));
+    let (m, views) = hkt::views::match_pair(&sa, &sb, &ep, &mp).context("matching")?;
+    let views_ms = views.as_ref().map_or(0.0, |(v, _)| v.ms);
+    timings.insert("hkt".into(), json!(ms(t) - views_ms));
+    if views.is_some() {
+        timings.insert("views".into(), json!(views_ms));
+    }
     timings.insert("total".into(), json!(ms(t_total)));
 
-    let side = |s: &Shape, path: &Path, fv: usize| {
+    // Through virtual scans, the complete shape's features are those of its best scan.
+    let complete_features = |which: hkt::views::Complete| {
+        views
+            .as_ref()
+            .filter(|(v, _)| v.side == which)
+            .map(|(v, _)| v.complete_features.clone())
+    };
+    let side = |s: &Shape, path: &Path, fv: usize, which: hkt::views::Complete| {
+        let features = complete_features(which).unwrap_or_else(|| s.features.clone());
         json!({
             "path": path.display().to_string(),
             "vertices": s.mesh.vertex_count(),
             "file_vertices": fv,
             "area": s.area,
-            "features": s.features.iter().map(|&v| s.mesh.source_index[v]).collect::<Vec<_>>(),
+            "features": features.iter().map(|&v| s.mesh.source_index[v]).collect::<Vec<_>>(),
         })
     };
     let matches: Vec<serde_json::Value> = m
@@ -144,9 +161,18 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             })
         })
         .collect();
+    let views_json = views.as_ref().map(|(v, direct)| {
+        json!({
+            "complete": v.side,
+            "best": v.best,
+            "tried": v.tried,
+            "direct_score": direct,
+        })
+    });
     let out = json!({
-        "a": side(&sa, &args.a, fva),
-        "b": side(&sb, &args.b, fvb),
+        "a": side(&sa, &args.a, fva, hkt::views::Complete::A),
+        "b": side(&sb, &args.b, fvb, hkt::views::Complete::B),
+        "views": views_json,
         "matches": matches,
         "timings_ms": timings,
         "params": {"match": mp, "eigen": ep},
@@ -155,15 +181,28 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     });
     write_atomic(&args.out, &serde_json::to_vec_pretty(&out)?)
         .with_context(|| format!("writing {}", args.out.display()))?;
+    let count = |which, s: &Shape| complete_features(which).map_or(s.features.len(), |f| f.len());
     eprintln!(
         "{} matches between {} features of {} and {} of {} -> {}",
         m.matches.len(),
-        sa.features.len(),
+        count(hkt::views::Complete::A, &sa),
         args.a.display(),
-        sb.features.len(),
+        count(hkt::views::Complete::B, &sb),
         args.b.display(),
         args.out.display()
     );
+    if let Some((v, _)) = &views {
+        eprintln!(
+            "(through virtual scans of the complete {}: best of {} directions at azimuth {:.1}, elevation {:.0} degrees)",
+            match v.side {
+                hkt::views::Complete::A => args.a.display(),
+                hkt::views::Complete::B => args.b.display(),
+            },
+            v.tried.len(),
+            v.best.azimuth_deg,
+            v.best.elevation_deg
+        );
+    }
     Ok(())
 }
 

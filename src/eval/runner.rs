@@ -93,6 +93,24 @@ pub struct MethodResult {
     pub score: MatchScore,
     /// Why the method failed on this pair, if it did (then `score` is empty).
     pub error: Option<String>,
+    /// Set when the matches came through virtual scans of the complete shape
+    /// ([`hkt::views`]): the best direction, how many were tried, and their total time
+    /// (eigensolves included; not part of `hkt_ms`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub views: Option<ViewsUsed>,
+}
+
+/// How [`hkt::views`] matched a pair.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ViewsUsed {
+    /// The best direction.
+    pub best: hkt::views::ViewTry,
+    /// Directions tried.
+    pub tried: usize,
+    /// Milliseconds for all of them.
+    pub ms: f64,
+    /// Summed scores of the direct match it replaced.
+    pub direct_score: f64,
 }
 
 /// All methods on one pair.
@@ -301,6 +319,7 @@ impl Evaluator {
             hkt_ms: 0.0,
             score: MatchScore::default(),
             error: Some(e),
+            views: None,
         };
         let pa = match self.shape(&pair.a_key, &pair.a, sa.clone(), eigen, m) {
             Ok(ms) => ms,
@@ -313,11 +332,26 @@ impl Evaluator {
         let a = &self.shapes[&(pair.a_key.clone(), m.label.clone())].0;
         let b = &self.shapes[&(pair.b_key.clone(), m.label.clone())].0;
         let t0 = Instant::now();
-        let matching = match hkt::match_shapes(a, b, &m.params) {
+        let (matching, views) = match hkt::views::match_pair(a, b, eigen, &m.params) {
             Ok(x) => x,
             Err(e) => return fail(format!("match: {e}")),
         };
-        let hkt_ms = ms_since(t0);
+        let mut features = [a.features.len(), b.features.len()];
+        let views = views.map(|(v, direct_score)| {
+            let complete = match v.side {
+                hkt::views::Complete::A => 0,
+                hkt::views::Complete::B => 1,
+            };
+            features[complete] = v.complete_features.len();
+            ViewsUsed {
+                best: v.best.clone(),
+                tried: v.tried.len(),
+                ms: v.ms,
+                direct_score,
+            }
+        });
+        // Not part of the HKT time (it holds eigensolves of the virtual scans).
+        let hkt_ms = ms_since(t0) - views.as_ref().map_or(0.0, |v| v.ms);
         // Matches name internal vertices of the prepared meshes; their source_index is the
         // pair mesh's numbering (identity there), which the truth arrays use.
         let to_pair = |s: &Shape, v: usize| {
@@ -331,7 +365,6 @@ impl Evaluator {
             .iter()
             .map(|mm| (to_pair(a, mm.a), to_pair(b, mm.b)))
             .collect();
-        let features = [a.features.len(), b.features.len()];
         let solver = &self.geodesics[&pair.target.name];
         let score = score_matching(
             &matches,
@@ -348,6 +381,7 @@ impl Evaluator {
             hkt_ms,
             score,
             error: None,
+            views,
         }
     }
 }
@@ -413,6 +447,19 @@ pub fn format_table(report: &EvalReport) -> String {
                 sc.matches,
                 format!("{} ({:.0}%)", sc.hallucinated, 100.0 * sc.hallucinated_share),
             );
+            if let Some(v) = &r.views {
+                let _ = writeln!(
+                    s,
+                    "{:<16} {:>6} {:>6} {:>5}  via virtual scans of the complete shape: best at azimuth {:.1}, elevation {:.0} degrees ({} vertices), {} tried in {:.1} s; direct match scored {:.1}",
+                    "", "", "", "",
+                    v.best.azimuth_deg,
+                    v.best.elevation_deg,
+                    v.best.vertices,
+                    v.tried,
+                    v.ms / 1e3,
+                    v.direct_score
+                );
+            }
         }
     }
     let eig: f64 = report.eigensolves.iter().map(|e| e.ms).sum();

@@ -60,6 +60,7 @@ pub mod hierarchy;
 pub mod locate;
 pub mod points;
 pub mod tensor;
+pub mod views;
 
 use std::time::Instant;
 
@@ -192,6 +193,9 @@ pub struct MatchParams {
     pub refine_sigma: f64,
     /// Rounds of refinement (each round's ends are the next round's landmarks).
     pub refine_rounds: usize,
+    /// A closed shape against an open scan: match through virtual scans of the closed
+    /// one ([`views`]).
+    pub views: views::ViewParams,
 }
 
 impl Default for MatchParams {
@@ -238,6 +242,7 @@ impl Default for MatchParams {
             refine_margin: 0.05,
             refine_sigma: 0.02,
             refine_rounds: 3,
+            views: views::ViewParams::default(),
         }
     }
 }

@@ -1,0 +1,100 @@
+//! Diagnosis of matching a complete shape to a partial scan through virtual scans
+//! (`hkt::views`): for every evaluation pair named, the boundary ratios that decide
+//! whether virtual scans apply, every direction tried (vertices, matches, summed score),
+//! and the best one's matches scored against the ground truth, next to the direct match.
+//!
+//! ```text
+//! cargo run --release --example diag_views -- partial partial-pose man-partial
+//! ```
+
+use hkt_track::eval::geodesic::GeodesicSolver;
+use hkt_track::eval::metrics::score_matching;
+use hkt_track::eval::pairs::{build_pair, Library, PairParams};
+use hkt_track::features::boundary::spectra_for;
+use hkt_track::hkt::views::{self, Complete};
+use hkt_track::hkt::{self, Match, MatchParams, Shape};
+use hkt_track::spectrum::EigenParams;
+
+fn main() -> anyhow::Result<()> {
+    let names: Vec<String> = std::env::args().skip(1).collect();
+    let mut lib = Library::new(std::path::Path::new("../shared/data"));
+    let ep = EigenParams::default();
+    let p = MatchParams::default();
+    for name in names {
+        let pair = build_pair(&name, &mut lib, &PairParams::default())?;
+        let solver = GeodesicSolver::new(&pair.target.mesh)?;
+        let prep = |m: &hkt_track::mesh::Mesh| -> anyhow::Result<Shape> {
+            let (s, d) = spectra_for(m, &ep, &p.features)?;
+            Ok(hkt::prepare_shape_mixed(m.clone(), s, d, &p)?)
+        };
+        let (a, b) = (prep(&pair.a)?, prep(&pair.b)?);
+        println!(
+            "== {name}: A {} vertices (boundary {:.2} sqrt(area)), B {} ({:.2}); complete side {:?}",
+            a.mesh.vertex_count(),
+            views::boundary_ratio(&a.mesh),
+            b.mesh.vertex_count(),
+            views::boundary_ratio(&b.mesh),
+            views::complete_side(&a.mesh, &b.mesh, &p.views)
+        );
+        let score = |ms: &[Match]| {
+            let pm: Vec<(usize, usize)> = ms
+                .iter()
+                .map(|m| {
+                    (
+                        a.mesh.source_index[m.a] as usize,
+                        b.mesh.source_index[m.b] as usize,
+                    )
+                })
+                .collect();
+            score_matching(
+                &pm,
+                &pair.truth_a,
+                &pair.truth_b,
+                &pair.present_a,
+                &pair.target.mesh,
+                &solver,
+            )
+        };
+        let direct = hkt::match_shapes(&a, &b, &p)?;
+        let s = score(&direct.matches);
+        println!(
+            "  direct: {} matches, P@5 {:.2}, hallucinated {}, Eq. 8 {:.2}, score {:.1}",
+            s.matches,
+            s.precision_5,
+            s.hallucinated,
+            s.eq8_mean,
+            views::score_sum(&direct.matches)
+        );
+        let side = views::complete_side(&a.mesh, &b.mesh, &p.views).unwrap_or(Complete::A);
+        let (complete, partial) = match side {
+            Complete::A => (&a, &b),
+            Complete::B => (&b, &a),
+        };
+        let v = views::match_through_views(&complete.mesh, partial, side, &ep, &p)?;
+        for t in &v.tried {
+            println!(
+                "  azimuth {:6.1} elevation {:4.0}: {:5} vertices, {:3} matches, score {:5.1}{}",
+                t.azimuth_deg,
+                t.elevation_deg,
+                t.vertices,
+                t.matches,
+                t.score,
+                t.error
+                    .as_deref()
+                    .map(|e| format!(" ({e})"))
+                    .unwrap_or_default()
+            );
+        }
+        let s = score(&v.matches);
+        println!(
+            "  through views: {} matches, P@5 {:.2}, P@10 {:.2}, hallucinated {}, Eq. 8 {:.2}, {:.1} s",
+            s.matches,
+            s.precision_5,
+            s.precision_10,
+            s.hallucinated,
+            s.eq8_mean,
+            v.ms / 1e3
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,457 @@
+//! A complete shape against a partial scan, through virtual scans of the complete shape.
+//!
+//! Heat diffusion on a complete surface reaches parts that a single-view scan never saw,
+//! so the HKS and the diffusion distances of a complete body and of its partial scan
+//! differ, however the scan boundary is corrected: matching them directly finds a
+//! handful of matches (5 on the body against its depth capture). Two partial scans of
+//! the same kind, seen from directions some 30 degrees apart, match well (42 matches, all
+//! within 5 %). So when one shape is closed and the other open, the closed one is
+//! *scanned* by the simulator's depth camera ([`crate::simulate::capture`]) from a ring
+//! of directions about its longest axis; each virtual scan is matched to the partial
+//! scan, the direction whose matches score highest is refined by halving the azimuth
+//! step, and then tried a little above and below. The best virtual scan's matches are
+//! mapped to the complete shape's vertices (every virtual vertex knows the surface point
+//! it was captured from). The virtual scans are sampled at the partial scan's vertex
+//! density (vertices per area, so scale does not matter).
+//!
+//! The cost is one eigensolve pair (Neumann and Dirichlet) and one match per direction
+//! tried: `ring + 2 refine_steps + 2` of them (14 by default, about a second each at 10k
+//! vertices on a 2-core machine).
+//!
+//! ```
+//! use hkt_track::hkt::views::{ViewMode, ViewParams};
+//! let p = ViewParams::default();
+//! assert_eq!(p.mode, ViewMode::Auto);
+//! assert_eq!(p.ring + 2 * p.refine_steps + 2, 14);
+//! ```
+
+use std::time::Instant;
+
+use super::{
+    match_shapes, prepare_shape_mixed, Match, MatchError, MatchParams, MatchStats, Matching,
+    Method, Shape,
+};
+use crate::features::boundary::spectra_for;
+use crate::mesh::Mesh;
+use crate::render::raster::Camera;
+use crate::simulate::{capture, CaptureParams};
+use crate::spectrum::EigenParams;
+
+/// When to match through virtual scans.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ViewMode {
+    /// When one shape is closed and the other open (see [`ViewParams::closed_boundary`]),
+    /// and the virtual scans' matches score higher than the direct match's.
+    Auto,
+    /// Never.
+    Never,
+}
+
+/// How virtual scans are searched.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ViewParams {
+    /// When.
+    pub mode: ViewMode,
+    /// Directions in the first ring about the longest bounding-box axis.
+    pub ring: usize,
+    /// Times the azimuth step is halved around the best direction.
+    pub refine_steps: usize,
+    /// Elevation tried above and below the best direction, degrees (0 = none).
+    pub elevation_deg: f64,
+    /// Vertical field of view of the virtual camera, degrees.
+    pub fov_deg: f64,
+    /// A shape is closed when its boundary is shorter than this times `sqrt(area)`.
+    pub closed_boundary: f64,
+    /// ... and open when its boundary is longer than this times `sqrt(area)` (a
+    /// single-view capture of the body: 17-19; the body with six punched holes: 1.5).
+    pub open_boundary: f64,
+}
+
+impl Default for ViewParams {
+    fn default() -> Self {
+        Self {
+            mode: ViewMode::Auto,
+            ring: 8,
+            refine_steps: 2,
+            elevation_deg: 20.0,
+            fov_deg: 30.0,
+            closed_boundary: 0.5,
+            open_boundary: 3.0,
+        }
+    }
+}
+
+/// Which shape is the complete one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Complete {
+    /// The first.
+    A,
+    /// The second.
+    B,
+}
+
+/// Boundary length of `mesh` over `sqrt(area)`.
+pub fn boundary_ratio(mesh: &Mesh) -> f64 {
+    let len: f64 = crate::features::boundary_loops(mesh)
+        .iter()
+        .map(|(_, l)| l)
+        .sum();
+    len / mesh.total_area().max(f64::MIN_POSITIVE).sqrt()
+}
+
+/// Whether (and on which side) virtual scans apply to the pair `a`, `b`.
+pub fn complete_side(a: &Mesh, b: &Mesh, p: &ViewParams) -> Option<Complete> {
+    if p.mode == ViewMode::Never || p.ring == 0 {
+        return None;
+    }
+    let (ra, rb) = (boundary_ratio(a), boundary_ratio(b));
+    if ra < p.closed_boundary && rb > p.open_boundary {
+        Some(Complete::A)
+    } else if rb < p.closed_boundary && ra > p.open_boundary {
+        Some(Complete::B)
+    } else {
+        None
+    }
+}
+
+/// One direction tried.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ViewTry {
+    /// Azimuth about the long axis, degrees.
+    pub azimuth_deg: f64,
+    /// Elevation towards the long axis, degrees.
+    pub elevation_deg: f64,
+    /// Vertices of the virtual scan.
+    pub vertices: usize,
+    /// Its matches to the partial scan.
+    pub matches: usize,
+    /// Their summed scores (the ranking).
+    pub score: f64,
+    /// Why this direction gave nothing (too few vertices, a failed solve).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+/// The result of [`match_through_views`].
+#[derive(Clone, Debug)]
+pub struct ViewMatching {
+    /// Which shape of the pair was the complete one.
+    pub side: Complete,
+    /// Matches, `a` and `b` internal vertices of the two shapes as passed (the complete
+    /// one's vertices through its virtual scan's truth).
+    pub matches: Vec<Match>,
+    /// Features of the complete shape (its vertices nearest the best virtual scan's
+    /// features), ascending.
+    pub complete_features: Vec<usize>,
+    /// The matcher's statistics on the best virtual scan.
+    pub stats: MatchStats,
+    /// The best direction (an entry of `tried`).
+    pub best: ViewTry,
+    /// Every direction tried, in order.
+    pub tried: Vec<ViewTry>,
+    /// Milliseconds in all (virtual scans, their eigensolves, matching).
+    pub ms: f64,
+}
+
+/// Summed match scores (the ranking of directions and against the direct match).
+pub fn score_sum(matches: &[Match]) -> f64 {
+    matches.iter().map(|m| m.score).sum()
+}
+
+/// [`match_shapes`], and for a closed shape against an open scan also
+/// [`match_through_views`]; the virtual scans' matches replace the direct ones when their
+/// summed scores are higher. Returns the matching (`a -> b`, internal vertices) and, when
+/// they replaced it, the view search with the direct match's summed score.
+pub fn match_pair(
+    a: &Shape,
+    b: &Shape,
+    eigen: &EigenParams,
+    params: &MatchParams,
+) -> Result<(Matching, Option<(ViewMatching, f64)>), MatchError> {
+    let direct = match_shapes(a, b, params)?;
+    if params.method != Method::Hkt {
+        return Ok((direct, None));
+    }
+    let Some(side) = complete_side(&a.mesh, &b.mesh, &params.views) else {
+        return Ok((direct, None));
+    };
+    let (complete, partial) = match side {
+        Complete::A => (a, b),
+        Complete::B => (b, a),
+    };
+    let v = match_through_views(&complete.mesh, partial, side, eigen, params)?;
+    let direct_score = score_sum(&direct.matches);
+    tracing::info!(
+        direct = direct_score,
+        views = score_sum(&v.matches),
+        azimuth = v.best.azimuth_deg,
+        elevation = v.best.elevation_deg,
+        tried = v.tried.len(),
+        ms = v.ms,
+        "closed shape against an open scan: virtual scans"
+    );
+    if score_sum(&v.matches) <= direct_score {
+        return Ok((direct, None));
+    }
+    let m = Matching {
+        matches: v.matches.clone(),
+        stats: v.stats.clone(),
+    };
+    Ok((m, Some((v, direct_score))))
+}
+
+struct Scanned {
+    tried: ViewTry,
+    result: Option<(Vec<Match>, Vec<usize>, MatchStats)>,
+}
+
+/// Match the closed mesh `complete` to the prepared partial scan `partial` through
+/// virtual scans (module docs). `side` says which of the pair `complete` is, so matches
+/// come out as `a -> b` of the pair. `eigen` is the eigensolver for the virtual scans,
+/// `params` the matcher's (the partial shape must have been prepared with them).
+pub fn match_through_views(
+    complete: &Mesh,
+    partial: &Shape,
+    side: Complete,
+    eigen: &EigenParams,
+    params: &MatchParams,
+) -> Result<ViewMatching, MatchError> {
+    let t0 = Instant::now();
+    let vp = &params.views;
+    if vp.ring == 0 || !(vp.fov_deg > 1.0 && vp.fov_deg < 170.0) {
+        return Err(MatchError::BadParam(
+            "views",
+            "need ring >= 1 and 1 < fov_deg < 170".into(),
+        ));
+    }
+    let (lo, hi) = complete
+        .bounding_box()
+        .ok_or_else(|| MatchError::BadMesh("complete shape has no vertices".into()))?;
+    let ext = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+    let axis = (0..3)
+        .max_by(|&x, &y| ext[x].total_cmp(&ext[y]).then(y.cmp(&x)))
+        .unwrap_or(1);
+    let density = partial.mesh.vertex_count() as f64 / partial.area.max(f64::MIN_POSITIVE);
+    let scan = |az: f64, el: f64| -> Scanned {
+        scan_one(
+            complete, partial, side, axis, az, el, density, eigen, params,
+        )
+    };
+    let mut tried: Vec<Scanned> = Vec::new();
+    let better = |x: &Scanned, y: &Scanned| x.tried.score > y.tried.score;
+    let step0 = 360.0 / vp.ring as f64;
+    for k in 0..vp.ring {
+        tried.push(scan(k as f64 * step0, 0.0));
+    }
+    let mut best = best_index(&tried);
+    let mut step = step0;
+    for _ in 0..vp.refine_steps {
+        step *= 0.5;
+        let (az, el) = (
+            tried[best].tried.azimuth_deg,
+            tried[best].tried.elevation_deg,
+        );
+        for d in [-step, step] {
+            let s = scan((az + d).rem_euclid(360.0), el);
+            tried.push(s);
+            if better(&tried[tried.len() - 1], &tried[best]) {
+                best = tried.len() - 1;
+            }
+        }
+    }
+    if vp.elevation_deg > 0.0 {
+        let az = tried[best].tried.azimuth_deg;
+        for d in [-vp.elevation_deg, vp.elevation_deg] {
+            let s = scan(az, d);
+            tried.push(s);
+            if better(&tried[tried.len() - 1], &tried[best]) {
+                best = tried.len() - 1;
+            }
+        }
+    }
+    let best_try = tried[best].tried.clone();
+    let (matches, complete_features, stats) = tried[best].result.take().unwrap_or_default();
+    Ok(ViewMatching {
+        side,
+        matches,
+        complete_features,
+        stats,
+        best: best_try,
+        tried: tried.into_iter().map(|s| s.tried).collect(),
+        ms: t0.elapsed().as_secs_f64() * 1e3,
+    })
+}
+
+fn best_index(tried: &[Scanned]) -> usize {
+    let mut best = 0;
+    for (i, s) in tried.iter().enumerate() {
+        if s.tried.score > tried[best].tried.score {
+            best = i;
+        }
+    }
+    best
+}
+
+/// Unit view direction at `az`, `el` degrees about `axis`.
+fn direction(axis: usize, az: f64, el: f64) -> [f64; 3] {
+    let (i, j) = ((axis + 1) % 3, (axis + 2) % 3);
+    let (sa, ca) = az.to_radians().sin_cos();
+    let (se, ce) = el.to_radians().sin_cos();
+    let mut d = [0.0; 3];
+    d[i] = ce * sa;
+    d[j] = -ce * ca;
+    d[axis] = -se;
+    d
+}
+
+#[allow(clippy::too_many_arguments)]
+fn scan_one(
+    complete: &Mesh,
+    partial: &Shape,
+    side: Complete,
+    axis: usize,
+    az: f64,
+    el: f64,
+    density: f64,
+    eigen: &EigenParams,
+    params: &MatchParams,
+) -> Scanned {
+    let mut tried = ViewTry {
+        azimuth_deg: az,
+        elevation_deg: el,
+        vertices: 0,
+        matches: 0,
+        score: 0.0,
+        error: None,
+    };
+    let fail = |mut t: ViewTry, e: String| {
+        tracing::debug!(azimuth = az, elevation = el, error = %e, "virtual scan skipped");
+        t.error = Some(e);
+        Scanned {
+            tried: t,
+            result: None,
+        }
+    };
+    let camera = Camera::framing(complete, direction(axis, az, el), params.views.fov_deg);
+    // A first capture at the default resolution measures the density; the second one
+    // matches the partial scan's vertices per area.
+    let mut cp = CaptureParams::default();
+    let first = capture(complete, &camera, &cp, 0);
+    let area = first.mesh.total_area();
+    if first.mesh.vertex_count() < 16 || area <= 0.0 {
+        return fail(tried, "the virtual scan sees too little".into());
+    }
+    let have = first.mesh.vertex_count() as f64 / area;
+    cp.resolution = ((cp.resolution as f64) * (density / have).sqrt()).round() as usize;
+    cp.resolution = cp.resolution.clamp(32, 2048);
+    let cap = capture(complete, &camera, &cp, 0);
+    let mesh = Mesh::new(cap.mesh.positions.clone(), cap.mesh.faces.clone());
+    tried.vertices = mesh.vertex_count();
+    let (neumann, dirichlet) = match spectra_for(&mesh, eigen, &params.features) {
+        Ok(x) => x,
+        Err(e) => return fail(tried, format!("eigensolve: {e}")),
+    };
+    let view = match prepare_shape_mixed(mesh, neumann, dirichlet, params) {
+        Ok(s) => s,
+        Err(e) => return fail(tried, format!("prepare: {e}")),
+    };
+    let m = match side {
+        Complete::A => match_shapes(&view, partial, params),
+        Complete::B => match_shapes(partial, &view, params),
+    };
+    let m = match m {
+        Ok(m) => m,
+        Err(e) => return fail(tried, format!("match: {e}")),
+    };
+    // The virtual scan's vertex -> the complete shape's vertex nearest its surface point.
+    let to_complete = |v: usize| -> usize {
+        let src = view.mesh.source_index[v] as usize;
+        cap.truth[src].nearest_vertex as usize
+    };
+    let mut matches: Vec<Match> = m
+        .matches
+        .iter()
+        .map(|x| match side {
+            Complete::A => Match {
+                a: to_complete(x.a),
+                ..*x
+            },
+            Complete::B => Match {
+                b: to_complete(x.b),
+                ..*x
+            },
+        })
+        .collect();
+    // Two virtual vertices may share their nearest complete vertex: keep the better match.
+    matches.sort_by(|x, y| {
+        y.score
+            .total_cmp(&x.score)
+            .then((x.a, x.b).cmp(&(y.a, y.b)))
+    });
+    let mut seen = std::collections::BTreeSet::new();
+    matches.retain(|x| {
+        seen.insert(match side {
+            Complete::A => x.a,
+            Complete::B => x.b,
+        })
+    });
+    matches.sort_by_key(|x| (x.a, x.b));
+    let mut features: Vec<usize> = view.features.iter().map(|&v| to_complete(v)).collect();
+    features.sort_unstable();
+    features.dedup();
+    tried.matches = matches.len();
+    tried.score = score_sum(&matches);
+    Scanned {
+        tried,
+        result: Some((matches, features, m.stats)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::shapes::{grid, icosphere};
+
+    #[test]
+    fn directions_are_unit_and_turn_about_the_axis() {
+        for axis in 0..3 {
+            for az in [0.0, 45.0, 200.0] {
+                let d = direction(axis, az, 0.0);
+                let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                assert!((n - 1.0).abs() < 1e-12);
+                assert_eq!(d[axis], 0.0);
+                let e = direction(axis, az, 30.0);
+                assert!((e[axis] + 0.5).abs() < 1e-12, "{e:?}");
+            }
+            // Opposite azimuths look from opposite sides.
+            let (x, y) = (direction(axis, 10.0, 0.0), direction(axis, 190.0, 0.0));
+            assert!((0..3).all(|i| (x[i] + y[i]).abs() < 1e-12));
+        }
+    }
+
+    #[test]
+    fn closed_against_open_is_detected_either_way() {
+        let p = ViewParams::default();
+        let sphere = icosphere(3);
+        let sheet = grid(20, 20);
+        assert!(boundary_ratio(&sphere) < 1e-12);
+        // A square sheet: perimeter 4 sides over sqrt(area) = 4.
+        assert!(
+            (boundary_ratio(&sheet) - 4.0).abs() < 1e-9,
+            "{}",
+            boundary_ratio(&sheet)
+        );
+        assert_eq!(complete_side(&sphere, &sheet, &p), Some(Complete::A));
+        assert_eq!(complete_side(&sheet, &sphere, &p), Some(Complete::B));
+        assert_eq!(complete_side(&sphere, &sphere, &p), None);
+        assert_eq!(complete_side(&sheet, &sheet, &p), None);
+        let never = ViewParams {
+            mode: ViewMode::Never,
+            ..ViewParams::default()
+        };
+        assert_eq!(complete_side(&sphere, &sheet, &never), None);
+    }
+}
