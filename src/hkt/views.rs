@@ -16,7 +16,8 @@
 //!
 //! The cost is one eigensolve pair (Neumann and Dirichlet) and one match per direction
 //! tried: `ring + 2 refine_steps + 2` of them (14 by default, about a second each at 10k
-//! vertices on a 2-core machine).
+//! vertices). The directions of a stage are scanned in parallel: 5-7 s per pair on the
+//! 2-core machine (`examples/diag_views`, 2026-12-15; 10-14 s one at a time).
 //!
 //! ```
 //! use hkt_track::hkt::views::{ViewMode, ViewParams};
@@ -240,13 +241,15 @@ pub fn match_through_views(
             complete, partial, side, axis, az, el, density, eigen, params,
         )
     };
-    let mut tried: Vec<Scanned> = Vec::new();
-    let better = |x: &Scanned, y: &Scanned| x.tried.score > y.tried.score;
+    // The directions of one stage are scanned in parallel (each scan's eigensolves and
+    // matching run mostly on one core); the order of `tried` is fixed, so is the result.
+    let stage = |dirs: Vec<(f64, f64)>| -> Vec<Scanned> {
+        use rayon::prelude::*;
+        dirs.into_par_iter().map(|(az, el)| scan(az, el)).collect()
+    };
     let step0 = 360.0 / vp.ring as f64;
-    for k in 0..vp.ring {
-        tried.push(scan(k as f64 * step0, 0.0));
-    }
-    let mut best = best_index(&tried);
+    let mut tried = stage((0..vp.ring).map(|k| (k as f64 * step0, 0.0)).collect());
+    let mut best = best_index(&tried, 0);
     let mut step = step0;
     for _ in 0..vp.refine_steps {
         step *= 0.5;
@@ -254,23 +257,16 @@ pub fn match_through_views(
             tried[best].tried.azimuth_deg,
             tried[best].tried.elevation_deg,
         );
-        for d in [-step, step] {
-            let s = scan((az + d).rem_euclid(360.0), el);
-            tried.push(s);
-            if better(&tried[tried.len() - 1], &tried[best]) {
-                best = tried.len() - 1;
-            }
-        }
+        tried.extend(stage(vec![
+            ((az - step).rem_euclid(360.0), el),
+            ((az + step).rem_euclid(360.0), el),
+        ]));
+        best = best_index(&tried, best);
     }
     if vp.elevation_deg > 0.0 {
         let az = tried[best].tried.azimuth_deg;
-        for d in [-vp.elevation_deg, vp.elevation_deg] {
-            let s = scan(az, d);
-            tried.push(s);
-            if better(&tried[tried.len() - 1], &tried[best]) {
-                best = tried.len() - 1;
-            }
-        }
+        tried.extend(stage(vec![(az, -vp.elevation_deg), (az, vp.elevation_deg)]));
+        best = best_index(&tried, best);
     }
     let best_try = tried[best].tried.clone();
     let (matches, complete_features, stats) = tried[best].result.take().unwrap_or_default();
@@ -285,8 +281,10 @@ pub fn match_through_views(
     })
 }
 
-fn best_index(tried: &[Scanned]) -> usize {
-    let mut best = 0;
+/// The entry scoring highest; ties keep the earliest (`start` = the current best, so a
+/// later stage must beat it strictly).
+fn best_index(tried: &[Scanned], start: usize) -> usize {
+    let mut best = start;
     for (i, s) in tried.iter().enumerate() {
         if s.tried.score > tried[best].tried.score {
             best = i;
