@@ -71,14 +71,19 @@ fn main() -> anyhow::Result<()> {
             Complete::B => (&b, &a),
         };
         let v = views::match_through_views(&complete.mesh, partial, side, &ep, &p)?;
-        for t in &v.tried {
+        for (t, tm) in v.tried.iter().zip(&v.tried_matches) {
+            let st = score(tm);
             println!(
-                "  azimuth {:6.1} elevation {:4.0}: {:5} vertices, {:3} matches, score {:5.1}{}",
+                "  azimuth {:6.1} elevation {:4.0}: {:5} vertices, {:3} matches (P@5 {:.2}, hallucinated {:2}), score {:5.1}, eigen {:4.0} ms, HKS + HKT {:4.0} ms{}",
                 t.azimuth_deg,
                 t.elevation_deg,
                 t.vertices,
                 t.matches,
+                st.precision_5,
+                st.hallucinated,
                 t.score,
+                t.eigen_ms,
+                t.match_ms,
                 t.error
                     .as_deref()
                     .map(|e| format!(" ({e})"))

@@ -166,3 +166,30 @@ fn builders_are_deterministic() {
     let c = PairKind::Holes.build("holes", t, None, &other).unwrap();
     assert_ne!(a.b, c.b);
 }
+
+/// `capture:MESH` and `partial:MESH` build pairs from any mesh file: the capture's truth
+/// points lie on the target within depth noise, the capture sees less than the whole
+/// surface, and `partial:` is the `Partial` kind on that file.
+#[test]
+fn any_mesh_file_makes_capture_and_partial_pairs() {
+    use hkt_track::eval::pairs::{build_pair, Library};
+    let dir = std::env::temp_dir().join(format!("hkt-pairs-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("blob.obj");
+    hkt_track::mesh::io::save_obj(&path, &target().mesh, None).unwrap();
+    let mut lib = Library::new(&dir);
+    let pair = build_pair("capture:blob.obj", &mut lib, &PairParams::default()).unwrap();
+    let edge = pair.b.mean_edge_length();
+    assert!(pair.b.vertex_count() > 1000, "{}", pair.b.vertex_count());
+    assert!(pair.b.total_area() < 0.7 * pair.a.total_area());
+    let worst = (0..pair.b.vertex_count())
+        .map(|v| dist(pos_of(&pair.target, &pair.truth_b[v]), pair.b.positions[v]))
+        .fold(0.0, f64::max);
+    // Noise of 5 % of an edge, 4 sigma at most in practice.
+    assert!(worst < 0.5 * edge, "worst {worst}, edge {edge}");
+    let part = build_pair("partial:blob.obj", &mut lib, &PairParams::default()).unwrap();
+    assert!(part.b.vertex_count() < part.a.vertex_count());
+    let err = build_pair("capture:missing.obj", &mut lib, &PairParams::default());
+    assert!(err.is_err());
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -19,7 +19,9 @@ pub struct Args {
     pub data: PathBuf,
     /// Comma-separated pair names (default: all but man-partial). Known: pose, partial,
     /// partial-pose, partial-partial, noise, holes, scale-0.5, scale-2, shuffle, james,
-    /// man-partial.
+    /// man-partial, and for any mesh file (relative to --data, or absolute) `partial:MESH`
+    /// (against the part of it a camera along its shortest axis sees) and `capture:MESH`
+    /// (against a noisy depth capture of it from 17 degrees beside that axis).
     #[arg(long, value_delimiter = ',')]
     pub pairs: Option<Vec<String>>,
     /// Write all numbers to this JSON file.

@@ -703,6 +703,51 @@ pub fn build_pair(name: &str, lib: &mut Library, params: &PairParams) -> Result<
             pair.description = "james.obj (real open scan) vs itself bent 25 degrees".into();
             Ok(pair)
         }
+        _ if name.starts_with("capture:") => {
+            // Any mesh file against a depth capture of it: the simulator's camera looking
+            // 17 degrees (about the long axis) off the shortest axis, at 40 degrees field
+            // of view and a 300-pixel image, with depth noise of 5 % of an edge (none of
+            // which the virtual scans of `hkt::views` reproduce exactly).
+            let rel = &name["capture:".len()..];
+            let target = lib.load_target(rel, rel)?;
+            let t = &target.mesh;
+            let dir = perturb::view_direction(t, &ViewParams::default());
+            let dir = rotate_about_long_axis(t, dir, 17.0);
+            let camera = crate::render::raster::Camera::framing(t, dir, 40.0);
+            let cp = crate::simulate::CaptureParams {
+                resolution: 300,
+                noise_edge: 0.05,
+                ..crate::simulate::CaptureParams::default()
+            };
+            let cap = crate::simulate::capture(t, &camera, &cp, params.seed);
+            let tb = from_sim_truth(t, &cap.truth);
+            let b = Mesh::new(cap.mesh.positions, cap.mesh.faces);
+            let r = presence_radius(t, &b);
+            let ident: Vec<SurfacePoint> = (0..t.vertex_count() as u32)
+                .map(SurfacePoint::vertex)
+                .collect();
+            let pair = Pair::from_points(
+                name,
+                &format!("{rel}: complete vs a depth capture of it"),
+                target.clone(),
+                t.clone(),
+                rel.into(),
+                ident,
+                b,
+                format!("{rel}/capture"),
+                tb,
+                r,
+            );
+            pair.check()?;
+            Ok(pair)
+        }
+        _ if name.starts_with("partial:") => {
+            // Any mesh file (relative to the data folder, or absolute) against the part of
+            // it a depth camera along its shortest axis sees.
+            let rel = &name["partial:".len()..];
+            let target = lib.load_target(rel, rel)?;
+            PairKind::Partial.build(name, target, None, params)
+        }
         "man-partial" => {
             // The CGAL man stands along z and faces -y: the camera stands in front of him.
             let p = PairParams {
@@ -716,7 +761,10 @@ pub fn build_pair(name: &str, lib: &mut Library, params: &PairParams) -> Result<
         }
         _ => Err(EvalError::Pair {
             pair: name.into(),
-            reason: format!("unknown pair; known: {}", PAIR_NAMES.join(", ")),
+            reason: format!(
+                "unknown pair; known: {}, partial:MESH",
+                PAIR_NAMES.join(", ")
+            ),
         }),
     }
 }

@@ -111,6 +111,11 @@ pub struct ViewsUsed {
     pub ms: f64,
     /// Summed scores of the direct match it replaced.
     pub direct_score: f64,
+    /// Of `ms`, summed over the directions: virtual captures and their eigensolves ...
+    pub eigen_ms: f64,
+    /// ... and their HKS, features and matching (the part comparable with `hks_ms +
+    /// hkt_ms`).
+    pub match_ms: f64,
 }
 
 /// All methods on one pair.
@@ -348,6 +353,8 @@ impl Evaluator {
                 tried: v.tried.len(),
                 ms: v.ms,
                 direct_score,
+                eigen_ms: v.tried.iter().map(|t| t.eigen_ms).sum(),
+                match_ms: v.tried.iter().map(|t| t.match_ms).sum(),
             }
         });
         // Not part of the HKT time (it holds eigensolves of the virtual scans).
@@ -450,13 +457,15 @@ pub fn format_table(report: &EvalReport) -> String {
             if let Some(v) = &r.views {
                 let _ = writeln!(
                     s,
-                    "{:<16} {:>6} {:>6} {:>5}  via virtual scans of the complete shape: best at azimuth {:.1}, elevation {:.0} degrees ({} vertices), {} tried in {:.1} s; direct match scored {:.1}",
+                    "{:<16} {:>6} {:>6} {:>5}  via virtual scans of the complete shape: best at azimuth {:.1}, elevation {:.0} degrees ({} vertices), {} tried in {:.1} s (summed: eigensolves {:.1} s, HKS + HKT {:.2} s); direct match scored {:.1}",
                     "", "", "", "",
                     v.best.azimuth_deg,
                     v.best.elevation_deg,
                     v.best.vertices,
                     v.tried,
                     v.ms / 1e3,
+                    v.eigen_ms / 1e3,
+                    v.match_ms / 1e3,
                     v.direct_score
                 );
             }

@@ -131,6 +131,10 @@ pub struct ViewTry {
     pub matches: usize,
     /// Their summed scores (the ranking).
     pub score: f64,
+    /// Milliseconds: capture and both eigensolves of the virtual scan.
+    pub eigen_ms: f64,
+    /// Milliseconds: its HKS, features and matching.
+    pub match_ms: f64,
     /// Why this direction gave nothing (too few vertices, a failed solve).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
@@ -153,6 +157,9 @@ pub struct ViewMatching {
     pub best: ViewTry,
     /// Every direction tried, in order.
     pub tried: Vec<ViewTry>,
+    /// The matches of every direction tried (same order, empty where it failed), for
+    /// diagnosis.
+    pub tried_matches: Vec<Vec<Match>>,
     /// Milliseconds in all (virtual scans, their eigensolves, matching).
     pub ms: f64,
 }
@@ -269,6 +276,10 @@ pub fn match_through_views(
         best = best_index(&tried, best);
     }
     let best_try = tried[best].tried.clone();
+    let tried_matches = tried
+        .iter()
+        .map(|s| s.result.as_ref().map(|r| r.0.clone()).unwrap_or_default())
+        .collect();
     let (matches, complete_features, stats) = tried[best].result.take().unwrap_or_default();
     Ok(ViewMatching {
         side,
@@ -277,8 +288,13 @@ pub fn match_through_views(
         stats,
         best: best_try,
         tried: tried.into_iter().map(|s| s.tried).collect(),
+        tried_matches,
         ms: t0.elapsed().as_secs_f64() * 1e3,
     })
+}
+
+fn ms_since(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
 }
 
 /// The entry scoring highest; ties keep the earliest (`start` = the current best, so a
@@ -323,8 +339,11 @@ fn scan_one(
         vertices: 0,
         matches: 0,
         score: 0.0,
+        eigen_ms: 0.0,
+        match_ms: 0.0,
         error: None,
     };
+    let t0 = Instant::now();
     let fail = |mut t: ViewTry, e: String| {
         tracing::debug!(azimuth = az, elevation = el, error = %e, "virtual scan skipped");
         t.error = Some(e);
@@ -352,6 +371,8 @@ fn scan_one(
         Ok(x) => x,
         Err(e) => return fail(tried, format!("eigensolve: {e}")),
     };
+    tried.eigen_ms = ms_since(t0);
+    let t1 = Instant::now();
     let view = match prepare_shape_mixed(mesh, neumann, dirichlet, params) {
         Ok(s) => s,
         Err(e) => return fail(tried, format!("prepare: {e}")),
@@ -402,6 +423,7 @@ fn scan_one(
     features.dedup();
     tried.matches = matches.len();
     tried.score = score_sum(&matches);
+    tried.match_ms = ms_since(t1);
     Scanned {
         tried,
         result: Some((matches, features, m.stats)),
