@@ -58,6 +58,10 @@ pub struct Args {
     /// Seed of the triangle sampling.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Match directly even when one scan is closed and the other open (by default the
+    /// closed one is then matched through virtual depth scans of it: `[match.views]`).
+    #[arg(long)]
+    pub no_views: bool,
 }
 
 fn ms(t: Instant) -> f64 {
@@ -92,6 +96,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     }
     if let Some(s) = args.seed {
         mp.seed = s;
+    }
+    if args.no_views {
+        mp.views.mode = hkt::views::ViewMode::Never;
     }
     if let Some(k) = args.k {
         if k < 3 {

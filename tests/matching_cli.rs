@@ -1,0 +1,72 @@
+//! `hkt-track match` end to end (CI; the body ships in the repo): the complete MakeHuman
+//! body against one simulated depth capture of it goes through virtual scans, and the JSON
+//! names vertices of the two input files; `--no-views` matches directly.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_hkt-track");
+
+fn body() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("data/makehuman/notoes.obj")
+}
+
+fn run_match(a: &Path, b: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
+    let st = Command::new(BIN)
+        .arg("match")
+        .arg(a)
+        .arg(b)
+        .arg("--out")
+        .arg(out)
+        .args(["--k", "100"])
+        .args(extra)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    serde_json::from_slice(&std::fs::read(out).unwrap()).unwrap()
+}
+
+#[test]
+fn complete_body_against_a_capture_goes_through_virtual_scans() {
+    let dir = std::env::temp_dir().join(format!("hkt-match-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let frames = dir.join("frames");
+    let st = Command::new(BIN)
+        .args(["simulate", "--frames", "1", "--fast", "--out"])
+        .arg(&frames)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let capture = frames.join("frame_0000.ply");
+
+    let v = run_match(&body(), &capture, &dir.join("views.json"), &[]);
+    let views = &v["views"];
+    assert_eq!(views["complete"], "a", "{views}");
+    assert!(views["tried"].as_array().unwrap().len() >= 8);
+    let matches = v["matches"].as_array().unwrap();
+    let features: Vec<u64> = v["a"]["features"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap())
+        .collect();
+    let (fa, fb) = (
+        v["a"]["file_vertices"].as_u64().unwrap(),
+        v["b"]["file_vertices"].as_u64().unwrap(),
+    );
+    assert!(matches.len() >= 30, "{} matches", matches.len());
+    for m in matches {
+        let (a, b) = (m["a"].as_u64().unwrap(), m["b"].as_u64().unwrap());
+        assert!(a < fa && b < fb, "{m}");
+        assert!(features.contains(&a), "match end {a} is not a feature of A");
+        let s = m["score"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&s));
+    }
+    assert!(v["timings_ms"]["views"].as_f64().unwrap() > 0.0);
+
+    let d = run_match(&body(), &capture, &dir.join("direct.json"), &["--no-views"]);
+    assert!(d["views"].is_null());
+    let direct = d["matches"].as_array().unwrap().len();
+    assert!(direct * 3 <= matches.len(), "direct {direct}");
+    std::fs::remove_dir_all(&dir).ok();
+}
