@@ -4,7 +4,7 @@
 //! and the best one's matches scored against the ground truth, next to the direct match.
 //!
 //! ```text
-//! cargo run --release --example diag_views -- partial partial-pose man-partial
+//! cargo run --release --example diag_views -- partial partial-pose man-partial [ring=12 refine=3 seeds=2]
 //! ```
 
 use hkt_track::eval::geodesic::GeodesicSolver;
@@ -16,10 +16,22 @@ use hkt_track::hkt::{self, Match, MatchParams, Shape};
 use hkt_track::spectrum::EigenParams;
 
 fn main() -> anyhow::Result<()> {
-    let names: Vec<String> = std::env::args().skip(1).collect();
+    // Arguments: pair names, and `ring=N` / `refine=N` / `seeds=N` for the search.
+    let mut p = MatchParams::default();
+    let mut names: Vec<String> = Vec::new();
+    for a in std::env::args().skip(1) {
+        if let Some(v) = a.strip_prefix("ring=") {
+            p.views.ring = v.parse()?;
+        } else if let Some(v) = a.strip_prefix("refine=") {
+            p.views.refine_steps = v.parse()?;
+        } else if let Some(v) = a.strip_prefix("seeds=") {
+            p.views.seeds = v.parse()?;
+        } else {
+            names.push(a);
+        }
+    }
     let mut lib = Library::new(std::path::Path::new("../shared/data"));
     let ep = EigenParams::default();
-    let p = MatchParams::default();
     for name in names {
         let pair = build_pair(&name, &mut lib, &PairParams::default())?;
         let solver = GeodesicSolver::new(&pair.target.mesh)?;

@@ -14,16 +14,24 @@
 //! it was captured from). The virtual scans are sampled at the partial scan's vertex
 //! density (vertices per area, so scale does not matter).
 //!
-//! The cost is one eigensolve pair (Neumann and Dirichlet) and one match per direction
-//! tried: `ring + 2 refine_steps + 2` of them (14 by default, about a second each at 10k
-//! vertices). The directions of a stage are scanned in parallel: 5-7 s per pair on the
-//! 2-core machine (`examples/diag_views`, 2026-12-15; 10-14 s one at a time).
+//! Each virtual scan is matched with `seeds` seeds of the triangle sampling and keeps its
+//! best-scoring match: one direction's match varies from seed to seed (on `partial-pose`,
+//! 243.8 degrees scored 6.1 between 27.0 at 240 and 26.9 at 247.5), and matching costs a
+//! tenth of the scan's eigensolves. Measured with `examples/diag_views` (2026-12-15) on
+//! the body pairs and ten CGAL meshes' depth captures: a ring of 8 with one seed failed on
+//! armadillo and lion (9 and 1 matches, none right) and gave elephant 29 at P@5 0.66; a
+//! ring of 12 with 3 seeds gets every one of them to >= 37 matches at P@5 >= 0.92.
+//!
+//! The cost is one eigensolve pair (Neumann and Dirichlet) and `seeds` matches per
+//! direction tried: `ring + 2 refine_steps + 2` of them (18 by default, about a second
+//! each at 10k vertices). The directions of a stage are scanned in parallel: 5-17 s per
+//! pair on the 2-core machine.
 //!
 //! ```
 //! use hkt_track::hkt::views::{ViewMode, ViewParams};
 //! let p = ViewParams::default();
 //! assert_eq!(p.mode, ViewMode::Auto);
-//! assert_eq!(p.ring + 2 * p.refine_steps + 2, 14);
+//! assert_eq!(p.ring + 2 * p.refine_steps + 2, 18);
 //! ```
 
 use std::time::Instant;
@@ -61,6 +69,10 @@ pub struct ViewParams {
     pub refine_steps: usize,
     /// Elevation tried above and below the best direction, degrees (0 = none).
     pub elevation_deg: f64,
+    /// Seeds of the triangle sampling tried on each virtual scan (the best-scoring match
+    /// is its result): one direction's match varies from seed to seed, and matching costs
+    /// a tenth of the scan's eigensolves.
+    pub seeds: usize,
     /// Vertical field of view of the virtual camera, degrees.
     pub fov_deg: f64,
     /// A shape is closed when its boundary is shorter than this times `sqrt(area)`.
@@ -74,9 +86,10 @@ impl Default for ViewParams {
     fn default() -> Self {
         Self {
             mode: ViewMode::Auto,
-            ring: 8,
+            ring: 12,
             refine_steps: 2,
             elevation_deg: 20.0,
+            seeds: 3,
             fov_deg: 30.0,
             closed_boundary: 0.5,
             open_boundary: 3.0,
@@ -377,13 +390,31 @@ fn scan_one(
         Ok(s) => s,
         Err(e) => return fail(tried, format!("prepare: {e}")),
     };
-    let m = match side {
-        Complete::A => match_shapes(&view, partial, params),
-        Complete::B => match_shapes(partial, &view, params),
-    };
-    let m = match m {
-        Ok(m) => m,
-        Err(e) => return fail(tried, format!("match: {e}")),
+    let mut m: Option<super::Matching> = None;
+    for k in 0..params.views.seeds.max(1) as u64 {
+        // Seeds after the first: a fixed odd step from the configured one (deterministic).
+        let p = MatchParams {
+            seed: params.seed.wrapping_add(k.wrapping_mul(0x9e37_79b9_7f4a_7c15)),
+            ..params.clone()
+        };
+        let r = match side {
+            Complete::A => match_shapes(&view, partial, &p),
+            Complete::B => match_shapes(partial, &view, &p),
+        };
+        match r {
+            Ok(r) => {
+                if m
+                    .as_ref()
+                    .is_none_or(|x| score_sum(&r.matches) > score_sum(&x.matches))
+                {
+                    m = Some(r);
+                }
+            }
+            Err(e) => return fail(tried, format!("match: {e}")),
+        }
+    }
+    let Some(m) = m else {
+        return fail(tried, "no match".into());
     };
     // The virtual scan's vertex -> the complete shape's vertex nearest its surface point.
     let to_complete = |v: usize| -> usize {
