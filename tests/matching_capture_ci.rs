@@ -88,8 +88,8 @@ fn capture_pair_meets_precision_with_enough_matches() {
 /// directly, the tensor verifies only a handful of matches (the complete body's heat
 /// reaches its back, which the capture never saw); through virtual scans of the complete
 /// body (`hkt::views`) each becomes a partial-partial match. Measured 2026-12-15: direct
-/// 5 / 4 matches; through views partial 42 at P@5 1.00 (none hallucinated), partial-pose
-/// 40 at 0.93 (1 hallucinated).
+/// 5 / 4 matches; through views partial 44 at P@5 1.00, partial-pose 41 at 0.98, none
+/// hallucinated.
 #[test]
 fn complete_vs_capture_through_virtual_scans() {
     let mut lib = Library::new(std::path::Path::new("/nonexistent: the body is embedded"));

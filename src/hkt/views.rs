@@ -17,21 +17,23 @@
 //! Each virtual scan is matched with `seeds` seeds of the triangle sampling and keeps its
 //! best-scoring match: one direction's match varies from seed to seed (on `partial-pose`,
 //! 243.8 degrees scored 6.1 between 27.0 at 240 and 26.9 at 247.5), and matching costs a
-//! tenth of the scan's eigensolves. Measured with `examples/diag_views` (2026-12-15) on
-//! the body pairs and ten CGAL meshes' depth captures: a ring of 8 with one seed failed on
-//! armadillo and lion (9 and 1 matches, none right) and gave elephant 29 at P@5 0.66; a
-//! ring of 12 with 3 seeds gets every one of them to >= 37 matches at P@5 >= 0.92.
+//! tenth of the scan's eigensolves. Measured with `examples/diag_views` and `eval`
+//! (2026-12-15) on nine closed CGAL meshes against depth captures (`capture:MESH`): with
+//! one seed armadillo failed (9 matches, none right) and elephant gave 29 at P@5 0.66;
+//! with 3 seeds 8 of the 9 reach >= 38 matches at P@5 >= 0.98 (elephant 32 at 0.59).
+//! A ring of 12 directions with 3 seeds searched more and was worse: more tries, more
+//! chances for a mirror-like wrong view to score highest (hand, bull, man failed).
 //!
 //! The cost is one eigensolve pair (Neumann and Dirichlet) and `seeds` matches per
-//! direction tried: `ring + 2 refine_steps + 2` of them (18 by default, about a second
-//! each at 10k vertices). The directions of a stage are scanned in parallel: 5-17 s per
+//! direction tried: `ring + 2 refine_steps + 2` of them (14 by default, about a second
+//! each at 10k vertices). The directions of a stage are scanned in parallel: 5-14 s per
 //! pair on the 2-core machine.
 //!
 //! ```
 //! use hkt_track::hkt::views::{ViewMode, ViewParams};
 //! let p = ViewParams::default();
 //! assert_eq!(p.mode, ViewMode::Auto);
-//! assert_eq!(p.ring + 2 * p.refine_steps + 2, 18);
+//! assert_eq!(p.ring + 2 * p.refine_steps + 2, 14);
 //! ```
 
 use std::time::Instant;
@@ -86,7 +88,7 @@ impl Default for ViewParams {
     fn default() -> Self {
         Self {
             mode: ViewMode::Auto,
-            ring: 12,
+            ring: 8,
             refine_steps: 2,
             elevation_deg: 20.0,
             seeds: 3,
@@ -394,7 +396,9 @@ fn scan_one(
     for k in 0..params.views.seeds.max(1) as u64 {
         // Seeds after the first: a fixed odd step from the configured one (deterministic).
         let p = MatchParams {
-            seed: params.seed.wrapping_add(k.wrapping_mul(0x9e37_79b9_7f4a_7c15)),
+            seed: params
+                .seed
+                .wrapping_add(k.wrapping_mul(0x9e37_79b9_7f4a_7c15)),
             ..params.clone()
         };
         let r = match side {
@@ -403,8 +407,7 @@ fn scan_one(
         };
         match r {
             Ok(r) => {
-                if m
-                    .as_ref()
+                if m.as_ref()
                     .is_none_or(|x| score_sum(&r.matches) > score_sum(&x.matches))
                 {
                     m = Some(r);
