@@ -6,7 +6,9 @@
 //! method, geodesic solvers per target. Times reported per pair are those of the
 //! pipeline stages the paper times: "HKS" = [`hkt::prepare_shape`] of both shapes
 //! (descriptors and features), "HKT" = [`hkt::match_shapes`]; the eigensolve is reported
-//! apart, as the paper does.
+//! apart, as the paper does. A closed shape against an open scan is also matched through
+//! virtual scans ([`hkt::views::match_pair`]); their time (eigensolves included) is
+//! reported apart as well, in [`ViewsUsed`].
 
 use std::collections::HashMap;
 use std::fmt::Write as _;
