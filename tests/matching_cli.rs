@@ -42,6 +42,7 @@ fn complete_body_against_a_capture_goes_through_virtual_scans() {
     let v = run_match(&body(), &capture, &dir.join("views.json"), &[]);
     let views = &v["views"];
     assert_eq!(views["complete"], "a", "{views}");
+    assert_eq!(views["used"], true, "{views}");
     assert!(views["tried"].as_array().unwrap().len() >= 8);
     let matches = v["matches"].as_array().unwrap();
     let features: Vec<u64> = v["a"]["features"]

@@ -10,17 +10,20 @@
 //!  "matches": [{"a": i, "b": j, "score": s}, ...],   // i, j: vertex numbers of the files
 //!  "timings_ms": {"load_a", "load_b", "eigs_a", "eigs_b", "hks_a", "hks_b",
 //!                 "features_a", "features_b", "kernels_a", "kernels_b", "hkt", "total",
-//!                 "views" (only when virtual scans were used)},
-//!  "views": null or {"complete": "a"|"b", "best": {...}, "tried": [...], "direct_score"},
+//!                 "views" (only when virtual scans were searched)},
+//!  "views": null or {"complete": "a"|"b", "used", "best": {...}, "tried": [...],
+//!                    "direct_score"},
 //!  "params": {"match": {...}, "eigen": {...}},
 //!  "stats": {...}, "solve": {"a": {...}, "b": {...}}}
 //! ```
 //!
 //! `score` is the match's confidence in [0, 1]. A closed shape against an open scan (a
 //! complete body against a single-view capture) is matched through virtual scans of the
-//! closed one ([`crate::hkt::views`]); then `views` says from which direction, and the
-//! complete shape's `features` are its vertices under that scan's features. `--config FILE` reads the `[match]` and
-//! `[eigen]` tables of the configuration file (`config/hkt-track.toml`); flags override.
+//! closed one ([`crate::hkt::views`]); then `views` says from which direction and
+//! whether its matches were kept (`used`: they scored higher than the direct match), and
+//! when they were, the complete shape's `features` are its vertices under that scan's
+//! features. `--config FILE` reads the `[match]` and `[eigen]` tables of the configuration
+//! file (`config/hkt-track.toml`); flags override.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -132,20 +135,19 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let (sa, rep_a, fva) = prep(&args.a, "a")?;
     let (sb, rep_b, fvb) = prep(&args.b, "b")?;
     let t = Instant::now();
-    let (m, views) = hkt::views::match_pair(&sa, &sb, &ep, &mp).context("matching")?;
-    let views_ms = views.as_ref().map_or(0.0, |(v, _)| v.ms);
-    timings.insert("hkt".into(), json!(ms(t) - views_ms));
-    if views.is_some() {
-        timings.insert("views".into(), json!(views_ms));
+    let pm = hkt::views::match_pair(&sa, &sb, &ep, &mp).context("matching")?;
+    timings.insert("hkt".into(), json!(ms(t) - pm.views_ms()));
+    if pm.views.is_some() {
+        timings.insert("views".into(), json!(pm.views_ms()));
     }
+    let m = &pm.matching;
     timings.insert("total".into(), json!(ms(t_total)));
 
     // Through virtual scans, the complete shape's features are those of its best scan.
     let complete_features = |which: hkt::views::Complete| {
-        views
-            .as_ref()
-            .filter(|(v, _)| v.side == which)
-            .map(|(v, _)| v.complete_features.clone())
+        pm.used()
+            .filter(|v| v.side == which)
+            .map(|v| v.complete_features.clone())
     };
     let side = |s: &Shape, path: &Path, fv: usize, which: hkt::views::Complete| {
         let features = complete_features(which).unwrap_or_else(|| s.features.clone());
@@ -168,12 +170,13 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             })
         })
         .collect();
-    let views_json = views.as_ref().map(|(v, direct)| {
+    let views_json = pm.views.as_ref().map(|v| {
         json!({
             "complete": v.side,
+            "used": pm.used_views,
             "best": v.best,
             "tried": v.tried,
-            "direct_score": direct,
+            "direct_score": pm.direct_score,
         })
     });
     let out = json!({
@@ -198,17 +201,23 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         args.b.display(),
         args.out.display()
     );
-    if let Some((v, _)) = &views {
-        eprintln!(
-            "(through virtual scans of the complete {}: best of {} directions at azimuth {:.1}, elevation {:.0} degrees)",
-            match v.side {
-                hkt::views::Complete::A => args.a.display(),
-                hkt::views::Complete::B => args.b.display(),
-            },
-            v.tried.len(),
-            v.best.azimuth_deg,
-            v.best.elevation_deg
-        );
+    if let Some(v) = &pm.views {
+        let complete = match v.side {
+            hkt::views::Complete::A => args.a.display(),
+            hkt::views::Complete::B => args.b.display(),
+        };
+        if pm.used_views {
+            eprintln!(
+                "(through virtual scans of the complete {complete}: best of {} directions at azimuth {:.1}, elevation {:.0} degrees)",
+                v.tried.len(),
+                v.best.azimuth_deg,
+                v.best.elevation_deg
+            );
+        } else {
+            eprintln!(
+                "(virtual scans of the complete {complete} scored lower than the direct match, which is kept)"
+            );
+        }
     }
     Ok(())
 }

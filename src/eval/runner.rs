@@ -339,12 +339,14 @@ impl Evaluator {
         let a = &self.shapes[&(pair.a_key.clone(), m.label.clone())].0;
         let b = &self.shapes[&(pair.b_key.clone(), m.label.clone())].0;
         let t0 = Instant::now();
-        let (matching, views) = match hkt::views::match_pair(a, b, eigen, &m.params) {
+        let pm = match hkt::views::match_pair(a, b, eigen, &m.params) {
             Ok(x) => x,
             Err(e) => return fail(format!("match: {e}")),
         };
+        // Not part of the HKT time (the view search holds eigensolves).
+        let hkt_ms = ms_since(t0) - pm.views_ms();
         let mut features = [a.features.len(), b.features.len()];
-        let views = views.map(|(v, direct_score)| {
+        let views = pm.used().map(|v| {
             let complete = match v.side {
                 hkt::views::Complete::A => 0,
                 hkt::views::Complete::B => 1,
@@ -354,13 +356,12 @@ impl Evaluator {
                 best: v.best.clone(),
                 tried: v.tried.len(),
                 ms: v.ms,
-                direct_score,
+                direct_score: pm.direct_score,
                 eigen_ms: v.tried.iter().map(|t| t.eigen_ms).sum(),
                 match_ms: v.tried.iter().map(|t| t.match_ms).sum(),
             }
         });
-        // Not part of the HKT time (it holds eigensolves of the virtual scans).
-        let hkt_ms = ms_since(t0) - views.as_ref().map_or(0.0, |v| v.ms);
+        let matching = pm.matching;
         // Matches name internal vertices of the prepared meshes; their source_index is the
         // pair mesh's numbering (identity there), which the truth arrays use.
         let to_pair = |s: &Shape, v: usize| {

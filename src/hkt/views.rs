@@ -184,29 +184,61 @@ pub fn score_sum(matches: &[Match]) -> f64 {
     matches.iter().map(|m| m.score).sum()
 }
 
+/// What [`match_pair`] did.
+#[derive(Clone, Debug)]
+pub struct PairMatching {
+    /// The matches (`a -> b`, internal vertices): the virtual scans' when `used_views`,
+    /// else the direct match's.
+    pub matching: Matching,
+    /// The view search, when it ran (a closed shape against an open scan).
+    pub views: Option<ViewMatching>,
+    /// Its matches replaced the direct ones (they scored higher).
+    pub used_views: bool,
+    /// Summed scores of the direct match.
+    pub direct_score: f64,
+}
+
+impl PairMatching {
+    /// Milliseconds of the view search (0 when it did not run): kept apart from the
+    /// matching time, since it holds eigensolves.
+    pub fn views_ms(&self) -> f64 {
+        self.views.as_ref().map_or(0.0, |v| v.ms)
+    }
+
+    /// The view search whose matches were kept, if any.
+    pub fn used(&self) -> Option<&ViewMatching> {
+        self.views.as_ref().filter(|_| self.used_views)
+    }
+}
+
 /// [`match_shapes`], and for a closed shape against an open scan also
 /// [`match_through_views`]; the virtual scans' matches replace the direct ones when their
-/// summed scores are higher. Returns the matching (`a -> b`, internal vertices) and, when
-/// they replaced it, the view search with the direct match's summed score.
+/// summed scores are higher.
 pub fn match_pair(
     a: &Shape,
     b: &Shape,
     eigen: &EigenParams,
     params: &MatchParams,
-) -> Result<(Matching, Option<(ViewMatching, f64)>), MatchError> {
+) -> Result<PairMatching, MatchError> {
     let direct = match_shapes(a, b, params)?;
-    if params.method != Method::Hkt {
-        return Ok((direct, None));
-    }
-    let Some(side) = complete_side(&a.mesh, &b.mesh, &params.views) else {
-        return Ok((direct, None));
+    let direct_score = score_sum(&direct.matches);
+    let side = match params.method {
+        Method::Hkt => complete_side(&a.mesh, &b.mesh, &params.views),
+        _ => None,
+    };
+    let Some(side) = side else {
+        return Ok(PairMatching {
+            matching: direct,
+            views: None,
+            used_views: false,
+            direct_score,
+        });
     };
     let (complete, partial) = match side {
         Complete::A => (a, b),
         Complete::B => (b, a),
     };
     let v = match_through_views(&complete.mesh, partial, side, eigen, params)?;
-    let direct_score = score_sum(&direct.matches);
     tracing::info!(
         direct = direct_score,
         views = score_sum(&v.matches),
@@ -216,14 +248,21 @@ pub fn match_pair(
         ms = v.ms,
         "closed shape against an open scan: virtual scans"
     );
-    if score_sum(&v.matches) <= direct_score {
-        return Ok((direct, None));
-    }
-    let m = Matching {
-        matches: v.matches.clone(),
-        stats: v.stats.clone(),
+    let used_views = score_sum(&v.matches) > direct_score;
+    let matching = if used_views {
+        Matching {
+            matches: v.matches.clone(),
+            stats: v.stats.clone(),
+        }
+    } else {
+        direct
     };
-    Ok((m, Some((v, direct_score))))
+    Ok(PairMatching {
+        matching,
+        views: Some(v),
+        used_views,
+        direct_score,
+    })
 }
 
 struct Scanned {
