@@ -26,8 +26,8 @@
 //!
 //! The cost is one eigensolve pair (Neumann and Dirichlet) and `seeds` matches per
 //! direction tried: `ring + 2 refine_steps + 2` of them (14 by default, about a second
-//! each at 10k vertices). The directions of a stage are scanned in parallel: 5-14 s per
-//! pair on the 2-core machine.
+//! each at 10k vertices). The directions of a stage are scanned in parallel: 5-20 s per
+//! pair on the 2-core machine (20 s: a 20k-vertex capture).
 //!
 //! ```
 //! use hkt_track::hkt::views::{ViewMode, ViewParams};
