@@ -271,6 +271,34 @@ mod tests {
         assert_eq!(st.read_blob("prev-0.bin").unwrap(), b"abc");
     }
 
+    /// A restarted run continues from the saved state, so its floats must come back
+    /// bit for bit (serde_json's default parser may be one ulp off; `float_roundtrip` is
+    /// on for this). The kill -9 integration test once differed in the last digit of
+    /// the summary's mean frame quality, a running sum saved here.
+    #[test]
+    fn saved_floats_come_back_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let d = tempfile::tempdir().unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for i in 0..2000 {
+            let (mut st, _, _) = StateStore::open(d.path()).unwrap();
+            let mut s = state();
+            let x: f64 = rng.gen_range(0.0..50.0) * 10f64.powi(rng.gen_range(-20..5));
+            s.quality_prev = (x, i);
+            s.quality_ref = (1.0 / (x + 1.0), i);
+            st.commit(&mut s, &format!("f{i}")).unwrap();
+            drop(st);
+            let (_, back, _) = StateStore::open(d.path()).unwrap();
+            let back = back.unwrap();
+            assert_eq!(back.quality_prev.0.to_bits(), x.to_bits(), "{x:e}");
+            assert_eq!(
+                back.quality_ref.0.to_bits(),
+                (1.0 / (x + 1.0)).to_bits(),
+                "{x:e}"
+            );
+        }
+    }
+
     #[test]
     fn superseded_blobs_are_deleted_at_commit_and_bad_state_is_an_error() {
         let d = tempfile::tempdir().unwrap();
