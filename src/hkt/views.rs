@@ -73,7 +73,7 @@ pub struct ViewParams {
     pub elevation_deg: f64,
     /// Seeds of the triangle sampling tried on each virtual scan (the best-scoring match
     /// is its result): one direction's match varies from seed to seed, and matching costs
-    /// a tenth of the scan's eigensolves.
+    /// a tenth of the scan's eigensolves. 0 counts as 1.
     pub seeds: usize,
     /// Vertical field of view of the virtual camera, degrees.
     pub fov_deg: f64,
