@@ -4,7 +4,7 @@
 //! so the HKS and the diffusion distances of a complete body and of its partial scan
 //! differ, however the scan boundary is corrected: matching them directly finds a
 //! handful of matches (5 on the body against its depth capture). Two partial scans of
-//! the same kind, seen from directions some 30 degrees apart, match well (42 matches, all
+//! the same kind, seen from directions 35 degrees apart, match well (42 matches, all
 //! within 5 %). So when one shape is closed and the other open, the closed one is
 //! *scanned* by the simulator's depth camera ([`crate::simulate::capture`]) from a ring
 //! of directions about its longest axis; each virtual scan is matched to the partial
