@@ -103,6 +103,19 @@ fn main() -> anyhow::Result<()> {
             );
         }
         let s = score(&v.matches);
+        // The worst ends, in the target's mean edge lengths (what dominates Eq. 8).
+        let edge = pair.target.mesh.mean_edge_length() / pair.target.mesh.total_area().sqrt();
+        let mut worst: Vec<f64> = s.per_match_error.iter().map(|e| e / edge).collect();
+        worst.sort_by(|x, y| y.total_cmp(x));
+        let mean_edges = worst.iter().sum::<f64>() / worst.len().max(1) as f64;
+        println!(
+            "  errors (mean edge lengths): mean {mean_edges:.2}, worst {:?}",
+            worst
+                .iter()
+                .take(5)
+                .map(|e| (e * 10.0).round() / 10.0)
+                .collect::<Vec<_>>()
+        );
         println!(
             "  through views: {} matches, P@5 {:.2}, P@10 {:.2}, hallucinated {}, Eq. 8 {:.2}, {:.1} s",
             s.matches,

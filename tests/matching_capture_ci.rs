@@ -13,10 +13,22 @@ fn capture_pair_meets_precision_with_enough_matches() {
     let mut lib = Library::new(std::path::Path::new("/nonexistent: the body is embedded"));
     let pair = build_pair("partial-partial", &mut lib, &PairParams::default()).unwrap();
     let mut methods = MethodSpec::standard(&MatchParams::default());
+    let unpolished = hkt_track::hkt::polish::PolishParams {
+        radius: 0.0,
+        ..Default::default()
+    };
     methods.push(MethodSpec {
         label: "hkt-unrefined".into(),
         params: MatchParams {
             refine_radius: 0.0,
+            polish: unpolished.clone(),
+            ..MatchParams::default()
+        },
+    });
+    methods.push(MethodSpec {
+        label: "hkt-unpolished".into(),
+        params: MatchParams {
+            polish: unpolished,
             ..MatchParams::default()
         },
     });
@@ -74,11 +86,21 @@ fn capture_pair_meets_precision_with_enough_matches() {
         raw.score.precision_5,
         raw.score.matches
     );
+    // The polishing (both ends moved to where the nearest other matches' distances agree
+    // best), measured 2026-12-15: Eq. 8 0.70 -> 0.42, the same 42 matches, all within 5 %.
+    let rough = by("hkt-unpolished");
+    println!(
+        "polished eq8 {:.2} p5 {:.3}; unpolished eq8 {:.2} p5 {:.3}",
+        hkt.score.eq8_mean, hkt.score.precision_5, rough.score.eq8_mean, rough.score.precision_5
+    );
+    assert!(rough.score.eq8_mean <= 0.75, "{}", rough.score.eq8_mean);
+    assert!(rough.score.eq8_mean < 0.6 * raw.score.eq8_mean);
+    assert!(rough.score.correct_5 > raw.score.correct_5);
+    assert_eq!(hkt.score.matches, rough.score.matches);
+    assert!(hkt.score.eq8_mean <= 0.55, "{}", hkt.score.eq8_mean);
+    assert!(hkt.score.eq8_mean < 0.8 * rough.score.eq8_mean);
     assert!(hkt.score.matches <= raw.score.matches);
     assert!(hkt.score.matches + 4 >= raw.score.matches);
-    assert!(hkt.score.eq8_mean <= 0.75, "{}", hkt.score.eq8_mean);
-    assert!(hkt.score.eq8_mean < 0.6 * raw.score.eq8_mean);
-    assert!(hkt.score.correct_5 > raw.score.correct_5);
     assert!(hkt.score.precision_5 >= 0.97, "{}", hkt.score.precision_5);
     assert!(hkt.score.hallucinated_share <= 0.05);
     assert!(nn.score.precision_5 < 0.5, "{}", nn.score.precision_5);
@@ -89,7 +111,7 @@ fn capture_pair_meets_precision_with_enough_matches() {
 /// reaches its back, which the capture never saw); through virtual scans of the complete
 /// body (`hkt::views`) each becomes a partial-partial match. Measured 2026-12-15: direct
 /// 5 / 4 matches; through views partial 44 at P@5 1.00, partial-pose 41 at 0.98, none
-/// hallucinated.
+/// hallucinated (41 at 1.00 with the polishing).
 #[test]
 fn complete_vs_capture_through_virtual_scans() {
     let mut lib = Library::new(std::path::Path::new("/nonexistent: the body is embedded"));
@@ -139,5 +161,8 @@ fn complete_vs_capture_through_virtual_scans() {
             s.hallucinated_share
         );
         assert!(sd.matches * 4 <= s.matches, "{name}: direct {}", sd.matches);
+        // Polished on the complete body (2026-12-15): Eq. 8 0.79 -> 0.40 and 1.09 -> 0.70.
+        let eq8_max = if name == "partial" { 0.55 } else { 0.85 };
+        assert!(s.eq8_mean <= eq8_max, "{name}: Eq. 8 {}", s.eq8_mean);
     }
 }

@@ -37,6 +37,11 @@
 //!    0.87, james 0.43 -> 0.21 mean edge lengths) and the mean geodesic error. Last, a
 //!    match whose nearest other matches still disagree with its end is dropped
 //!    (partial-partial: its two worst matches, Eq. 8 0.87 -> 0.70; james, pose: none).
+//! 8. Polishing ([`polish`]): both ends of every match may move a vertex or so, to where
+//!    their straight-line distances to the nearest other matches agree best (local
+//!    geometry pins an end down more finely than descriptors). On the eval pairs it
+//!    lowered Eq. 8 on every pair (partial-partial 0.70 -> 0.42, holes 0.75 -> 0.65,
+//!    noise 0.57 -> 0.48, james 0.21 -> 0.17, pose 0.60 -> 0.59 mean edge lengths).
 //!
 //! Times are relative to the scan's own area, `tau = t / A`: the defaults
 //! `tau_two = 0.006` and `tau_one = 0.01` play the role of the paper's t = 20 and t = 60
@@ -59,6 +64,7 @@ pub mod grow;
 pub mod hierarchy;
 pub mod locate;
 pub mod points;
+pub mod polish;
 pub mod tensor;
 pub mod views;
 
@@ -193,6 +199,9 @@ pub struct MatchParams {
     pub refine_sigma: f64,
     /// Rounds of refinement (each round's ends are the next round's landmarks).
     pub refine_rounds: usize,
+    /// Step 8: both ends of every match move to the vertex nearby whose straight-line
+    /// distances to the nearest other matches agree best ([`polish`]).
+    pub polish: polish::PolishParams,
     /// A closed shape against an open scan: match through virtual scans of the closed
     /// one ([`views`]).
     pub views: views::ViewParams,
@@ -242,6 +251,7 @@ impl Default for MatchParams {
             refine_margin: 0.05,
             refine_sigma: 0.02,
             refine_rounds: 3,
+            polish: polish::PolishParams::default(),
             views: views::ViewParams::default(),
         }
     }
@@ -336,8 +346,12 @@ pub struct MatchStats {
     /// Matches dropped at the end of the refinement because the matches nearest to them
     /// disagree with their end (step 7).
     pub unscored: usize,
+    /// Moves of match ends by the polishing (step 8), both ends, all rounds.
+    pub polished: usize,
     /// Milliseconds: refinement (also counted in `relocate_ms`).
     pub refine_ms: f64,
+    /// Milliseconds: polishing.
+    pub polish_ms: f64,
     /// Milliseconds: relocation.
     pub relocate_ms: f64,
     /// Milliseconds: upper level.
@@ -413,6 +427,22 @@ fn check_params(p: &MatchParams) -> Result<(), MatchError> {
         return Err(MatchError::BadParam(
             "refine_margin",
             format!("{} must be finite", p.refine_margin),
+        ));
+    }
+    let pl = &p.polish;
+    for (name, x) in [
+        ("polish.radius", pl.radius),
+        ("polish.min_rms", pl.min_rms),
+        ("views.polish_radius", p.views.polish_radius),
+    ] {
+        if !(x.is_finite() && x >= 0.0) {
+            return Err(MatchError::BadParam(name, format!("{x} must be >= 0")));
+        }
+    }
+    if !(0.0..1.0).contains(&pl.min_gain) {
+        return Err(MatchError::BadParam(
+            "polish.min_gain",
+            format!("{} must be in [0, 1)", pl.min_gain),
         ));
     }
     if !(0.0..=1.0).contains(&p.locate_min_fraction) {
@@ -641,6 +671,9 @@ pub fn match_shapes(a: &Shape, b: &Shape, params: &MatchParams) -> Result<Matchi
         let t = Instant::now();
         let mut m = relocate(a, b, m, params);
         m.stats.relocate_ms = ms(t);
+        let t = Instant::now();
+        m.stats.polished = polish::polish(&a.mesh, &b.mesh, &mut m.matches, &params.polish);
+        m.stats.polish_ms = ms(t);
         return Ok(m);
     }
     Ok(m)

@@ -38,6 +38,7 @@
 
 use std::time::Instant;
 
+use super::polish::{polish, PolishParams};
 use super::{
     match_shapes, prepare_shape_mixed, Match, MatchError, MatchParams, MatchStats, Matching,
     Method, Shape,
@@ -82,6 +83,9 @@ pub struct ViewParams {
     /// ... and open when its boundary is longer than this times `sqrt(area)` (a
     /// single-view capture of the body: 17-19; the body with six punched holes: 1.5).
     pub open_boundary: f64,
+    /// Polishing radius ([`PolishParams::radius`], mean edge lengths) of the best view's
+    /// matches on the complete shape; the rest of [`MatchParams::polish`] applies.
+    pub polish_radius: f64,
 }
 
 impl Default for ViewParams {
@@ -95,6 +99,7 @@ impl Default for ViewParams {
             fov_deg: 30.0,
             closed_boundary: 0.5,
             open_boundary: 3.0,
+            polish_radius: 3.0,
         }
     }
 }
@@ -438,6 +443,11 @@ fn scan_one(
             seed: params
                 .seed
                 .wrapping_add(k.wrapping_mul(0x9e37_79b9_7f4a_7c15)),
+            // The ends are polished once, on the complete shape (below).
+            polish: PolishParams {
+                radius: 0.0,
+                ..params.polish.clone()
+            },
             ..params.clone()
         };
         let r = match side {
@@ -490,6 +500,23 @@ fn scan_one(
             Complete::B => x.b,
         })
     });
+    // Polished on the complete shape itself, from farther (the nearest-vertex map adds
+    // up to half an edge of the complete shape to each end's error).
+    let pp = PolishParams {
+        radius: if params.polish.radius > 0.0 {
+            params.views.polish_radius
+        } else {
+            0.0
+        },
+        ..params.polish.clone()
+    };
+    let tp = Instant::now();
+    let mut stats = m.stats;
+    stats.polished = match side {
+        Complete::A => polish(complete, &partial.mesh, &mut matches, &pp),
+        Complete::B => polish(&partial.mesh, complete, &mut matches, &pp),
+    };
+    stats.polish_ms = ms_since(tp);
     matches.sort_by_key(|x| (x.a, x.b));
     let mut features: Vec<usize> = view.features.iter().map(|&v| to_complete(v)).collect();
     features.sort_unstable();
@@ -499,7 +526,7 @@ fn scan_one(
     tried.match_ms = ms_since(t1);
     Scanned {
         tried,
-        result: Some((matches, features, m.stats)),
+        result: Some((matches, features, stats)),
     }
 }
 
