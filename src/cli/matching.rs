@@ -17,7 +17,9 @@
 //!  "stats": {...}, "solve": {"a": {...}, "b": {...}}}
 //! ```
 //!
-//! `score` is the match's confidence in [0, 1]. A closed shape against an open scan (a
+//! `score` is the match's confidence in [0, 1]. A match's ends are vertices at or near
+//! features: relocation ends A's unmatched features at any vertex of B, and the
+//! polishing moves either end a vertex or so ([`crate::hkt::polish`]). A closed shape against an open scan (a
 //! complete body against a single-view capture) is matched through virtual scans of the
 //! closed one ([`crate::hkt::views`]); then `views` says from which direction and
 //! whether its matches were kept (`used`: they scored higher than the direct match), and
