@@ -666,16 +666,18 @@ fn tensor_params(p: &MatchParams) -> TensorParams {
 /// reported as `a -> b` either way, so `match_shapes(a, b)` and `match_shapes(b, a)`
 /// give the same correspondences.
 pub fn match_shapes(a: &Shape, b: &Shape, params: &MatchParams) -> Result<Matching, MatchError> {
-    let m = match_features(a, b, params)?;
-    if params.method == Method::Hkt && params.relocate {
-        let t = Instant::now();
-        let mut m = relocate(a, b, m, params);
-        m.stats.relocate_ms = ms(t);
-        let t = Instant::now();
-        m.stats.polished = polish::polish(&a.mesh, &b.mesh, &mut m.matches, &params.polish);
-        m.stats.polish_ms = ms(t);
+    let mut m = match_features(a, b, params)?;
+    if params.method != Method::Hkt {
         return Ok(m);
     }
+    if params.relocate {
+        let t = Instant::now();
+        m = relocate(a, b, m, params);
+        m.stats.relocate_ms = ms(t);
+    }
+    let t = Instant::now();
+    m.stats.polished = polish::polish(&a.mesh, &b.mesh, &mut m.matches, &params.polish);
+    m.stats.polish_ms = ms(t);
     Ok(m)
 }
 
