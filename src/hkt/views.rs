@@ -177,8 +177,8 @@ pub struct ViewMatching {
     pub best: ViewTry,
     /// Every direction tried, in order.
     pub tried: Vec<ViewTry>,
-    /// The matches of every direction tried (same order, empty where it failed), for
-    /// diagnosis.
+    /// The matches of every direction tried (same order, empty where it failed, before
+    /// the polishing), for diagnosis.
     pub tried_matches: Vec<Vec<Match>>,
     /// Milliseconds in all (virtual scans, their eigensolves, matching).
     pub ms: f64,
@@ -339,7 +339,26 @@ pub fn match_through_views(
         .iter()
         .map(|s| s.result.as_ref().map(|r| r.0.clone()).unwrap_or_default())
         .collect();
-    let (matches, complete_features, stats) = tried[best].result.take().unwrap_or_default();
+    let (mut matches, complete_features, mut stats) = tried[best].result.take().unwrap_or_default();
+    // The best direction's matches are polished on the complete shape itself, from
+    // farther (the nearest-vertex map adds up to half an edge of the complete shape to
+    // each end's error). The view matches are not (their scores, which rank the
+    // directions, do not change with it).
+    let pp = PolishParams {
+        radius: if params.polish.radius > 0.0 {
+            params.views.polish_radius
+        } else {
+            0.0
+        },
+        ..params.polish.clone()
+    };
+    let tp = Instant::now();
+    stats.polished = match side {
+        Complete::A => polish(complete, &partial.mesh, &mut matches, &pp),
+        Complete::B => polish(&partial.mesh, complete, &mut matches, &pp),
+    };
+    stats.polish_ms = ms_since(tp);
+    matches.sort_by_key(|x| (x.a, x.b));
     Ok(ViewMatching {
         side,
         matches,
@@ -443,7 +462,7 @@ fn scan_one(
             seed: params
                 .seed
                 .wrapping_add(k.wrapping_mul(0x9e37_79b9_7f4a_7c15)),
-            // The ends are polished once, on the complete shape (below).
+            // The ends are polished once, on the complete shape, after the search.
             polish: PolishParams {
                 radius: 0.0,
                 ..params.polish.clone()
@@ -500,23 +519,6 @@ fn scan_one(
             Complete::B => x.b,
         })
     });
-    // Polished on the complete shape itself, from farther (the nearest-vertex map adds
-    // up to half an edge of the complete shape to each end's error).
-    let pp = PolishParams {
-        radius: if params.polish.radius > 0.0 {
-            params.views.polish_radius
-        } else {
-            0.0
-        },
-        ..params.polish.clone()
-    };
-    let tp = Instant::now();
-    let mut stats = m.stats;
-    stats.polished = match side {
-        Complete::A => polish(complete, &partial.mesh, &mut matches, &pp),
-        Complete::B => polish(&partial.mesh, complete, &mut matches, &pp),
-    };
-    stats.polish_ms = ms_since(tp);
     matches.sort_by_key(|x| (x.a, x.b));
     let mut features: Vec<usize> = view.features.iter().map(|&v| to_complete(v)).collect();
     features.sort_unstable();
@@ -526,7 +528,7 @@ fn scan_one(
     tried.match_ms = ms_since(t1);
     Scanned {
         tried,
-        result: Some((matches, features, stats)),
+        result: Some((matches, features, m.stats)),
     }
 }
 
