@@ -12,7 +12,10 @@
 //! step, and then tried a little above and below. The best virtual scan's matches are
 //! mapped to the complete shape's vertices (every virtual vertex knows the surface point
 //! it was captured from). The virtual scans are sampled at the partial scan's vertex
-//! density (vertices per area, so scale does not matter).
+//! density (vertices per area, so scale does not matter). Last, those matches are
+//! polished on the complete shape itself ([`super::polish`], `polish_radius` mean edge
+//! lengths): on the body pairs Eq. 8 0.79 -> 0.40 and 1.09 -> 0.70, on the nine CGAL
+//! captures 0.28-0.97 -> 0.22-0.64 (2026-12-15).
 //!
 //! Each virtual scan is matched with `seeds` seeds of the triangle sampling and keeps its
 //! best-scoring match: one direction's match varies from seed to seed (on `partial-pose`,
