@@ -19,9 +19,9 @@
 //!
 //! `score` is the match's confidence in [0, 1]. A match's ends are vertices at or near
 //! features: relocation ends A's unmatched features at any vertex of B, and the
-//! polishing moves either end a vertex or so ([`crate::hkt::polish`]). A closed shape against an open scan (a
-//! complete body against a single-view capture) is matched through virtual scans of the
-//! closed one ([`crate::hkt::views`]); then `views` says from which direction and
+//! polishing moves either end a vertex or so ([`crate::hkt::polish`]). A closed shape
+//! against an open scan (a complete body against a single-view capture) is matched
+//! through virtual scans of the closed one ([`crate::hkt::views`]); then `views` says from which direction and
 //! whether its matches were kept (`used`: they scored higher than the direct match), and
 //! when they were, the complete shape's `features` are its vertices under that scan's
 //! features. `--config FILE` reads the `[match]` and `[eigen]` tables of the configuration

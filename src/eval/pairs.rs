@@ -762,7 +762,7 @@ pub fn build_pair(name: &str, lib: &mut Library, params: &PairParams) -> Result<
         _ => Err(EvalError::Pair {
             pair: name.into(),
             reason: format!(
-                "unknown pair; known: {}, partial:MESH",
+                "unknown pair; known: {}, partial:MESH, capture:MESH",
                 PAIR_NAMES.join(", ")
             ),
         }),

@@ -109,27 +109,27 @@ fn polish_side(
     let n = ends.len();
     let pos = &mesh.positions;
     let fixed = |i: usize| other.positions[ends[i].1];
-    // Each match's nearest others, by the fixed ends (they do not move in this pass).
-    let near: Vec<Vec<usize>> = (0..n)
+    // Each match's nearest others and their distances, by the fixed ends (they do not
+    // move in this pass).
+    let near: Vec<Vec<(usize, f64)>> = (0..n)
         .map(|i| {
-            let mut d: Vec<(f64, usize)> = (0..n)
+            let mut d: Vec<(usize, f64)> = (0..n)
                 .filter(|&j| j != i)
-                .map(|j| (dist(fixed(i), fixed(j)), j))
+                .map(|j| (j, dist(fixed(i), fixed(j))))
                 .collect();
-            d.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-            d.into_iter().take(p.neighbours).map(|x| x.1).collect()
+            d.sort_by(|x, y| x.1.total_cmp(&y.1).then(x.0.cmp(&y.0)));
+            d.truncate(p.neighbours);
+            d
         })
         .collect();
     // Length unit of the moving mesh per unit of the other one.
-    let mut ratios: Vec<f64> = Vec::new();
-    for i in 0..n {
-        for &j in &near[i] {
-            let df = dist(fixed(i), fixed(j));
-            if df > 0.0 {
-                ratios.push(dist(pos[ends[i].0], pos[ends[j].0]) / df);
-            }
-        }
-    }
+    let mut ratios: Vec<f64> = near
+        .iter()
+        .enumerate()
+        .flat_map(|(i, js)| js.iter().map(move |&(j, df)| (i, j, df)))
+        .filter(|&(_, _, df)| df > 0.0)
+        .map(|(i, j, df)| dist(pos[ends[i].0], pos[ends[j].0]) / df)
+        .collect();
     if ratios.is_empty() {
         return 0;
     }
@@ -137,17 +137,16 @@ fn polish_side(
     let unit = ratios[ratios.len() / 2];
     let edge = mesh.mean_edge_length();
     let radius = p.radius * edge;
-    let keep = p.neighbours.saturating_sub(p.trim).max(1) as f64;
-    let cost = |i: usize, x: [f64; 3]| -> f64 {
-        let mut sq: Vec<f64> = near[i]
-            .iter()
-            .map(|&j| {
-                let e = dist(x, pos[ends[j].0]) - unit * dist(fixed(i), fixed(j));
-                e * e
-            })
-            .collect();
+    // Terms kept of each sum (`n > neighbours`, so every end has `neighbours` of them).
+    let keep = p.neighbours.saturating_sub(p.trim).max(1);
+    let mut sq: Vec<f64> = Vec::with_capacity(p.neighbours);
+    let mut cost = |i: usize, x: [f64; 3]| -> f64 {
+        sq.clear();
+        sq.extend(near[i].iter().map(|&(j, df)| {
+            let e = dist(x, pos[ends[j].0]) - unit * df;
+            e * e
+        }));
         sq.sort_by(f64::total_cmp);
-        let keep = sq.len().saturating_sub(p.trim).max(1);
         sq[..keep].iter().sum()
     };
     // All ends choose from the same state (the order of the matches does not matter);
@@ -157,7 +156,7 @@ fn polish_side(
     for (i, &(start, _)) in ends.iter().enumerate() {
         let here = cost(i, pos[start]);
         // An end its neighbours already agree with stays (their own errors are noise).
-        if (here / keep).sqrt() <= p.min_rms * edge {
+        if (here / keep as f64).sqrt() <= p.min_rms * edge {
             chosen.push(start);
             continue;
         }
