@@ -16,6 +16,7 @@
 pub mod clean;
 pub mod io;
 pub mod shapes;
+pub mod smooth;
 pub mod topology;
 
 /// An indexed triangle mesh.
