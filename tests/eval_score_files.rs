@@ -27,6 +27,7 @@ fn record(frame: usize, truth_dir: &Path, feats: Vec<FeatureRecord>) -> FrameRec
             .display()
             .to_string(),
         previous: None,
+        denoise: None,
         eigen: EigenRecord::default(),
         stats: FrameStatsRecord::default(),
         features: feats,

@@ -23,6 +23,7 @@ fn record(
         mesh_vertex_count: n,
         reference: "frame_0000.ply".into(),
         previous: previous.map(String::from),
+        denoise: None,
         eigen: EigenRecord::default(),
         stats: FrameStatsRecord {
             features: feats.len(),

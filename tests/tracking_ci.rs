@@ -202,3 +202,97 @@ fn seeded_dance_is_tracked_accurately_and_garbage_matches_are_not() {
         real.mean_accuracy
     );
 }
+
+/// Depth noise of 1 mm per metre (about a sixth of an edge along the normal): the frames
+/// are rough enough to be smoothed (`[mesh.smooth]`, on by default), the tracks are more
+/// accurate than without it, and the outputs still give every vertex at the file's
+/// position (the smoothing moves only what the spectrum sees).
+#[test]
+fn noisy_dance_is_denoised_and_outputs_keep_the_files_positions() {
+    const NOISY_FRAMES: usize = 16;
+    let dir = tempfile::tempdir().unwrap();
+    let capture = dir.path().join("capture");
+    let sim = SimParams {
+        frames: NOISY_FRAMES,
+        capture: CaptureParams {
+            // The paper's size: at 256 x 256 pixels (12 frames) the smoothing cost 5.6
+            // points instead (82.9 -> 77.3 %).
+            resolution: 328,
+            noise_edge: 0.0,
+            noise_depth: 0.001,
+            ..sim_params().capture
+        },
+        ..sim_params()
+    };
+    simulate::write_sequence(&capture, &sim).expect("simulates");
+    let run = |name: &str, cfg: Config| {
+        let out = dir.path().join(name);
+        let opts = DaemonOptions {
+            input: capture.clone(),
+            out: out.clone(),
+            config: cfg.clone(),
+            reference: None,
+            mode: Mode::Batch,
+            print: false,
+        };
+        let proc = HktProcessor::from_config(&cfg);
+        let summary = daemon::run(&opts, Arc::new(proc), StopToken::new()).expect("tracker runs");
+        assert_eq!(
+            summary.good_frames, NOISY_FRAMES as u64,
+            "{:?}",
+            summary.failed
+        );
+        let score = score_run(&out, &capture, &ScoreParams::default()).expect("scoring works");
+        (out, score)
+    };
+    let (out, smoothed) = run("smoothed", Config::default());
+    let mut off = Config::default();
+    off.mesh.smooth.iterations = 0;
+    let (_, raw) = run("raw", off);
+    eprintln!(
+        "noisy dance: mean accuracy {:.1} % smoothed, {:.1} % not; switches {:.2} / {:.2} per 100",
+        100.0 * smoothed.mean_accuracy,
+        100.0 * raw.mean_accuracy,
+        smoothed.switches_per_100_frames,
+        raw.switches_per_100_frames
+    );
+    for f in 0..NOISY_FRAMES {
+        let stem = format!("frame_{f:04}");
+        let text = std::fs::read_to_string(out.join(format!("frames/{stem}.tracks.json"))).unwrap();
+        let rec: hkt_track::export::FrameRecord = serde_json::from_str(&text).unwrap();
+        let d = rec
+            .denoise
+            .as_ref()
+            .expect("smoothing is on: the record says so");
+        assert!(d.smoothed && d.roughness > 0.08, "{stem}: {d:?}");
+        let file = hkt_track::mesh::io::load(&capture.join(format!("{stem}.ply"))).unwrap();
+        // The file's own numbering and positions (before any clean-up).
+        let positions = &file.mesh.positions;
+        let by_file: std::collections::HashMap<u32, [f64; 3]> = file
+            .mesh
+            .source_index
+            .iter()
+            .zip(positions)
+            .map(|(&s, &p)| (s, p))
+            .collect();
+        assert!(!rec.features.is_empty());
+        for x in &rec.features {
+            assert_eq!(
+                by_file.get(&x.vertex),
+                Some(&x.position),
+                "{stem}: vertex {} is not reported at the file's position",
+                x.vertex
+            );
+        }
+    }
+    assert!(
+        smoothed.mean_accuracy >= raw.mean_accuracy + MIN_DENOISE_GAIN,
+        "smoothing gains {:.3} - {:.3} < {MIN_DENOISE_GAIN}",
+        smoothed.mean_accuracy,
+        raw.mean_accuracy
+    );
+}
+
+/// Mean accuracy the smoothing must add on the noisy dance. Measured 65.1 -> 79.3 %
+/// (14.2 points; switches 24.9 -> 15.7 per 100 object-frames); margin about half.
+const MIN_DENOISE_GAIN: f64 = 0.07;

@@ -24,8 +24,10 @@
 //! through virtual scans of the closed one ([`crate::hkt::views`]); then `views` says from which direction and
 //! whether its matches were kept (`used`: they scored higher than the direct match), and
 //! when they were, the complete shape's `features` are its vertices under that scan's
-//! features. `--config FILE` reads the `[match]` and `[eigen]` tables of the configuration
-//! file (`config/hkt-track.toml`); flags override.
+//! features. `--config FILE` reads the `[match]`, `[eigen]` and `[mesh]` tables of the
+//! configuration file (`config/hkt-track.toml`; `[mesh.smooth]` denoises both scans'
+//! positions before their spectra, as the tracker does); flags override. Without it
+//! nothing is smoothed.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -36,6 +38,7 @@ use serde_json::json;
 
 use crate::hkt::{self, MatchParams, Method, Shape};
 use crate::mesh::io::load;
+use crate::mesh::smooth::{denoise, SmoothParams};
 use crate::spectrum::{self, EigenParams};
 
 /// Arguments.
@@ -48,7 +51,7 @@ pub struct Args {
     /// Output JSON file.
     #[arg(long)]
     pub out: PathBuf,
-    /// Configuration file ([match] and [eigen] tables).
+    /// Configuration file ([match], [eigen] and [mesh] tables).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Skip the upper (cluster) level of the matching hierarchy.
@@ -80,10 +83,10 @@ pub const DEFAULT_K: usize = 200;
 /// Run the subcommand.
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let t_total = Instant::now();
-    let (mut mp, mut ep) = match &args.config {
+    let (mut mp, mut ep, smooth) = match &args.config {
         Some(path) => {
             let cfg = crate::config::Config::load(path)?;
-            (cfg.matching.params(), cfg.eigen.params())
+            (cfg.matching.params(), cfg.eigen.params(), cfg.mesh.smooth)
         }
         None => (
             MatchParams::default(),
@@ -91,6 +94,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                 k: DEFAULT_K,
                 ..EigenParams::default()
             },
+            SmoothParams::default(),
         ),
     };
     if args.one_level {
@@ -113,11 +117,21 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     }
 
     let mut timings = serde_json::Map::new();
+    let mut denoised = serde_json::Map::new();
     let mut prep = |path: &Path, tag: &str| -> anyhow::Result<(Shape, serde_json::Value, usize)> {
         let t = Instant::now();
         let loaded = load(path).with_context(|| format!("loading {}", path.display()))?;
         timings.insert(format!("load_{tag}"), json!(ms(t)));
-        let mesh = loaded.mesh;
+        let mut mesh = loaded.mesh;
+        // As the tracker does with the same config: the spectrum of denoised positions.
+        let (smoothed, roughness) = denoise(&mesh, &smooth);
+        denoised.insert(
+            tag.to_string(),
+            json!({"roughness": roughness, "smoothed": smoothed.is_some()}),
+        );
+        if let Some(p) = smoothed {
+            mesh.positions = p;
+        }
         let t = Instant::now();
         let (spec, report) = spectrum::solve(&mesh, &ep, None)
             .with_context(|| format!("eigensolve of {}", path.display()))?;
@@ -153,11 +167,17 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     };
     let side = |s: &Shape, path: &Path, fv: usize, which: hkt::views::Complete| {
         let features = complete_features(which).unwrap_or_else(|| s.features.clone());
+        let tag = if which == hkt::views::Complete::A {
+            "a"
+        } else {
+            "b"
+        };
         json!({
             "path": path.display().to_string(),
             "vertices": s.mesh.vertex_count(),
             "file_vertices": fv,
             "area": s.area,
+            "denoise": denoised.get(tag),
             "features": features.iter().map(|&v| s.mesh.source_index[v]).collect::<Vec<_>>(),
         })
     };

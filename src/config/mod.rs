@@ -25,6 +25,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::hkt::{MatchError, MatchParams};
+use crate::mesh::smooth::SmoothParams;
 use crate::spectrum::{EigenParams, MassKind, OperatorKind};
 
 /// Why a configuration could not be used.
@@ -64,6 +65,8 @@ pub enum ConfigError {
 pub struct Config {
     /// Which files are frames and when they count as complete.
     pub frames: FramesSection,
+    /// Denoising of each frame's geometry before its spectrum.
+    pub mesh: MeshSection,
     /// Eigensolver.
     pub eigen: EigenSection,
     /// Matcher: the matcher's own [`MatchParams`] (it owns their meaning and defaults;
@@ -109,6 +112,29 @@ impl Default for FramesSection {
             rescan_ms: 2000,
             max_file_bytes: 512 * 1024 * 1024,
             max_vertices: 2_000_000,
+        }
+    }
+}
+
+/// `[mesh]`: what is done to each frame's geometry before its spectrum.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MeshSection {
+    /// `[mesh.smooth]`: Taubin smoothing of the positions ([`crate::mesh::smooth`]);
+    /// connectivity and vertex numbering are kept, outputs give the file's positions.
+    pub smooth: SmoothParams,
+}
+
+impl Default for MeshSection {
+    fn default() -> Self {
+        Self {
+            // Range scans are noisy, and the noise makes features (HKS maxima at the
+            // scale of the noise). Measured on simulated 100-frame dances (README,
+            // Tracking): see `crate::mesh::smooth`.
+            smooth: SmoothParams {
+                iterations: 10,
+                ..SmoothParams::default()
+            },
         }
     }
 }
@@ -382,6 +408,9 @@ impl Config {
         if let Some((key, message)) = match_param_error(&self.matching) {
             return Err(bad(&format!("match.{key}"), message));
         }
+        if let Err(message) = self.mesh.smooth.check() {
+            return Err(bad("mesh.smooth", message));
+        }
         if !(1..=64).contains(&self.pipeline.queue_depth) {
             return Err(bad(
                 "pipeline.queue_depth",
@@ -395,7 +424,13 @@ impl Config {
     /// daemon state so that a restart with a different config is noticed).
     pub fn output_fingerprint(&self) -> String {
         // Frame discovery knobs do not change what a frame's outputs are.
-        let relevant = (&self.eigen, &self.matching, &self.tracks, &self.export);
+        let relevant = (
+            &self.eigen,
+            &self.matching,
+            &self.tracks,
+            &self.export,
+            &self.mesh,
+        );
         let text = serde_json::to_string(&relevant).unwrap_or_default();
         // FNV-1a 64: tiny, dependency-free and stable across Rust versions.
         let mut h: u64 = 0xcbf2_9ce4_8422_2325;

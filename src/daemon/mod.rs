@@ -68,9 +68,9 @@ use crossbeam_channel::{bounded, Receiver, Sender};
 
 use crate::config::Config;
 use crate::export::{
-    self, CsvTracks, EigenRecord, ExportError, ExportFrame, FailedEntry, FailedFrames,
-    FailedRecord, FeatureRecord, FrameRecord, FrameStatsRecord, JsonFrames, PlyFrames, Sink,
-    StageStats, Summary, Timings,
+    self, CsvTracks, DenoiseRecord, EigenRecord, ExportError, ExportFrame, FailedEntry,
+    FailedFrames, FailedRecord, FeatureRecord, FrameRecord, FrameStatsRecord, JsonFrames,
+    PlyFrames, Sink, StageStats, Summary, Timings,
 };
 use crate::hkt::Match;
 use crate::mesh::Mesh;
@@ -1002,6 +1002,14 @@ fn commit_good<P: FrameProcessor>(
 ) -> Result<(), DaemonError> {
     let job = g.job;
     let mesh = proc.mesh(shape);
+    // The file's positions for the outputs (the shape's may be denoised).
+    let file_mesh = g.report.input_positions.as_ref().map(|p| Mesh {
+        positions: p.clone(),
+        faces: mesh.faces.clone(),
+        source_index: mesh.source_index.clone(),
+    });
+    let file_mesh = file_mesh.as_ref().unwrap_or(mesh);
+    let file_positions = &file_mesh.positions;
     let feats = proc.features(shape);
     let is_reference = c.reference.is_none();
     let mut match_errors = Vec::new();
@@ -1130,7 +1138,7 @@ fn commit_good<P: FrameProcessor>(
         .map(|(a, &pv)| FeatureRecord {
             track: a.track,
             vertex: mesh.source_index[pv],
-            position: mesh.positions[pv],
+            position: file_positions[pv],
             feature_vertex: Some(mesh.source_index[a.vertex]),
             confidence: a.confidence,
             source: a.source,
@@ -1155,7 +1163,7 @@ fn commit_good<P: FrameProcessor>(
                 features.push(FeatureRecord {
                     track: t,
                     vertex: mesh.source_index[v],
-                    position: mesh.positions[v],
+                    position: file_positions[v],
                     feature_vertex: None,
                     confidence: score,
                     source: crate::tracks::Source::Located,
@@ -1179,6 +1187,10 @@ fn commit_good<P: FrameProcessor>(
             .map(|r| r.source.clone())
             .unwrap_or_default(),
         previous: c.st.previous.as_ref().map(|p| p.source.clone()),
+        denoise: g.report.roughness.is_finite().then(|| DenoiseRecord {
+            roughness: g.report.roughness,
+            smoothed: g.report.input_positions.is_some(),
+        }),
         eigen: EigenRecord {
             warm: g.report.warm,
             iterations: g.report.iterations,
@@ -1224,7 +1236,7 @@ fn commit_good<P: FrameProcessor>(
     {
         let ef = ExportFrame {
             record: &record,
-            mesh,
+            mesh: file_mesh,
             features: &feat_tracks,
             stem: g.stem,
         };
@@ -1246,7 +1258,7 @@ fn commit_good<P: FrameProcessor>(
     t.latency = job.started.elapsed().as_secs_f64() * 1e3;
     c.json.frame(&ExportFrame {
         record: &record,
-        mesh,
+        mesh: file_mesh,
         features: &feat_tracks,
         stem: g.stem,
     })?;
@@ -1298,6 +1310,8 @@ fn commit_good<P: FrameProcessor>(
         quality_ref = quality_ref.unwrap_or(f64::NAN),
         eigen_warm = g.report.warm,
         eigen_iterations = g.report.iterations,
+        roughness = g.report.roughness,
+        smoothed = g.report.input_positions.is_some(),
         load_ms = tm.load,
         operator_ms = tm.operator,
         eigen_ms = tm.eigen,

@@ -86,6 +86,11 @@ pub struct AnalyseReport {
     pub iterations: usize,
     /// Max relative residual.
     pub max_rel_residual: f64,
+    /// The file's positions, where the shape's mesh has denoised ones
+    /// ([`HktProcessor::smooth`]); outputs report these.
+    pub input_positions: Option<Vec<[f64; 3]>>,
+    /// The frame's [`crate::mesh::smooth::roughness`] (NaN when smoothing is off).
+    pub roughness: f64,
 }
 
 /// The per-frame work. Implementations must be deterministic: the same inputs give the
@@ -152,6 +157,8 @@ const WARM_DIRICHLET_MIN_TOL: f64 = 1e-5;
 /// The real pipeline: eigensolve (warm-started), HKS features, HKT matching.
 #[derive(Clone, Debug)]
 pub struct HktProcessor {
+    /// Denoising of the positions before the spectrum (`iterations = 0`: none).
+    pub smooth: crate::mesh::smooth::SmoothParams,
     /// Eigensolver parameters.
     pub eigen: EigenParams,
     /// Warm-start from the previous frame.
@@ -167,6 +174,7 @@ impl HktProcessor {
     /// The processor a configuration asks for.
     pub fn from_config(cfg: &crate::config::Config) -> Self {
         Self {
+            smooth: cfg.mesh.smooth,
             eigen: cfg.eigen.params(),
             warm_start: cfg.eigen.warm_start,
             matching: cfg.matching.params(),
@@ -228,6 +236,11 @@ impl FrameProcessor for HktProcessor {
                 ),
             ));
         }
+        // Denoised positions for everything from here on; the file's are kept for the
+        // outputs.
+        let mut mesh = mesh;
+        let (smoothed, roughness) = crate::mesh::smooth::denoise(&mesh, &self.smooth);
+        let input_positions = smoothed.map(|p| std::mem::replace(&mut mesh.positions, p));
         let ops = operators::build(&mesh, self.eigen.operator, self.eigen.mass);
         let assembly_ms = t_ops.elapsed().as_secs_f64() * 1e3;
         // Open frames (every capture) also get their Dirichlet spectrum, which corrects
@@ -287,6 +300,8 @@ impl FrameProcessor for HktProcessor {
                 warm: rep.warm,
                 iterations: rep.iterations,
                 max_rel_residual: rep.max_rel_residual,
+                input_positions,
+                roughness,
             },
         ))
     }

@@ -92,6 +92,15 @@ pub struct EigenRecord {
     pub max_rel_residual: f64,
 }
 
+/// Denoising facts of a frame ([`crate::mesh::smooth`]).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DenoiseRecord {
+    /// The frame's roughness (median normal offset over the mean edge length).
+    pub roughness: f64,
+    /// Whether it was rough enough to be smoothed.
+    pub smoothed: bool,
+}
+
 /// Per-frame counts and quality figures.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct FrameStatsRecord {
@@ -169,6 +178,9 @@ pub struct FrameRecord {
     pub reference: String,
     /// The previous good frame's path (None for the first good frame).
     pub previous: Option<String>,
+    /// Denoising facts (absent when smoothing is off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub denoise: Option<DenoiseRecord>,
     /// Eigensolve facts.
     pub eigen: EigenRecord,
     /// Counts and quality.
@@ -653,6 +665,7 @@ mod tests {
             mesh_vertex_count: 10,
             reference: "in/f0.ply".into(),
             previous: None,
+            denoise: None,
             eigen: EigenRecord::default(),
             stats: FrameStatsRecord::default(),
             features: (0..n)
