@@ -215,8 +215,8 @@ fn noisy_dance_is_denoised_and_outputs_keep_the_files_positions() {
     let sim = SimParams {
         frames: NOISY_FRAMES,
         capture: CaptureParams {
-            // The paper's size: at 256 x 256 pixels (12 frames) the smoothing cost 5.6
-            // points instead (82.9 -> 77.3 %).
+            // The paper's size: at 256 x 256 pixels the noise matters less and the
+            // smoothing costs a little (100 frames: 79.0 -> 78.4 %).
             resolution: 328,
             noise_edge: 0.0,
             noise_depth: 0.001,
@@ -293,6 +293,7 @@ fn noisy_dance_is_denoised_and_outputs_keep_the_files_positions() {
     );
 }
 
-/// Mean accuracy the smoothing must add on the noisy dance. Measured 65.1 -> 79.3 %
-/// (14.2 points; switches 24.9 -> 15.7 per 100 object-frames); margin about half.
-const MIN_DENOISE_GAIN: f64 = 0.07;
+/// Mean accuracy the smoothing must add on the noisy dance. Measured 65.1 -> 77.1 %
+/// (12.0 points; switches 24.9 -> 13.5 per 100 object-frames) at the default 3
+/// iterations (79.3 % at 10); margin half.
+const MIN_DENOISE_GAIN: f64 = 0.06;

@@ -129,10 +129,11 @@ impl Default for MeshSection {
     fn default() -> Self {
         Self {
             // Range scans are noisy, and the noise makes features (HKS maxima at the
-            // scale of the noise). Measured on simulated 100-frame dances (README,
-            // Tracking): see `crate::mesh::smooth`.
+            // scale of the noise). 3 iterations, not 10: about the same gain at 10k
+            // vertices a frame, and at 6k 10 iterations lost accuracy (measurements in
+            // `crate::mesh::smooth`).
             smooth: SmoothParams {
-                iterations: 10,
+                iterations: 3,
                 ..SmoothParams::default()
             },
         }

@@ -21,13 +21,13 @@
 //!
 //! [`denoise`] smooths only a mesh that looks noisy ([`roughness`]), so clean scans are
 //! left exactly as they are. Measured with the tracker (`hkt-track simulate --frames 100
-//! --depth-noise 0.001`, 1 mm per metre, about a sixth of an edge along the normal;
-//! `hkt-track run`, then `score`), no smoothing -> 10 iterations: at 30 frames/s mean
-//! accuracy 79.5 -> 86.5 %, frames at >= 80 % correct 50.5 -> 79.8 %, identity
-//! switches 9.8 -> 9.5 per 100 object-frames, drift -19.1 -> -4.4 points, features on
-//! frame 0 108 -> 45 (47 without noise); at 10 frames/s 75.7 -> 79.8 %, 36.4 -> 51.5 %,
-//! 18.5 -> 14.3, +10.3 -> +2.7. At 1 % of depth (about 2.5 edges) tracking fails with or
-//! without it (50 -> 62 % mean accuracy).
+//! --depth-noise 0.001`, 1 mm per metre; `hkt-track run`, then `score`; README,
+//! Tracking), no smoothing -> 3 iterations (-> 10): at 30 frames/s and 10k vertices mean
+//! accuracy 79.5 -> 85.5 (86.5) %, frames at >= 80 % correct 50.5 -> 75.8 (79.8) %,
+//! features on frame 0 108 -> 58 (45; 47 without noise); at 10 frames/s 75.7 -> 79.4
+//! (79.8) %; at 10 frames/s and 6k vertices 79.0 -> 78.4 (75.4) %, where the noise
+//! matters less and the smoothing costs detail. At 1 % of depth (about 2.5 edges)
+//! tracking fails with or without it.
 //!
 //! ```
 //! use hkt_track::mesh::{shapes, smooth::{taubin, SmoothParams}};
