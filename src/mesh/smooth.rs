@@ -30,19 +30,20 @@
 //! tracking fails with or without it.
 //!
 //! ```
-//! use hkt_track::mesh::{shapes, smooth::{taubin, SmoothParams}};
-//! let mut m = shapes::icosphere(3);
-//! // A bumpy sphere: every other vertex pushed out by 2 %.
-//! for (i, p) in m.positions.iter_mut().enumerate() {
-//!     let s = if i % 2 == 0 { 1.02 } else { 1.0 };
-//!     *p = p.map(|c| c * s);
+//! use hkt_track::mesh::{shapes, smooth::{denoise, roughness, SmoothParams}, Mesh};
+//! let mut m = shapes::icosphere(4);
+//! // Radial noise of up to 2 % of the radius (about a third of an edge).
+//! let mut state = 1u64;
+//! for p in m.positions.iter_mut() {
+//!     state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+//!     let u = (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+//!     *p = p.map(|c| c * (1.0 + 0.04 * u));
 //! }
-//! let smoothed = taubin(&m, &SmoothParams { iterations: 5, ..SmoothParams::default() });
-//! let spread = |ps: &[[f64; 3]]| {
-//!     let r: Vec<f64> = ps.iter().map(|p| (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt()).collect();
-//!     r.iter().cloned().fold(f64::MIN, f64::max) - r.iter().cloned().fold(f64::MAX, f64::min)
-//! };
-//! assert!(spread(&smoothed) < 0.5 * spread(&m.positions));
+//! let before = roughness(&m);
+//! let (smoothed, r) = denoise(&m, &SmoothParams { iterations: 3, ..SmoothParams::default() });
+//! assert_eq!(r, before);
+//! let after = roughness(&Mesh::new(smoothed.expect("rough enough"), m.faces.clone()));
+//! assert!(after < 0.5 * before, "{after} vs {before}");
 //! ```
 
 use super::topology::edges;
