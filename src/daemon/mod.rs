@@ -1187,8 +1187,8 @@ fn commit_good<P: FrameProcessor>(
             .map(|r| r.source.clone())
             .unwrap_or_default(),
         previous: c.st.previous.as_ref().map(|p| p.source.clone()),
-        denoise: g.report.roughness.is_finite().then(|| DenoiseRecord {
-            roughness: g.report.roughness,
+        denoise: g.report.roughness.map(|roughness| DenoiseRecord {
+            roughness,
             smoothed: g.report.input_positions.is_some(),
         }),
         eigen: EigenRecord {
@@ -1310,7 +1310,7 @@ fn commit_good<P: FrameProcessor>(
         quality_ref = quality_ref.unwrap_or(f64::NAN),
         eigen_warm = g.report.warm,
         eigen_iterations = g.report.iterations,
-        roughness = g.report.roughness,
+        roughness = g.report.roughness.unwrap_or(f64::NAN),
         smoothed = g.report.input_positions.is_some(),
         load_ms = tm.load,
         operator_ms = tm.operator,

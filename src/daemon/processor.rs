@@ -89,8 +89,8 @@ pub struct AnalyseReport {
     /// The file's positions, where the shape's mesh has denoised ones
     /// ([`HktProcessor::smooth`]); outputs report these.
     pub input_positions: Option<Vec<[f64; 3]>>,
-    /// The frame's [`crate::mesh::smooth::roughness`] (NaN when smoothing is off).
-    pub roughness: f64,
+    /// The frame's [`crate::mesh::smooth::roughness`] (`None` when smoothing is off).
+    pub roughness: Option<f64>,
 }
 
 /// The per-frame work. Implementations must be deterministic: the same inputs give the
@@ -301,7 +301,7 @@ impl FrameProcessor for HktProcessor {
                 iterations: rep.iterations,
                 max_rel_residual: rep.max_rel_residual,
                 input_positions,
-                roughness,
+                roughness: roughness.is_finite().then_some(roughness),
             },
         ))
     }
