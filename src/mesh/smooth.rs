@@ -60,8 +60,9 @@ pub struct SmoothParams {
     /// Inflating step (μ < -λ); Taubin's pass-band frequency is `1/λ + 1/μ` (here 0.1).
     pub mu: f64,
     /// [`denoise`] smooths only meshes whose [`roughness`] is at least this (0: every
-    /// mesh). Measured (median normal offset over the mean edge length): 0.030–0.032 on
-    /// simulated captures without noise, 0.157 with depth noise of 1 mm per metre.
+    /// mesh). Measured (median normal offset over the mean edge length): about 0.03 on
+    /// simulated captures without noise, 0.14 (6k vertices) to 0.17 (10k) with depth
+    /// noise of 1 mm per metre.
     pub min_roughness: f64,
 }
 
@@ -112,21 +113,20 @@ impl SmoothParams {
 pub fn roughness(mesh: &Mesh) -> f64 {
     let n = mesh.vertex_count();
     let e = edges(mesh);
-    if e.edges.is_empty() {
+    let h = mesh.mean_edge_length();
+    if e.edges.is_empty() || h.is_nan() || h <= 0.0 {
         return 0.0;
     }
     let p = &mesh.positions;
     let mut on_boundary = vec![false; n];
     let mut sum = vec![[0.0f64; 3]; n];
     let mut deg = vec![0u32; n];
-    let mut edge_len = 0.0;
     for (ed, &c) in e.edges.iter().zip(&e.face_count) {
         let (a, b) = (ed[0] as usize, ed[1] as usize);
         if c == 1 {
             on_boundary[a] = true;
             on_boundary[b] = true;
         }
-        edge_len += super::dist(p[a], p[b]);
         for (v, u) in [(a, b), (b, a)] {
             for k in 0..3 {
                 sum[v][k] += p[u][k];
@@ -134,29 +134,15 @@ pub fn roughness(mesh: &Mesh) -> f64 {
             deg[v] += 1;
         }
     }
-    let h = edge_len / e.edges.len() as f64;
-    let mut normal = vec![[0.0f64; 3]; n];
-    for f in &mesh.faces {
-        let [a, b, c] = f.map(|v| v as usize);
-        let nf = super::cross(super::sub(p[b], p[a]), super::sub(p[c], p[a]));
-        for v in [a, b, c] {
-            for k in 0..3 {
-                normal[v][k] += nf[k];
-            }
-        }
-    }
+    let normal = mesh.vertex_normals();
     let mut off: Vec<f64> = (0..n)
-        .filter(|&v| !on_boundary[v] && deg[v] > 0)
-        .filter_map(|v| {
-            let nv = normal[v];
-            let len = super::dot(nv, nv).sqrt();
-            (len > 0.0).then(|| {
-                let c = sum[v].map(|x| x / f64::from(deg[v]));
-                (super::dot(super::sub(p[v], c), nv) / len).abs()
-            })
+        .filter(|&v| !on_boundary[v] && deg[v] > 0 && normal[v] != [0.0; 3])
+        .map(|v| {
+            let c = sum[v].map(|x| x / f64::from(deg[v]));
+            super::dot(super::sub(p[v], c), normal[v]).abs()
         })
         .collect();
-    if off.is_empty() || h.is_nan() || h <= 0.0 {
+    if off.is_empty() {
         return 0.0;
     }
     let mid = off.len() / 2;
