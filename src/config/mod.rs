@@ -409,8 +409,8 @@ impl Config {
         if let Some((key, message)) = match_param_error(&self.matching) {
             return Err(bad(&format!("match.{key}"), message));
         }
-        if let Err(message) = self.mesh.smooth.check() {
-            return Err(bad("mesh.smooth", message));
+        if let Err((key, message)) = self.mesh.smooth.check() {
+            return Err(bad(&format!("mesh.smooth.{key}"), message));
         }
         if !(1..=64).contains(&self.pipeline.queue_depth) {
             return Err(bad(
@@ -552,6 +552,7 @@ mod tests {
             ("[frames]\nsettle = 3\n", "settle"),
             ("[match]\nmethods = \"hkt\"\n", "methods"),
             ("[match.features]\ntimez = 3\n", "timez"),
+            ("[mesh.smooth]\nsteps = 3\n", "steps"),
         ] {
             let err = Config::from_toml_str(text, "x.toml").unwrap_err();
             assert!(matches!(err, ConfigError::Parse { .. }), "{err}");
@@ -572,6 +573,16 @@ mod tests {
             ("[tracks]\nmin_confidence = 1.5\n", "tracks.min_confidence"),
             ("[pipeline]\nqueue_depth = 0\n", "pipeline.queue_depth"),
             ("[match]\ntau_one = -1.0\n", "match.tau_one"),
+            ("[mesh.smooth]\nmu = -0.4\n", "mesh.smooth.mu"),
+            ("[mesh.smooth]\nlambda = 1.5\n", "mesh.smooth.lambda"),
+            (
+                "[mesh.smooth]\nmin_roughness = -1.0\n",
+                "mesh.smooth.min_roughness",
+            ),
+            (
+                "[mesh.smooth]\niterations = 5000\n",
+                "mesh.smooth.iterations",
+            ),
         ] {
             let err = Config::from_toml_str(text, "x.toml").unwrap_err();
             match &err {

@@ -78,27 +78,30 @@ impl Default for SmoothParams {
 }
 
 impl SmoothParams {
-    /// A description of what is wrong, if anything.
-    pub fn check(&self) -> Result<(), String> {
+    /// What is wrong, if anything: the field and a description.
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
         if !(self.lambda > 0.0 && self.lambda < 1.0) {
-            return Err(format!("lambda must be in (0, 1), got {}", self.lambda));
+            return Err(("lambda", format!("must be in (0, 1), got {}", self.lambda)));
         }
         if !(self.mu < -self.lambda && self.mu > -1.0) {
-            return Err(format!(
-                "mu must be in (-1, -lambda) = (-1, {}), got {}",
-                -self.lambda, self.mu
+            return Err((
+                "mu",
+                format!(
+                    "must be in (-1, -lambda) = (-1, {}), got {}",
+                    -self.lambda, self.mu
+                ),
             ));
         }
         if !(self.min_roughness >= 0.0 && self.min_roughness.is_finite()) {
-            return Err(format!(
-                "min_roughness must be finite and >= 0, got {}",
-                self.min_roughness
+            return Err((
+                "min_roughness",
+                format!("must be finite and >= 0, got {}", self.min_roughness),
             ));
         }
         if self.iterations > 1000 {
-            return Err(format!(
-                "iterations must be at most 1000, got {}",
-                self.iterations
+            return Err((
+                "iterations",
+                format!("must be at most 1000, got {}", self.iterations),
             ));
         }
         Ok(())
@@ -327,6 +330,6 @@ mod tests {
         let ok = SmoothParams::default();
         assert!(ok.check().is_ok());
         assert!(SmoothParams { lambda: 0.0, ..ok }.check().is_err());
-        assert!(SmoothParams { mu: -0.4, ..ok }.check().is_err());
+        assert_eq!(SmoothParams { mu: -0.4, ..ok }.check().unwrap_err().0, "mu");
     }
 }
