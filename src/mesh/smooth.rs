@@ -108,40 +108,88 @@ impl SmoothParams {
     }
 }
 
+/// The interior vertices' neighbours in CSR form (boundary and isolated vertices have
+/// none): what both [`roughness`] and [`taubin`] walk, built once by [`denoise`].
+struct Interior {
+    start: Vec<u32>,
+    nbr: Vec<u32>,
+}
+
+impl Interior {
+    fn new(mesh: &Mesh) -> Self {
+        let n = mesh.vertex_count();
+        let e = edges(mesh);
+        let mut on_boundary = vec![false; n];
+        for (ed, &c) in e.edges.iter().zip(&e.face_count) {
+            if c == 1 {
+                on_boundary[ed[0] as usize] = true;
+                on_boundary[ed[1] as usize] = true;
+            }
+        }
+        let mut start = vec![0u32; n + 1];
+        for ed in &e.edges {
+            for v in *ed {
+                if !on_boundary[v as usize] {
+                    start[v as usize + 1] += 1;
+                }
+            }
+        }
+        for i in 0..n {
+            start[i + 1] += start[i];
+        }
+        let mut fill = start.clone();
+        let mut nbr = vec![0u32; start[n] as usize];
+        for ed in &e.edges {
+            for (v, u) in [(ed[0], ed[1]), (ed[1], ed[0])] {
+                if !on_boundary[v as usize] {
+                    nbr[fill[v as usize] as usize] = u;
+                    fill[v as usize] += 1;
+                }
+            }
+        }
+        Self { start, nbr }
+    }
+
+    /// Neighbours of `v` (empty for boundary and isolated vertices).
+    fn of(&self, v: usize) -> &[u32] {
+        &self.nbr[self.start[v] as usize..self.start[v + 1] as usize]
+    }
+
+    /// Sum of `v`'s neighbours' positions, and their count.
+    fn neighbour_sum(&self, v: usize, pos: &[[f64; 3]]) -> ([f64; 3], usize) {
+        let s = self.of(v);
+        let mut m = [0.0; 3];
+        for &u in s {
+            let p = pos[u as usize];
+            m[0] += p[0];
+            m[1] += p[1];
+            m[2] += p[2];
+        }
+        (m, s.len())
+    }
+}
+
 /// How noisy the surface looks: the median, over interior vertices, of the distance from
 /// a vertex to the centroid of its neighbours along its normal, over the mean edge
 /// length. A smooth surface sampled at edge length `h` with curvature radius `R` gives
 /// about `h / 2R` (a few per cent on a body); noise of standard deviation `s` along the
 /// normal adds about `0.7 s / h`. 0 for a mesh without interior vertices.
 pub fn roughness(mesh: &Mesh) -> f64 {
-    let n = mesh.vertex_count();
-    let e = edges(mesh);
+    roughness_with(mesh, &Interior::new(mesh))
+}
+
+fn roughness_with(mesh: &Mesh, interior: &Interior) -> f64 {
     let h = mesh.mean_edge_length();
-    if e.edges.is_empty() || h.is_nan() || h <= 0.0 {
+    if h.is_nan() || h <= 0.0 {
         return 0.0;
     }
     let p = &mesh.positions;
-    let mut on_boundary = vec![false; n];
-    let mut sum = vec![[0.0f64; 3]; n];
-    let mut deg = vec![0u32; n];
-    for (ed, &c) in e.edges.iter().zip(&e.face_count) {
-        let (a, b) = (ed[0] as usize, ed[1] as usize);
-        if c == 1 {
-            on_boundary[a] = true;
-            on_boundary[b] = true;
-        }
-        for (v, u) in [(a, b), (b, a)] {
-            for k in 0..3 {
-                sum[v][k] += p[u][k];
-            }
-            deg[v] += 1;
-        }
-    }
     let normal = mesh.vertex_normals();
-    let mut off: Vec<f64> = (0..n)
-        .filter(|&v| !on_boundary[v] && deg[v] > 0 && normal[v] != [0.0; 3])
+    let mut off: Vec<f64> = (0..mesh.vertex_count())
+        .filter(|&v| !interior.of(v).is_empty() && normal[v] != [0.0; 3])
         .map(|v| {
-            let c = sum[v].map(|x| x / f64::from(deg[v]));
+            let (sum, deg) = interior.neighbour_sum(v, p);
+            let c = sum.map(|x| x / deg as f64);
             super::dot(super::sub(p[v], c), normal[v]).abs()
         })
         .collect();
@@ -160,73 +208,40 @@ pub fn denoise(mesh: &Mesh, params: &SmoothParams) -> (Option<Vec<[f64; 3]>>, f6
     if params.iterations == 0 {
         return (None, f64::NAN);
     }
-    let r = roughness(mesh);
-    ((r >= params.min_roughness).then(|| taubin(mesh, params)), r)
+    let interior = Interior::new(mesh);
+    let r = roughness_with(mesh, &interior);
+    let smoothed = (r >= params.min_roughness).then(|| taubin_with(mesh, &interior, params));
+    (smoothed, r)
 }
 
 /// The mesh's positions after `params.iterations` λ|μ pairs of umbrella (uniform-weight)
 /// smoothing of the interior vertices (each towards the mean of its neighbours);
 /// boundary and isolated vertices stay where they are.
 pub fn taubin(mesh: &Mesh, params: &SmoothParams) -> Vec<[f64; 3]> {
-    let n = mesh.vertex_count();
+    if params.iterations == 0 || mesh.vertex_count() == 0 {
+        return mesh.positions.clone();
+    }
+    taubin_with(mesh, &Interior::new(mesh), params)
+}
+
+fn taubin_with(mesh: &Mesh, interior: &Interior, params: &SmoothParams) -> Vec<[f64; 3]> {
     let mut pos = mesh.positions.clone();
-    if params.iterations == 0 || n == 0 {
-        return pos;
-    }
-    let e = edges(mesh);
-    let mut on_boundary = vec![false; n];
-    for (ed, &c) in e.edges.iter().zip(&e.face_count) {
-        if c == 1 {
-            on_boundary[ed[0] as usize] = true;
-            on_boundary[ed[1] as usize] = true;
-        }
-    }
-    // Neighbours of the interior vertices in CSR form (boundary vertices stay put).
-    let mut count = vec![0u32; n + 1];
-    for ed in &e.edges {
-        for v in *ed {
-            if !on_boundary[v as usize] {
-                count[v as usize + 1] += 1;
-            }
-        }
-    }
-    for i in 0..n {
-        count[i + 1] += count[i];
-    }
-    let mut fill = count.clone();
-    let mut nbr = vec![0u32; count[n] as usize];
-    for ed in &e.edges {
-        for (v, u) in [(ed[0], ed[1]), (ed[1], ed[0])] {
-            if !on_boundary[v as usize] {
-                nbr[fill[v as usize] as usize] = u;
-                fill[v as usize] += 1;
-            }
-        }
-    }
-    let moves = |v: usize| count[v + 1] > count[v];
     let mut next = pos.clone();
     for _ in 0..params.iterations {
         for step in [params.lambda, params.mu] {
-            for v in 0..n {
-                if !moves(v) {
-                    next[v] = pos[v];
-                    continue;
-                }
-                let s = &nbr[count[v] as usize..count[v + 1] as usize];
-                let mut m = [0.0; 3];
-                for &u in s {
-                    let p = pos[u as usize];
-                    m[0] += p[0];
-                    m[1] += p[1];
-                    m[2] += p[2];
-                }
-                let k = 1.0 / s.len() as f64;
+            for v in 0..pos.len() {
                 let p = pos[v];
-                next[v] = [
-                    p[0] + step * (m[0] * k - p[0]),
-                    p[1] + step * (m[1] * k - p[1]),
-                    p[2] + step * (m[2] * k - p[2]),
-                ];
+                next[v] = if interior.of(v).is_empty() {
+                    p
+                } else {
+                    let (m, deg) = interior.neighbour_sum(v, &pos);
+                    let k = 1.0 / deg as f64;
+                    [
+                        p[0] + step * (m[0] * k - p[0]),
+                        p[1] + step * (m[1] * k - p[1]),
+                        p[2] + step * (m[2] * k - p[2]),
+                    ]
+                };
             }
             std::mem::swap(&mut pos, &mut next);
         }
