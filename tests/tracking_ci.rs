@@ -209,7 +209,8 @@ fn seeded_dance_is_tracked_accurately_and_garbage_matches_are_not() {
 /// position (the smoothing moves only what the spectrum sees).
 #[test]
 fn noisy_dance_is_denoised_and_outputs_keep_the_files_positions() {
-    const NOISY_FRAMES: usize = 16;
+    // As many frames as the first test, so that `track` serves both.
+    const NOISY_FRAMES: usize = FRAMES;
     let dir = tempfile::tempdir().unwrap();
     let capture = dir.path().join("capture");
     let sim = SimParams {
@@ -225,30 +226,17 @@ fn noisy_dance_is_denoised_and_outputs_keep_the_files_positions() {
         ..sim_params()
     };
     simulate::write_sequence(&capture, &sim).expect("simulates");
-    let run = |name: &str, cfg: Config| {
-        let out = dir.path().join(name);
-        let opts = DaemonOptions {
-            input: capture.clone(),
-            out: out.clone(),
-            config: cfg.clone(),
-            reference: None,
-            mode: Mode::Batch,
-            print: false,
-        };
-        let proc = HktProcessor::from_config(&cfg);
-        let summary = daemon::run(&opts, Arc::new(proc), StopToken::new()).expect("tracker runs");
-        assert_eq!(
-            summary.good_frames, NOISY_FRAMES as u64,
-            "{:?}",
-            summary.failed
-        );
-        let score = score_run(&out, &capture, &ScoreParams::default()).expect("scoring works");
-        (out, score)
-    };
-    let (out, smoothed) = run("smoothed", Config::default());
+    let out = dir.path().join("smoothed");
+    let cfg = Config::default();
+    let smoothed = track(&capture, &out, cfg.clone(), HktProcessor::from_config(&cfg));
     let mut off = Config::default();
     off.mesh.smooth.iterations = 0;
-    let (_, raw) = run("raw", off);
+    let raw = track(
+        &capture,
+        &dir.path().join("raw"),
+        off.clone(),
+        HktProcessor::from_config(&off),
+    );
     eprintln!(
         "noisy dance: mean accuracy {:.1} % smoothed, {:.1} % not; switches {:.2} / {:.2} per 100",
         100.0 * smoothed.mean_accuracy,
