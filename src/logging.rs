@@ -17,9 +17,16 @@ pub enum LogFormat {
 /// 2+ = trace. `RUST_LOG` overrides it. Logs go to stderr so that stdout stays clean
 /// for `--json` output.
 pub fn init(verbosity: u8, format: LogFormat) {
-    let level = match verbosity {
-        0 => "info",
-        1 => "debug",
+    init_quiet(verbosity, format, false)
+}
+
+/// [`init`], where `quiet` makes no `-v` mean warnings only (and `-v` info): for
+/// commands whose stdout already tells a person what happens, step by step (`demo`).
+pub fn init_quiet(verbosity: u8, format: LogFormat, quiet: bool) {
+    let level = match (verbosity, quiet) {
+        (0, true) => "warn",
+        (0, false) | (1, true) => "info",
+        (1, false) | (2, true) => "debug",
         _ => "trace",
     };
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(level));

@@ -4,7 +4,7 @@ use clap::Parser;
 
 fn main() -> std::process::ExitCode {
     let cli = hkt_track::cli::Cli::parse();
-    hkt_track::logging::init(cli.verbose, cli.log_format);
+    hkt_track::logging::init_quiet(cli.verbose, cli.log_format, cli.narrates());
     match hkt_track::cli::run(cli) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

@@ -28,6 +28,7 @@ fn record(frame: usize, truth_dir: &Path, feats: Vec<FeatureRecord>) -> FrameRec
             .to_string(),
         previous: None,
         denoise: None,
+        clean: None,
         eigen: EigenRecord::default(),
         stats: FrameStatsRecord::default(),
         features: feats,

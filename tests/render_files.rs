@@ -24,6 +24,7 @@ fn record(
         reference: "frame_0000.ply".into(),
         previous: previous.map(String::from),
         denoise: None,
+        clean: None,
         eigen: EigenRecord::default(),
         stats: FrameStatsRecord {
             features: feats.len(),

@@ -34,6 +34,15 @@ pub struct Cli {
     pub command: Command,
 }
 
+impl Cli {
+    /// Whether this command's stdout already narrates every step for a person, so that
+    /// the log's `info` lines would repeat it (`demo`): then only warnings are logged
+    /// unless `-v` asks for more.
+    pub fn narrates(&self) -> bool {
+        matches!(self.command, Command::Demo(_))
+    }
+}
+
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {

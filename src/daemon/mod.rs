@@ -180,6 +180,7 @@ struct Analysed<S> {
     job: Job,
     load_ms: f64,
     file_vertices: usize,
+    clean: Option<export::CleanRecord>,
     result: Result<(Arc<S>, AnalyseReport), FrameError>,
 }
 
@@ -733,6 +734,7 @@ pub fn run<P: FrameProcessor>(
             job,
             load_ms,
             file_vertices,
+            clean,
             result,
         } = item;
         let stem = stem_of(&job.name);
@@ -758,6 +760,7 @@ pub fn run<P: FrameProcessor>(
                         source: &source,
                         load_ms,
                         file_vertices,
+                        clean: clean.as_ref(),
                         report: &report,
                     },
                     &shape,
@@ -909,23 +912,25 @@ fn analyser<P: FrameProcessor>(
         if stop.is_stopped() {
             return;
         }
-        let (file_vertices, result) = match result {
-            Err(e) => (0, Err(e)),
+        let (file_vertices, clean, result) = match result {
+            Err(e) => (0, None, Err(e)),
             Ok(frame) => {
                 let fv = frame.file_vertices;
+                let clean = frame.clean;
                 let r = proc
                     .analyse(frame.mesh, warm.as_deref())
                     .map(|(s, rep)| (Arc::new(s), rep));
                 if let Ok((s, _)) = &r {
                     warm = Some(s.clone());
                 }
-                (fv, r)
+                (fv, clean, r)
             }
         };
         let item = Analysed {
             job,
             load_ms,
             file_vertices,
+            clean,
             result,
         };
         if !send_or_stop(&tx, item, stop) {
@@ -973,6 +978,7 @@ struct GoodFrame<'a> {
     source: &'a str,
     load_ms: f64,
     file_vertices: usize,
+    clean: Option<&'a export::CleanRecord>,
     report: &'a AnalyseReport,
 }
 
@@ -1187,6 +1193,7 @@ fn commit_good<P: FrameProcessor>(
             .map(|r| r.source.clone())
             .unwrap_or_default(),
         previous: c.st.previous.as_ref().map(|p| p.source.clone()),
+        clean: g.clean.cloned(),
         denoise: g.report.roughness.map(|roughness| DenoiseRecord {
             roughness,
             smoothed: g.report.input_positions.is_some(),
@@ -1297,6 +1304,9 @@ fn commit_good<P: FrameProcessor>(
         frame = job.index,
         file = %job.name,
         vertices = mesh.vertex_count(),
+        components = g.clean.map_or(0, |c| c.components),
+        non_manifold_vertices = g.clean.map_or(0, |c| c.non_manifold_vertices),
+        faces_dropped = g.clean.map_or(0, |c| c.faces_dropped),
         features = feats.len(),
         matches_ref = ref_matches.len(),
         matches_ref_dropped = ref_matches_dropped,

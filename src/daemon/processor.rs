@@ -69,6 +69,8 @@ pub struct LoadedFrame {
     pub mesh: Mesh,
     /// Vertices in the file.
     pub file_vertices: usize,
+    /// What clean-up found (components, non-manifold and dropped elements).
+    pub clean: Option<crate::export::CleanRecord>,
 }
 
 /// What the analysis of one frame did.
@@ -141,12 +143,16 @@ pub trait FrameProcessor: Send + Sync + 'static {
 fn load_mesh(path: &Path, max_vertices: usize) -> Result<LoadedFrame, FrameError> {
     let opts = LoadOptions {
         max_vertices,
+        // The frame's record and log line carry the counts; a warning per frame for the
+        // few non-manifold corners every range scan has would bury the rest.
+        report_log: crate::mesh::io::ReportLog::Stream,
         ..LoadOptions::default()
     };
     let loaded = load_with(path, &opts).map_err(|e| FrameError::new(Stage::Load, e.to_string()))?;
     Ok(LoadedFrame {
         mesh: loaded.mesh,
         file_vertices: loaded.file_vertices,
+        clean: Some(crate::export::CleanRecord::of(&loaded.report)),
     })
 }
 

@@ -124,6 +124,10 @@ fn batch_processes_frames_in_natural_order_with_all_outputs() {
         .iter()
         .all(|f| f.source == crate::tracks::Source::Both));
     assert_eq!(r.stats.quality_prev, Some(r.stats.quality_prev.unwrap()));
+    // What clean-up found is in the record: one closed sphere, nothing dropped.
+    let c = r.clean.expect("a clean-up record");
+    assert_eq!((c.components, c.boundary_loops), (1, 0));
+    assert_eq!((c.faces_dropped, c.vertices_dropped), (0, 0));
     // CSV: header + one row per feature per frame.
     let csv = fs::read_to_string(out.path().join("tracks.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 3 * first.features.len());
@@ -132,6 +136,33 @@ fn batch_processes_frames_in_natural_order_with_all_outputs() {
     let after: Vec<_> = list_frames(input.path(), &FrameFilter::new(&["*".into()])).unwrap();
     assert_eq!(before, after);
     assert!(!input.path().join("frames").exists());
+}
+
+#[test]
+fn a_frame_with_clean_up_says_what_was_dropped_in_its_record() {
+    let input = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    write_frame(input.path(), "f_0.ply", 0);
+    // Frame 1: the sphere with one face twice and a vertex no face uses.
+    let mut m = frame_mesh(1);
+    m.faces.push(m.faces[0]);
+    m.positions.push([5.0, 5.0, 5.0]);
+    m.source_index.push(m.source_index.len() as u32);
+    save_ply(&input.path().join("f_1.ply"), &m, None).unwrap();
+    run(
+        &opts(input.path(), out.path(), Mode::Batch),
+        proc(0),
+        StopToken::new(),
+    )
+    .unwrap();
+    let r: FrameRecord = serde_json::from_str(
+        &fs::read_to_string(out.path().join("frames/f_1.tracks.json")).unwrap(),
+    )
+    .unwrap();
+    let c = r.clean.expect("a clean-up record");
+    assert_eq!((c.faces_dropped, c.vertices_dropped), (1, 1));
+    assert_eq!(r.vertex_count, m.positions.len());
+    assert_eq!(r.mesh_vertex_count, m.positions.len() - 1);
 }
 
 #[test]

@@ -101,6 +101,37 @@ pub struct DenoiseRecord {
     pub smoothed: bool,
 }
 
+/// What loading and clean-up found in a frame's file ([`crate::mesh::clean::CleanReport`]).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CleanRecord {
+    /// Connected components of the cleaned mesh.
+    pub components: usize,
+    /// Boundary loops (holes and the scan's outline).
+    pub boundary_loops: usize,
+    /// Non-manifold edges (kept as is).
+    pub non_manifold_edges: usize,
+    /// Non-manifold vertices (kept as is).
+    pub non_manifold_vertices: usize,
+    /// Faces dropped (degenerate, zero-area, duplicate, in small components).
+    pub faces_dropped: usize,
+    /// Vertices dropped (unreferenced, in small components); the outputs never name them.
+    pub vertices_dropped: usize,
+}
+
+impl CleanRecord {
+    /// The record of a clean-up report.
+    pub fn of(r: &crate::mesh::clean::CleanReport) -> Self {
+        Self {
+            components: r.components,
+            boundary_loops: r.boundary_loops,
+            non_manifold_edges: r.non_manifold_edges,
+            non_manifold_vertices: r.non_manifold_vertices,
+            faces_dropped: r.faces_dropped(),
+            vertices_dropped: r.vertices_dropped(),
+        }
+    }
+}
+
 /// Per-frame counts and quality figures.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct FrameStatsRecord {
@@ -181,6 +212,10 @@ pub struct FrameRecord {
     /// Denoising facts (absent when smoothing is off).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub denoise: Option<DenoiseRecord>,
+    /// What clean-up found in the file (absent where the processor does not load
+    /// meshes from files, and in records written before this field).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clean: Option<CleanRecord>,
     /// Eigensolve facts.
     pub eigen: EigenRecord,
     /// Counts and quality.
@@ -666,6 +701,7 @@ mod tests {
             reference: "in/f0.ply".into(),
             previous: None,
             denoise: None,
+            clean: None,
             eigen: EigenRecord::default(),
             stats: FrameStatsRecord::default(),
             features: (0..n)

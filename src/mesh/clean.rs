@@ -118,24 +118,52 @@ impl CleanReport {
     /// Logs the report: `info` for the summary, `warn` for anything dropped or
     /// non-manifold, so that no clean-up goes unseen.
     pub fn log(&self, path: &Path) {
+        self.log_as(path, ReportLog::Full);
+    }
+
+    /// Logs the report in the given style ([`ReportLog`]).
+    pub fn log_as(&self, path: &Path, style: ReportLog) {
         let path = path.display();
-        tracing::info!(
-            %path,
-            vertices = self.output_vertices,
-            faces = self.output_faces,
-            components = self.components,
-            boundary_loops = self.boundary_loops,
-            boundary_edges = self.boundary_edges,
-            "mesh loaded"
-        );
-        if self.welded_vertices > 0 || self.polygons_triangulated > 0 {
+        let stream = style == ReportLog::Stream;
+        if stream {
+            tracing::debug!(
+                %path,
+                vertices = self.output_vertices,
+                faces = self.output_faces,
+                components = self.components,
+                boundary_loops = self.boundary_loops,
+                boundary_edges = self.boundary_edges,
+                "mesh loaded"
+            );
+        } else {
             tracing::info!(
                 %path,
-                welded = self.welded_vertices,
-                triangulated = self.polygons_triangulated,
-                "mesh converted"
+                vertices = self.output_vertices,
+                faces = self.output_faces,
+                components = self.components,
+                boundary_loops = self.boundary_loops,
+                boundary_edges = self.boundary_edges,
+                "mesh loaded"
             );
         }
+        if self.welded_vertices > 0 || self.polygons_triangulated > 0 {
+            if stream {
+                tracing::debug!(
+                    %path,
+                    welded = self.welded_vertices,
+                    triangulated = self.polygons_triangulated,
+                    "mesh converted"
+                );
+            } else {
+                tracing::info!(
+                    %path,
+                    welded = self.welded_vertices,
+                    triangulated = self.polygons_triangulated,
+                    "mesh converted"
+                );
+            }
+        }
+        // Dropped data is always worth a warning: the outputs lack those elements.
         if self.faces_dropped() > 0
             || self.vertices_dropped() > 0
             || self.short_polygons_dropped > 0
@@ -156,15 +184,50 @@ impl CleanReport {
             || self.non_manifold_vertices > 0
             || self.inconsistent_orientation_edges > 0
         {
-            tracing::warn!(
-                %path,
-                non_manifold_edges = self.non_manifold_edges,
-                non_manifold_vertices = self.non_manifold_vertices,
-                inconsistent_orientation_edges = self.inconsistent_orientation_edges,
-                "mesh is not manifold (kept as is)"
-            );
+            // Range scans triangulated from a depth image have a few non-manifold
+            // vertices in nearly every frame (two pixel quads that meet at a corner
+            // across a depth cut): in a stream, say it once.
+            static SAID: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+            if stream && SAID.swap(true, std::sync::atomic::Ordering::Relaxed) {
+                tracing::debug!(
+                    %path,
+                    non_manifold_edges = self.non_manifold_edges,
+                    non_manifold_vertices = self.non_manifold_vertices,
+                    inconsistent_orientation_edges = self.inconsistent_orientation_edges,
+                    "mesh is not manifold (kept as is)"
+                );
+            } else if stream {
+                tracing::warn!(
+                    %path,
+                    non_manifold_edges = self.non_manifold_edges,
+                    non_manifold_vertices = self.non_manifold_vertices,
+                    inconsistent_orientation_edges = self.inconsistent_orientation_edges,
+                    "mesh is not manifold (kept as is; said once, later frames log it at debug level)"
+                );
+            } else {
+                tracing::warn!(
+                    %path,
+                    non_manifold_edges = self.non_manifold_edges,
+                    non_manifold_vertices = self.non_manifold_vertices,
+                    inconsistent_orientation_edges = self.inconsistent_orientation_edges,
+                    "mesh is not manifold (kept as is)"
+                );
+            }
         }
     }
+}
+
+/// How a load reports its clean-up in the log ([`CleanReport::log_as`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ReportLog {
+    /// One mesh given by hand: the summary at `info`, anything dropped or non-manifold
+    /// at `warn`.
+    #[default]
+    Full,
+    /// One frame of a capture stream, where the daemon's per-frame line already has the
+    /// counts: the summary at `debug`, dropped elements still at `warn` every time, and
+    /// non-manifold input at `warn` once per process, then at `debug`.
+    Stream,
 }
 
 /// Cleans a mesh whose vertex `i` is vertex `i` of the file.

@@ -53,7 +53,13 @@ fn load_mesh(source: &str, near: &Path) -> Result<(Mesh, HashMap<u32, usize>), R
             near.display()
         ))
     })?;
-    let loaded = crate::mesh::io::load(&path).map_err(|e| RenderError::Input(e.to_string()))?;
+    // A frame the tracker already loaded (and reported on): its clean-up is old news.
+    let opts = crate::mesh::io::LoadOptions {
+        report_log: crate::mesh::io::ReportLog::Stream,
+        ..Default::default()
+    };
+    let loaded =
+        crate::mesh::io::load_with(&path, &opts).map_err(|e| RenderError::Input(e.to_string()))?;
     let map = loaded
         .mesh
         .source_index

@@ -29,7 +29,7 @@ pub(crate) mod text;
 
 pub use self::obj::save_obj;
 pub use self::ply::save_ply;
-pub use super::clean::CleanReport;
+pub use super::clean::{CleanReport, ReportLog};
 
 use super::clean::{clean_with_source, CleanOptions};
 use super::Mesh;
@@ -135,6 +135,8 @@ pub struct LoadOptions {
     pub zero_area_tolerance: f64,
     /// Force a format instead of going by extension and content.
     pub format: Option<Format>,
+    /// How the clean-up report is logged (frames of a stream: quietly).
+    pub report_log: ReportLog,
 }
 
 impl Default for LoadOptions {
@@ -145,6 +147,7 @@ impl Default for LoadOptions {
             min_component_vertices: 0,
             zero_area_tolerance: CleanOptions::default().zero_area_tolerance,
             format: None,
+            report_log: ReportLog::Full,
         }
     }
 }
@@ -510,7 +513,7 @@ fn finish(raw: RawMesh, format: Format, ctx: &Ctx) -> Result<LoadedMesh, MeshErr
     report.welded_vertices = raw.welded_vertices;
     report.polygons_triangulated = raw.polygons_triangulated;
     report.short_polygons_dropped = raw.short_polygons;
-    report.log(ctx.path);
+    report.log_as(ctx.path, ctx.opts.report_log);
     if mesh.faces.is_empty() {
         return Err(MeshError::Empty {
             path: ctx.p(),
