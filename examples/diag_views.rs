@@ -2,9 +2,13 @@
 //! (`hkt::views`): for every evaluation pair named, the boundary ratios that decide
 //! whether virtual scans apply, every direction tried (vertices, matches, summed score),
 //! and the best one's matches scored against the ground truth, next to the direct match.
+//! `show-matches` prints every final match (both ends' positions, score, error in mean
+//! edge lengths); `until=tensor` stops each match after the tensor's verified matches,
+//! `until=growth` after growth (no relocation), to see which stage a wrong match
+//! comes from.
 //!
 //! ```text
-//! cargo run --release --example diag_views -- partial partial-pose man-partial [ring=12 refine=3 seeds=2]
+//! cargo run --release --example diag_views -- partial partial-pose man-partial [ring=12 refine=3 seeds=2] [show-matches] [until=tensor|growth]
 //! ```
 
 use hkt_track::eval::geodesic::GeodesicSolver;
@@ -19,8 +23,20 @@ fn main() -> anyhow::Result<()> {
     // Arguments: pair names, and `ring=N` / `refine=N` / `seeds=N` for the search.
     let mut p = MatchParams::default();
     let mut names: Vec<String> = Vec::new();
+    let mut show_matches = false;
     for a in std::env::args().skip(1) {
-        if let Some(v) = a.strip_prefix("ring=") {
+        if a == "show-matches" {
+            show_matches = true;
+        } else if let Some(v) = a.strip_prefix("until=") {
+            match v {
+                "tensor" => {
+                    p.grow_rounds = 0;
+                    p.relocate = false;
+                }
+                "growth" => p.relocate = false,
+                _ => anyhow::bail!("until= takes tensor or growth, not {v:?}"),
+            }
+        } else if let Some(v) = a.strip_prefix("ring=") {
             p.views.ring = v.parse()?;
         } else if let Some(v) = a.strip_prefix("refine=") {
             p.views.refine_steps = v.parse()?;
@@ -116,6 +132,16 @@ fn main() -> anyhow::Result<()> {
                 .map(|e| (e * 10.0).round() / 10.0)
                 .collect::<Vec<_>>()
         );
+        if show_matches {
+            for (m, e) in v.matches.iter().zip(&s.per_match_error) {
+                let pa = a.mesh.positions[m.a];
+                let pb = b.mesh.positions[m.b];
+                println!(
+                    "    match a {:5} ({:7.3} {:7.3} {:7.3}) b {:5} ({:7.3} {:7.3} {:7.3}) score {:.3} err {:.1}",
+                    m.a, pa[0], pa[1], pa[2], m.b, pb[0], pb[1], pb[2], m.score, e / edge
+                );
+            }
+        }
         println!(
             "  through views: {} matches, P@5 {:.2}, P@10 {:.2}, hallucinated {}, Eq. 8 {:.2}, {:.1} s",
             s.matches,
