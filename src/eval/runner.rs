@@ -118,6 +118,9 @@ pub struct ViewsUsed {
     /// ... and their HKS, features and matching (the part comparable with `hks_ms +
     /// hkt_ms`).
     pub match_ms: f64,
+    /// Directions whose spectra an earlier method's search had computed (their
+    /// `eigen_ms` is the capture and the look-up only).
+    pub cached: usize,
 }
 
 /// All methods on one pair.
@@ -297,8 +300,11 @@ impl Evaluator {
             self.geodesics.insert(pair.target.name.clone(), g);
         }
         let mut results = Vec::with_capacity(params.methods.len());
+        // The methods look at the same virtual scans (when the pair is complete against
+        // partial): their eigensolves are done once.
+        let views = hkt::views::ViewCache::new();
         for m in &params.methods {
-            results.push(self.run_method(pair, m, &params.eigen, &sa, &sb));
+            results.push(self.run_method(pair, m, &params.eigen, &sa, &sb, &views));
         }
         Ok(PairResult {
             pair: pair.name.clone(),
@@ -318,6 +324,7 @@ impl Evaluator {
         eigen: &EigenParams,
         sa: &Spectrum,
         sb: &Spectrum,
+        views_cache: &hkt::views::ViewCache,
     ) -> MethodResult {
         let fail = |e: String| MethodResult {
             method: m.label.clone(),
@@ -339,7 +346,7 @@ impl Evaluator {
         let a = &self.shapes[&(pair.a_key.clone(), m.label.clone())].0;
         let b = &self.shapes[&(pair.b_key.clone(), m.label.clone())].0;
         let t0 = Instant::now();
-        let pm = match hkt::views::match_pair(a, b, eigen, &m.params) {
+        let pm = match hkt::views::match_pair_cached(a, b, eigen, &m.params, Some(views_cache)) {
             Ok(x) => x,
             Err(e) => return fail(format!("match: {e}")),
         };
@@ -359,6 +366,7 @@ impl Evaluator {
                 direct_score: pm.direct_score,
                 eigen_ms: v.tried.iter().map(|t| t.eigen_ms).sum(),
                 match_ms: v.tried.iter().map(|t| t.match_ms).sum(),
+                cached: v.tried.iter().filter(|t| t.cached).count(),
             }
         });
         let matching = pm.matching;
@@ -460,7 +468,7 @@ pub fn format_table(report: &EvalReport) -> String {
             if let Some(v) = &r.views {
                 let _ = writeln!(
                     s,
-                    "{:<16} {:>6} {:>6} {:>5}  via virtual scans of the complete shape: best at azimuth {:.1}, elevation {:.0} degrees ({} vertices), {} tried in {:.1} s (summed: eigensolves {:.1} s, HKS + HKT {:.2} s); direct match scored {:.1}",
+                    "{:<16} {:>6} {:>6} {:>5}  via virtual scans of the complete shape: best at azimuth {:.1}, elevation {:.0} degrees ({} vertices), {} tried in {:.1} s (summed: eigensolves {:.1} s{}, HKS + HKT {:.2} s); direct match scored {:.1}",
                     "", "", "", "",
                     v.best.azimuth_deg,
                     v.best.elevation_deg,
@@ -468,6 +476,11 @@ pub fn format_table(report: &EvalReport) -> String {
                     v.tried,
                     v.ms / 1e3,
                     v.eigen_ms / 1e3,
+                    if v.cached > 0 {
+                        format!(", {} of the scans' spectra from the method above", v.cached)
+                    } else {
+                        String::new()
+                    },
                     v.match_ms / 1e3,
                     v.direct_score
                 );

@@ -51,6 +51,7 @@ use crate::mesh::Mesh;
 use crate::render::raster::Camera;
 use crate::simulate::{capture, CaptureParams};
 use crate::spectrum::EigenParams;
+use crate::spectrum::Spectrum;
 
 /// When to match through virtual scans.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -154,13 +155,82 @@ pub struct ViewTry {
     pub matches: usize,
     /// Their summed scores (the ranking).
     pub score: f64,
-    /// Milliseconds: capture and both eigensolves of the virtual scan.
+    /// Milliseconds: capture and both eigensolves of the virtual scan (with `cached`, the
+    /// capture and the look-up only).
     pub eigen_ms: f64,
+    /// The spectra came from a [`ViewCache`] (an earlier search looked this way).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub cached: bool,
     /// Milliseconds: its HKS, features and matching.
     pub match_ms: f64,
     /// Why this direction gave nothing (too few vertices, a failed solve).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
+}
+
+/// Spectra of virtual scans, kept for another search over the same complete shape and
+/// partial scan: the evaluation runs the search once per method (two-level and one-level
+/// prepare their shapes differently, but they look in the same directions at the same
+/// scans, whose eigensolves are most of the search's time). A cache holds the scans of one
+/// (complete shape, partial scan's density, eigen and feature parameters); used with
+/// another, it empties itself first. Hits give the very spectra a solve would (the scans
+/// and the solver are deterministic), so results do not depend on it.
+#[derive(Debug, Default)]
+pub struct ViewCache {
+    inner: std::sync::Mutex<(u64, CacheMap)>,
+}
+
+/// The Neumann and (where the scan has a boundary) Dirichlet spectra of one scan.
+type CachedSpectra = std::sync::Arc<(Spectrum, Option<Spectrum>)>;
+/// Scans by the bits of their azimuth and elevation.
+type CacheMap = std::collections::BTreeMap<(u64, u64), CachedSpectra>;
+
+impl ViewCache {
+    /// An empty cache.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Directions held.
+    pub fn len(&self) -> usize {
+        self.inner.lock().map_or(0, |g| g.1.len())
+    }
+
+    /// Whether it holds nothing.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    fn get(&self, key: u64, az: f64, el: f64) -> Option<CachedSpectra> {
+        let g = self.inner.lock().ok()?;
+        if g.0 != key {
+            return None;
+        }
+        g.1.get(&(az.to_bits(), el.to_bits())).cloned()
+    }
+
+    fn put(&self, key: u64, az: f64, el: f64, s: CachedSpectra) {
+        if let Ok(mut g) = self.inner.lock() {
+            if g.0 != key {
+                g.0 = key;
+                g.1.clear();
+            }
+            g.1.insert((az.to_bits(), el.to_bits()), s);
+        }
+    }
+}
+
+/// What a virtual scan's spectra depend on besides its direction.
+fn cache_key(complete: &Mesh, density: f64, eigen: &EigenParams, params: &MatchParams) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    for p in &complete.positions {
+        p.map(f64::to_bits).hash(&mut h);
+    }
+    complete.faces.hash(&mut h);
+    density.to_bits().hash(&mut h);
+    format!("{eigen:?} {:?} {:?}", params.features, params.views).hash(&mut h);
+    h.finish()
 }
 
 /// The result of [`match_through_views`].
@@ -228,6 +298,17 @@ pub fn match_pair(
     eigen: &EigenParams,
     params: &MatchParams,
 ) -> Result<PairMatching, MatchError> {
+    match_pair_cached(a, b, eigen, params, None)
+}
+
+/// [`match_pair`] with a [`ViewCache`] for the virtual scans' spectra.
+pub fn match_pair_cached(
+    a: &Shape,
+    b: &Shape,
+    eigen: &EigenParams,
+    params: &MatchParams,
+    cache: Option<&ViewCache>,
+) -> Result<PairMatching, MatchError> {
     let direct = match_shapes(a, b, params)?;
     let direct_score = score_sum(&direct.matches);
     let side = match params.method {
@@ -246,7 +327,7 @@ pub fn match_pair(
         Complete::A => (a, b),
         Complete::B => (b, a),
     };
-    let v = match_through_views(&complete.mesh, partial, side, eigen, params)?;
+    let v = match_through_views_cached(&complete.mesh, partial, side, eigen, params, cache)?;
     tracing::info!(
         direct = direct_score,
         views = score_sum(&v.matches),
@@ -289,6 +370,19 @@ pub fn match_through_views(
     eigen: &EigenParams,
     params: &MatchParams,
 ) -> Result<ViewMatching, MatchError> {
+    match_through_views_cached(complete, partial, side, eigen, params, None)
+}
+
+/// [`match_through_views`], taking the virtual scans' spectra from `cache` where an
+/// earlier search computed them, and leaving its own there.
+pub fn match_through_views_cached(
+    complete: &Mesh,
+    partial: &Shape,
+    side: Complete,
+    eigen: &EigenParams,
+    params: &MatchParams,
+    cache: Option<&ViewCache>,
+) -> Result<ViewMatching, MatchError> {
     let t0 = Instant::now();
     let vp = &params.views;
     if vp.ring == 0 || !(vp.fov_deg > 1.0 && vp.fov_deg < 170.0) {
@@ -305,9 +399,10 @@ pub fn match_through_views(
         .max_by(|&x, &y| ext[x].total_cmp(&ext[y]).then(y.cmp(&x)))
         .unwrap_or(1);
     let density = partial.mesh.vertex_count() as f64 / partial.area.max(f64::MIN_POSITIVE);
+    let cache = cache.map(|c| (c, cache_key(complete, density, eigen, params)));
     let scan = |az: f64, el: f64| -> Scanned {
         scan_one(
-            complete, partial, side, axis, az, el, density, eigen, params,
+            complete, partial, side, axis, az, el, density, eigen, params, cache,
         )
     };
     // The directions of one stage are scanned in parallel (each scan's eigensolves and
@@ -413,6 +508,7 @@ fn scan_one(
     density: f64,
     eigen: &EigenParams,
     params: &MatchParams,
+    cache: Option<(&ViewCache, u64)>,
 ) -> Scanned {
     let mut tried = ViewTry {
         azimuth_deg: az,
@@ -421,6 +517,7 @@ fn scan_one(
         matches: 0,
         score: 0.0,
         eigen_ms: 0.0,
+        cached: false,
         match_ms: 0.0,
         error: None,
     };
@@ -448,9 +545,19 @@ fn scan_one(
     let cap = capture(complete, &camera, &cp, 0);
     let mesh = Mesh::new(cap.mesh.positions.clone(), cap.mesh.faces.clone());
     tried.vertices = mesh.vertex_count();
-    let (neumann, dirichlet) = match spectra_for(&mesh, eigen, &params.features) {
-        Ok(x) => x,
-        Err(e) => return fail(tried, format!("eigensolve: {e}")),
+    let hit = cache.and_then(|(c, key)| c.get(key, az, el));
+    tried.cached = hit.is_some();
+    let (neumann, dirichlet) = match hit {
+        Some(s) => (s.0.clone(), s.1.clone()),
+        None => match spectra_for(&mesh, eigen, &params.features) {
+            Ok(x) => {
+                if let Some((c, key)) = cache {
+                    c.put(key, az, el, std::sync::Arc::new(x.clone()));
+                }
+                x
+            }
+            Err(e) => return fail(tried, format!("eigensolve: {e}")),
+        },
     };
     tried.eigen_ms = ms_since(t0);
     let t1 = Instant::now();
@@ -539,6 +646,7 @@ fn scan_one(
 mod tests {
     use super::*;
     use crate::mesh::shapes::{grid, icosphere};
+    use crate::simulate::{capture, CaptureParams};
 
     #[test]
     fn directions_are_unit_and_turn_about_the_axis() {
@@ -555,6 +663,66 @@ mod tests {
             let (x, y) = (direction(axis, 10.0, 0.0), direction(axis, 190.0, 0.0));
             assert!((0..3).all(|i| (x[i] + y[i]).abs() < 1e-12));
         }
+    }
+
+    #[test]
+    fn a_cached_search_gives_the_same_matches_and_solves_nothing_twice() {
+        // A closed, elongated shape and a capture of it from one side.
+        let mut complete = icosphere(3);
+        for p in &mut complete.positions {
+            p[1] *= 1.8;
+            p[0] *= 1.0 + 0.3 * p[1].max(0.0);
+        }
+        let camera = Camera::framing(&complete, direction(1, 30.0, 0.0), 40.0);
+        let cp = CaptureParams {
+            resolution: 96,
+            ..CaptureParams::default()
+        };
+        let cap = capture(&complete, &camera, &cp, 0).mesh;
+        let cap = Mesh::new(cap.positions, cap.faces);
+        let eigen = EigenParams {
+            k: 24,
+            ..EigenParams::default()
+        };
+        let mut params = MatchParams::default();
+        params.views.ring = 4;
+        params.views.refine_steps = 1;
+        params.views.elevation_deg = 0.0;
+        params.views.seeds = 1;
+        let (n, d) = spectra_for(&cap, &eigen, &params.features).unwrap();
+        let partial = prepare_shape_mixed(cap, n, d, &params).unwrap();
+        let run = |cache: Option<&ViewCache>| {
+            match_through_views_cached(&complete, &partial, Complete::A, &eigen, &params, cache)
+                .unwrap()
+        };
+        let plain = run(None);
+        let cache = ViewCache::new();
+        let first = run(Some(&cache));
+        let second = run(Some(&cache));
+        assert_eq!(plain.tried.len(), 6);
+        assert!(first.tried.iter().all(|t| !t.cached));
+        assert!(second.tried.iter().all(|t| t.cached), "{:?}", second.tried);
+        assert_eq!(cache.len(), first.tried.len());
+        for v in [&first, &second] {
+            assert_eq!(v.matches, plain.matches);
+            assert_eq!(v.tried_matches, plain.tried_matches);
+            assert_eq!(v.best.azimuth_deg, plain.best.azimuth_deg);
+        }
+        // Another complete shape empties the cache rather than reusing its spectra.
+        let mut other = complete.clone();
+        other.positions[0][0] += 1e-3;
+        let _ = match_through_views_cached(
+            &other,
+            &partial,
+            Complete::A,
+            &eigen,
+            &params,
+            Some(&cache),
+        )
+        .unwrap();
+        assert_eq!(cache.len(), first.tried.len());
+        let again = run(Some(&cache));
+        assert!(again.tried.iter().all(|t| !t.cached));
     }
 
     #[test]
