@@ -123,45 +123,38 @@ impl CleanReport {
 
     /// Logs the report in the given style ([`ReportLog`]).
     pub fn log_as(&self, path: &Path, style: ReportLog) {
+        // tracing's levels are fixed per call site: one site per level, chosen here.
+        macro_rules! at {
+            ($quiet:expr, $loud:ident, $($field:tt)*) => {
+                if $quiet {
+                    tracing::debug!($($field)*)
+                } else {
+                    tracing::$loud!($($field)*)
+                }
+            };
+        }
         let path = path.display();
         let stream = style == ReportLog::Stream;
-        if stream {
-            tracing::debug!(
-                %path,
-                vertices = self.output_vertices,
-                faces = self.output_faces,
-                components = self.components,
-                boundary_loops = self.boundary_loops,
-                boundary_edges = self.boundary_edges,
-                "mesh loaded"
-            );
-        } else {
-            tracing::info!(
-                %path,
-                vertices = self.output_vertices,
-                faces = self.output_faces,
-                components = self.components,
-                boundary_loops = self.boundary_loops,
-                boundary_edges = self.boundary_edges,
-                "mesh loaded"
-            );
-        }
+        at!(
+            stream,
+            info,
+            %path,
+            vertices = self.output_vertices,
+            faces = self.output_faces,
+            components = self.components,
+            boundary_loops = self.boundary_loops,
+            boundary_edges = self.boundary_edges,
+            "mesh loaded"
+        );
         if self.welded_vertices > 0 || self.polygons_triangulated > 0 {
-            if stream {
-                tracing::debug!(
-                    %path,
-                    welded = self.welded_vertices,
-                    triangulated = self.polygons_triangulated,
-                    "mesh converted"
-                );
-            } else {
-                tracing::info!(
-                    %path,
-                    welded = self.welded_vertices,
-                    triangulated = self.polygons_triangulated,
-                    "mesh converted"
-                );
-            }
+            at!(
+                stream,
+                info,
+                %path,
+                welded = self.welded_vertices,
+                triangulated = self.polygons_triangulated,
+                "mesh converted"
+            );
         }
         // Dropped data is always worth a warning: the outputs lack those elements.
         if self.faces_dropped() > 0
@@ -188,31 +181,21 @@ impl CleanReport {
             // vertices in nearly every frame (two pixel quads that meet at a corner
             // across a depth cut): in a stream, say it once.
             static SAID: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
-            if stream && SAID.swap(true, std::sync::atomic::Ordering::Relaxed) {
-                tracing::debug!(
-                    %path,
-                    non_manifold_edges = self.non_manifold_edges,
-                    non_manifold_vertices = self.non_manifold_vertices,
-                    inconsistent_orientation_edges = self.inconsistent_orientation_edges,
-                    "mesh is not manifold (kept as is)"
-                );
-            } else if stream {
-                tracing::warn!(
-                    %path,
-                    non_manifold_edges = self.non_manifold_edges,
-                    non_manifold_vertices = self.non_manifold_vertices,
-                    inconsistent_orientation_edges = self.inconsistent_orientation_edges,
-                    "mesh is not manifold (kept as is; said once, later frames log it at debug level)"
-                );
+            let said = stream && SAID.swap(true, std::sync::atomic::Ordering::Relaxed);
+            let note = if stream {
+                "; said once, later frames log it at debug level"
             } else {
-                tracing::warn!(
-                    %path,
-                    non_manifold_edges = self.non_manifold_edges,
-                    non_manifold_vertices = self.non_manifold_vertices,
-                    inconsistent_orientation_edges = self.inconsistent_orientation_edges,
-                    "mesh is not manifold (kept as is)"
-                );
-            }
+                ""
+            };
+            at!(
+                said,
+                warn,
+                %path,
+                non_manifold_edges = self.non_manifold_edges,
+                non_manifold_vertices = self.non_manifold_vertices,
+                inconsistent_orientation_edges = self.inconsistent_orientation_edges,
+                "mesh is not manifold (kept as is{note})"
+            );
         }
     }
 }
