@@ -115,13 +115,9 @@ impl CleanReport {
             && self.inconsistent_orientation_edges == 0
     }
 
-    /// Logs the report: `info` for the summary, `warn` for anything dropped or
-    /// non-manifold, so that no clean-up goes unseen.
-    pub fn log(&self, path: &Path) {
-        self.log_as(path, ReportLog::Full);
-    }
-
-    /// Logs the report in the given style ([`ReportLog`]).
+    /// Logs the report in the given style ([`ReportLog`]): by default `info` for the
+    /// summary, `warn` for anything dropped or non-manifold, so that no clean-up goes
+    /// unseen.
     pub fn log_as(&self, path: &Path, style: ReportLog) {
         // tracing's levels are fixed per call site: one site per level, chosen here.
         macro_rules! at {
@@ -182,7 +178,8 @@ impl CleanReport {
             // across a depth cut): in a stream, say it once.
             static SAID: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
             let said = stream && SAID.swap(true, std::sync::atomic::Ordering::Relaxed);
-            let note = if stream {
+            // The note goes with the one warning, not with the debug lines after it.
+            let note = if stream && !said {
                 "; said once, later frames log it at debug level"
             } else {
                 ""
