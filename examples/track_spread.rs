@@ -108,49 +108,48 @@ fn track(input: &Path, out: &Path, config: &Config) -> anyhow::Result<TrackScore
     Ok(score_run(out, input, &ScoreParams::default())?)
 }
 
+/// Track several simulated dances with several matcher seeds, for one configuration or
+/// two, and print the scores' spread and the paired differences as JSON.
+#[derive(clap::Parser)]
+struct Args {
+    /// Frames per dance.
+    #[arg(long, default_value_t = 100)]
+    frames: usize,
+    /// Depth image width = height (328 gives about 10k vertices a frame).
+    #[arg(long, default_value_t = 328)]
+    resolution: usize,
+    /// Dances, FPS:SEED[:DEPTH_NOISE] (depth noise as a fraction of depth).
+    #[arg(long, value_delimiter = ',', default_value = "30:4,10:0", value_parser = Dance::parse)]
+    dances: Vec<Dance>,
+    /// Matcher seeds (`[match] seed`) each dance is tracked with (24301 is the default
+    /// configuration's).
+    #[arg(long, value_delimiter = ',', default_value = "24301,0")]
+    seeds: Vec<u64>,
+    /// Configuration A (TOML like config/hkt-track.toml; default: the built-in defaults).
+    #[arg(long)]
+    config_a: Option<PathBuf>,
+    /// Configuration B, compared with A run by run.
+    #[arg(long)]
+    config_b: Option<PathBuf>,
+}
+
 fn main() -> anyhow::Result<()> {
-    let mut frames = 100usize;
-    let mut resolution = 328usize;
-    let mut dances = vec![Dance::parse("30:4")?, Dance::parse("10:0")?];
-    let mut seeds = vec![Config::default().matching.seed, 0];
-    let mut configs: Vec<(String, Config)> = vec![("default".into(), Config::default())];
-    let mut config_b: Option<PathBuf> = None;
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        let mut val = || {
-            args.next()
-                .ok_or_else(|| anyhow::anyhow!("{a} needs a value"))
-        };
-        match a.as_str() {
-            "--frames" => frames = val()?.parse()?,
-            "--resolution" => resolution = val()?.parse()?,
-            "--dances" => {
-                dances = val()?
-                    .split(',')
-                    .map(Dance::parse)
-                    .collect::<anyhow::Result<_>>()?
-            }
-            "--seeds" => {
-                seeds = val()?
-                    .split(',')
-                    .map(|s| s.parse::<u64>())
-                    .collect::<Result<_, _>>()?
-            }
-            "--config-a" => {
-                let p = PathBuf::from(val()?);
-                configs[0] = (p.display().to_string(), Config::load(&p)?);
-            }
-            "--config-b" => config_b = Some(val()?.into()),
-            "--help" | "-h" => {
-                println!("track_spread [--frames N] [--resolution PX] [--dances FPS:SEED[:DEPTH_NOISE],...] [--seeds S,...] [--config-a FILE] [--config-b FILE]");
-                return Ok(());
-            }
-            other => anyhow::bail!("unknown argument {other}"),
-        }
-    }
-    if let Some(p) = config_b {
-        configs.push((p.display().to_string(), Config::load(&p)?));
-    }
+    let Args {
+        frames,
+        resolution,
+        dances,
+        seeds,
+        config_a,
+        config_b,
+    } = clap::Parser::parse();
+    let load = |p: &Option<PathBuf>| -> anyhow::Result<Option<(String, Config)>> {
+        Ok(match p {
+            Some(p) => Some((p.display().to_string(), Config::load(p)?)),
+            None => None,
+        })
+    };
+    let mut configs = vec![load(&config_a)?.unwrap_or(("default".into(), Config::default()))];
+    configs.extend(load(&config_b)?);
     anyhow::ensure!(
         !dances.is_empty() && !seeds.is_empty(),
         "need a dance and a seed"
