@@ -1,9 +1,9 @@
 //! How far a tracker change really moves the track scores. Prints JSON.
 //!
 //! One simulated dance tracked once is not a measurement: the tracker carries every
-//! frame's errors on, so the matcher's seed alone moves a 100-frame dance's mean accuracy
-//! by up to 5 points and its share of frames at >= 80 % by up to 15 (README, Tracker,
-//! session 11). This runs the tracker over several dances x several matcher seeds, for
+//! frame's errors on, so the matcher's seed alone moved a 100-frame dance's mean accuracy
+//! over 85.0-90.8 % and its share of frames at >= 80 % correct over 68.7-100 % (three
+//! seeds; README, Tracker, session 11). This runs the tracker over several dances x several matcher seeds, for
 //! one configuration or two, and prints every run's scores, each configuration's median
 //! and range, and with `--config-b` the paired differences B - A with their mean and
 //! standard error, so a change can be told from the spread.
@@ -12,9 +12,8 @@
 //! # two configurations over four dances x two seeds (16 runs of ~1 min each at 10k vertices)
 //! cargo run --release --example track_spread -- --dances 30:4,30:3,10:0,10:5 \
 //!     --seeds 24301,0 --config-a base.toml --config-b change.toml
-//! # options: --frames N (100), --resolution PX (328), --dances FPS:SEED[:DEPTH_NOISE],...
-//! # (30:4,10:0), --seeds S,... (the default config's seed and 0), --config-a / --config-b FILE
-//! # (TOML like config/hkt-track.toml; the seed is set per run)
+//! # the options and their defaults
+//! cargo run --release --example track_spread -- --help
 //! ```
 //!
 //! Each dance is simulated once (`simulate --fast --noise 0.01`: single-view capture, depth
