@@ -3,10 +3,10 @@
 //! One simulated dance tracked once is not a measurement: the tracker carries every
 //! frame's errors on, so the matcher's seed alone moved a 100-frame dance's mean accuracy
 //! over 85.0-90.8 % and its share of frames at >= 80 % correct over 68.7-100 % (three
-//! seeds; README, Tracker, session 11). This runs the tracker over several dances x several matcher seeds, for
-//! one configuration or two, and prints every run's scores, each configuration's median
-//! and range, and with `--config-b` the paired differences B - A with their mean and
-//! standard error, so a change can be told from the spread.
+//! seeds; README, Tracker, session 11). This runs the tracker over several dances x
+//! several matcher seeds, for one configuration or two, and prints every run's scores,
+//! each configuration's median and range, and with `--config-b` the paired differences
+//! B - A with their mean and standard error, so a change can be told from the spread.
 //!
 //! ```text
 //! # two configurations over four dances x two seeds (16 runs of ~1 min each at 10k vertices)
@@ -27,6 +27,7 @@ use std::time::Instant;
 
 use hkt_track::config::Config;
 use hkt_track::daemon::{self, processor::HktProcessor, DaemonOptions, Mode, StopToken};
+use hkt_track::eval::metrics::median;
 use hkt_track::eval::score::{score_run, ScoreParams, TrackScore};
 use hkt_track::simulate::{self, CaptureParams, Motion, SimParams};
 
@@ -68,16 +69,6 @@ fn metrics(s: &TrackScore) -> [f64; 4] {
     ]
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    match n {
-        0 => f64::NAN,
-        _ if n % 2 == 1 => v[n / 2],
-        _ => 0.5 * (v[n / 2 - 1] + v[n / 2]),
-    }
-}
-
 /// Median, min and max of each metric over runs.
 fn summary(runs: &[[f64; 4]]) -> serde_json::Value {
     let mut out = serde_json::Map::new();
@@ -87,7 +78,7 @@ fn summary(runs: &[[f64; 4]]) -> serde_json::Value {
         let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         out.insert(
             (*name).into(),
-            serde_json::json!({"median": median(v), "min": lo, "max": hi}),
+            serde_json::json!({"median": median(&v), "min": lo, "max": hi}),
         );
     }
     out.into()
@@ -185,12 +176,13 @@ fn main() -> anyhow::Result<()> {
                 let t = Instant::now();
                 let m = metrics(&track(&input, &out, &config)?);
                 std::fs::remove_dir_all(&out).ok();
-                let row = serde_json::json!({
+                let mut row = serde_json::json!({
                     "dance": d.name(), "matcher_seed": seed, "config": name,
-                    "mean_accuracy": m[0], "frames_at_80": m[1],
-                    "switches_per_100": m[2], "drift": m[3],
                     "wall_s": t.elapsed().as_secs_f64(),
                 });
+                for (key, value) in METRICS.iter().zip(m) {
+                    row[*key] = value.into();
+                }
                 eprintln!("{row}");
                 rows.push(row);
                 runs[c].push(m);
