@@ -34,6 +34,40 @@ fn eigs(args: &[&str]) -> std::process::Output {
         .expect("run hkt-track")
 }
 
+fn eigs_json_with_threads(mesh: &Path, threads: &str) -> serde_json::Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_hkt-track"))
+        .arg("eigs")
+        .arg(mesh)
+        .args(["--k", "30", "--json"])
+        .env("HKT_EIGS_THREADS", threads)
+        .output()
+        .expect("run hkt-track");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// The split kernels (spectrum::split) take the same two halves on one thread and on two,
+/// so the spectrum is the same bits either way. 10,242 vertices: above the split size.
+#[test]
+fn one_and_two_kernel_threads_give_the_same_bits() {
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = dir.path().join("sphere5.off");
+    write_off(&mesh, &shapes::icosphere(5));
+    let one = eigs_json_with_threads(&mesh, "1");
+    let two = eigs_json_with_threads(&mesh, "2");
+    assert_eq!(one["solve"]["kernel_threads"], 1);
+    // A partner thread is made whenever two threads are asked for (whatever the cores).
+    assert_eq!(two["solve"]["kernel_threads"], 2);
+    assert_eq!(one["eigenvalues"], two["eigenvalues"]);
+    assert_eq!(one["max_rel_residual"], two["max_rel_residual"]);
+    assert_eq!(one["orthogonality_error"], two["orthogonality_error"]);
+    assert!(one["max_rel_residual"].as_f64().unwrap() <= 1e-8);
+}
+
 #[test]
 fn json_output_has_the_contract_keys() {
     let dir = tempfile::tempdir().unwrap();

@@ -184,8 +184,8 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             report.max_rel_residual, args.tol, report.orthogonality_error, report.zero_eigenvalues, report.strategy
         );
         println!(
-            "time: load {:.0} ms, operator {:.0} ms, factor {:.0} ms, solve {:.0} ms ({} iterations, {} solves), total {:.0} ms",
-            load_ms, report.operator_ms, report.factor_ms, report.solve_ms, report.iterations, report.solves, total_ms
+            "time: load {:.0} ms, operator {:.0} ms, factor {:.0} ms, solve {:.0} ms ({} iterations, {} solves, {} kernel thread(s)), total {:.0} ms",
+            load_ms, report.operator_ms, report.factor_ms, report.solve_ms, report.iterations, report.solves, report.kernel_threads, total_ms
         );
         if !warm_json.is_null() {
             println!(

@@ -28,6 +28,7 @@
 // loops over several parallel arrays read better than zipped iterators.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
+use crate::spectrum::split;
 use crate::spectrum::tsgemm::{inner_products, subtract_products};
 use faer::linalg::matmul::matmul;
 use faer::prelude::*;
@@ -557,7 +558,7 @@ pub fn krylov_schur(
         // Ritz vectors: the nev the check needs now; the rest of the kept ones only if
         // it asks for a restart (a quarter of this product saved on the last cycle).
         let nv = nev.min(kk);
-        gemm(
+        split::matmul_rows(
             ybuf.as_mut().subcols_mut(0, nv),
             Accum::Replace,
             v.as_ref().subcols(0, cur),
@@ -598,7 +599,7 @@ pub fn krylov_schur(
         limit = m;
         let t_rr = Instant::now();
         if kk > nv {
-            gemm(
+            split::matmul_rows(
                 ybuf.as_mut().subcols_mut(nv, kk - nv),
                 Accum::Replace,
                 v.as_ref().subcols(0, cur),

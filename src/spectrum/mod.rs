@@ -43,6 +43,11 @@
 //! built once can serve several solves ([`solver::solve_with_operators`]; the Dirichlet
 //! solve of [`crate::features::boundary`] restricts the same `L`, `M`).
 //!
+//! Threads: a solve's heavy kernels run in two halves, on two cores where there are two
+//! and nothing else claims them ([`split`]; `HKT_EIGS_THREADS=1` keeps a solve on its own
+//! thread). The halves are the same with one thread or two, so the spectrum is the same
+//! bits either way; [`SolveReport::kernel_threads`] says which it was.
+//!
 //! ```
 //! use hkt_track::mesh::shapes;
 //! use hkt_track::spectrum::{solve, EigenParams};
@@ -59,23 +64,23 @@
 
 pub mod krylov;
 pub mod solver;
+pub mod split;
 pub mod tsgemm;
 pub mod verify;
 pub mod warm;
 
 use crate::mesh::Mesh;
 
-/// Parallelism of the eigensolver's dense and sparse kernels: `HKT_EIGS_THREADS`
-/// (default 1, also for the standalone `eigs` command and the benchmark). Measured on the
-/// shared 2-core machine under load from other processes, one thread was 1.9x faster in
-/// wall time than two, and at 104k vertices (k = 100, load average 4-5) 10.3 s against
-/// 57 s (CPU 6.8 s against 8.7 s): faer's workers spin at barriers when their cores are
-/// taken. The daemon runs its stages in a pipeline, which keeps the cores busy anyway.
-/// On an idle multi-core machine set it higher.
+/// Parallelism handed to faer's own kernels inside the eigensolver:
+/// `HKT_EIGS_FAER_THREADS` (default 1, a benchmark knob). The solver's heavy kernels
+/// split in two themselves ([`split`], `HKT_EIGS_THREADS`); faer's finer-grained
+/// parallel products were slower on the 2-core machine (11.6k vertices, k = 100: 629
+/// against 609 ms on a quiet machine; at 104k under load 57 s against 10.3 s): its
+/// workers spin at barriers when their cores are taken.
 pub fn par() -> faer::Par {
     static PAR: std::sync::OnceLock<faer::Par> = std::sync::OnceLock::new();
     *PAR.get_or_init(|| {
-        let t: usize = std::env::var("HKT_EIGS_THREADS")
+        let t: usize = std::env::var("HKT_EIGS_FAER_THREADS")
             .ok()
             .and_then(|v| v.parse().ok())
             .unwrap_or(1);
@@ -196,6 +201,9 @@ pub struct SolveReport {
     pub factor_nnz: usize,
     /// Columns passed through the shift-inverted operator (sparse triangular solves).
     pub solves: usize,
+    /// Threads that ran the solve's heavy kernels: 2 with a partner thread
+    /// ([`split::Team`]), else 1.
+    pub kernel_threads: usize,
     /// Guard-band pairs computed beyond k.
     pub guard: usize,
     /// Max relative residual over the guard band.

@@ -8,7 +8,7 @@
 
 use super::krylov::{krylov_schur, ortho_skip_for, KrylovParams, Verdict};
 use super::verify::{self, Residuals};
-use super::{EigenParams, SolveReport, Spectrum, SpectrumError, WarmStart};
+use super::{split, EigenParams, SolveReport, Spectrum, SpectrumError, WarmStart};
 use crate::mesh::Mesh;
 use crate::operators;
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -161,29 +161,47 @@ pub struct ShiftInvert {
     symbolic: Arc<SymbolicCholesky<usize>>,
     values: Vec<f64>,
     mass: Vec<f64>,
-    /// Solve workspace, sized for the widest block seen so far.
-    scratch: RefCell<(usize, MemBuffer)>,
+    /// Solve workspaces (one per half of a block, see [`ShiftInvert::apply`]), sized for
+    /// the widest half seen so far.
+    scratch: RefCell<(usize, MemBuffer, MemBuffer)>,
     /// The shift s.
     pub shift: f64,
 }
 
 impl ShiftInvert {
-    /// Apply in place to every column of `x`.
+    /// Apply in place to every column of `x`. Blocks of two or more columns on meshes of
+    /// [`split::MIN_SPLIT_ROWS`] vertices or more are solved as two halves of their
+    /// columns, on two threads when the solve has a partner ([`split`]), else one after
+    /// the other. Always in halves, not only with two threads: the supernodal solves round
+    /// a column differently in a block of 8 than in a block of 4 (a 10k-vertex sphere's
+    /// eigenvalues moved in the 15th digit), and a spectrum should not depend on the
+    /// thread count. On one thread the halves cost no measurable time (cow.off
+    /// subdivided, 11.6k vertices, 392 solves: 244-297 against 258-302 ms, 3 runs each).
     pub fn apply(&self, mut x: MatMut<'_, f64>) {
         let par = crate::spectrum::par();
-        scale_rows(x.rb_mut(), &self.mass);
+        let b = x.ncols();
+        let halves = b >= 2 && split::halves(x.nrows()).is_some();
+        let widths = if halves { (b / 2, b - b / 2) } else { (b, 0) };
         let mut sc = self.scratch.borrow_mut();
-        if sc.0 < x.ncols() {
-            let req = self.symbolic.solve_in_place_scratch::<f64>(x.ncols(), par);
-            *sc = (x.ncols(), MemBuffer::new(req));
+        if sc.0 < widths.0 {
+            let req = self.symbolic.solve_in_place_scratch::<f64>(widths.0, par);
+            *sc = (widths.0, MemBuffer::new(req), MemBuffer::new(req));
         }
-        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
-            faer::Conj::No,
-            x.rb_mut(),
-            par,
-            MemStack::new(&mut sc.1),
-        );
-        crate::vzero::clear();
+        let (_, s0, s1) = &mut *sc;
+        let llt = LltRef::new(&self.symbolic, &self.values);
+        let mass = &self.mass[..];
+        let solve = move |mut x: MatMut<'_, f64>, buf: &mut MemBuffer| {
+            scale_rows(x.rb_mut(), mass);
+            llt.solve_in_place_with_conj(faer::Conj::No, x, par, MemStack::new(buf));
+            // faer's kernels leave the upper register state dirty (see crate::vzero).
+            crate::vzero::clear();
+        };
+        if halves {
+            let (left, right) = x.rb_mut().split_at_col_mut(widths.0);
+            split::join(|| solve(left, s0), || solve(right, s1));
+        } else {
+            solve(x, s0);
+        }
     }
 
     /// Non-zeros of the Cholesky factor (fill).
@@ -304,7 +322,11 @@ pub fn factorise(
             symbolic,
             values,
             mass: mass.to_vec(),
-            scratch: RefCell::new((0, MemBuffer::new(faer::dyn_stack::StackReq::EMPTY))),
+            scratch: RefCell::new((
+                0,
+                MemBuffer::new(faer::dyn_stack::StackReq::EMPTY),
+                MemBuffer::new(faer::dyn_stack::StackReq::EMPTY),
+            )),
             shift,
         },
         symbolic_ms,
@@ -503,7 +525,12 @@ pub fn solve_pencil(
     if k == 0 || k > n {
         return Err(SpectrumError::TooSmall { vertices: n, k });
     }
-    let mut report = SolveReport::default();
+    // A second thread for the split kernels while this solve runs (crate::spectrum::split).
+    let team = split::Team::new(n);
+    let mut report = SolveReport {
+        kernel_threads: if team.has_partner() { 2 } else { 1 },
+        ..SolveReport::default()
+    };
     let guard = guard_band(k).min(n - k);
     let nev = k + guard;
     report.guard = guard;

@@ -6,9 +6,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
 use super::SpectrumError;
-use faer::linalg::matmul::matmul;
 use faer::prelude::*;
-use faer::sparse::linalg::matmul::sparse_dense_matmul;
 use faer::sparse::SparseColMat;
 use faer::{Accum, Mat, MatMut, MatRef, Side};
 
@@ -42,14 +40,7 @@ pub fn residuals_into(
     k: usize,
     tol: f64,
 ) -> Residuals {
-    sparse_dense_matmul(
-        work.rb_mut(),
-        Accum::Replace,
-        l.as_ref(),
-        phi,
-        1.0,
-        crate::spectrum::par(),
-    );
+    super::split::sparse_matmul_cols(work.rb_mut(), l.as_ref(), phi);
     residuals_from(work.rb(), mass, lam, phi, k, tol)
 }
 
@@ -113,9 +104,8 @@ pub fn rayleigh_ritz_pencil(
     mut lphi_out: MatMut<'_, f64>,
 ) -> Option<Vec<f64>> {
     let nev = phi.ncols();
-    let par = crate::spectrum::par();
     let mut g = Mat::<f64>::zeros(nev, nev);
-    matmul(g.as_mut(), Accum::Replace, phi.transpose(), lphi, 1.0, par);
+    super::split::gram(g.as_mut(), phi, lphi);
     for j in 0..nev {
         for i in (j + 1)..nev {
             let v = 0.5 * (g[(i, j)] + g[(j, i)]);
@@ -125,9 +115,8 @@ pub fn rayleigh_ritz_pencil(
     }
     let evd = g.as_ref().self_adjoint_eigen(Side::Lower).ok()?;
     let q = evd.U();
-    matmul(phi_out.rb_mut(), Accum::Replace, phi, q, 1.0, par);
-    matmul(lphi_out.rb_mut(), Accum::Replace, lphi, q, 1.0, par);
-    crate::vzero::clear();
+    super::split::matmul_rows(phi_out.rb_mut(), Accum::Replace, phi, q, 1.0);
+    super::split::matmul_rows(lphi_out.rb_mut(), Accum::Replace, lphi, q, 1.0);
     let s = evd.S().column_vector();
     Some((0..nev).map(|i| s[i]).collect())
 }
@@ -156,15 +145,7 @@ pub fn m_orthogonality_error(phi: MatRef<'_, f64>, mass: &[f64]) -> f64 {
         }
     }
     let mut g = Mat::<f64>::zeros(k, k);
-    matmul(
-        g.as_mut(),
-        Accum::Replace,
-        phi.transpose(),
-        mphi.as_ref(),
-        1.0,
-        crate::spectrum::par(),
-    );
-    crate::vzero::clear();
+    super::split::gram(g.as_mut(), phi, mphi.as_ref());
     let mut err: f64 = 0.0;
     for j in 0..k {
         for i in 0..k {
