@@ -12,6 +12,7 @@ use crate::mesh::io::{load_with, LoadOptions};
 use crate::mesh::Mesh;
 use crate::operators;
 use crate::spectrum::solver::solve_with_operators;
+use crate::spectrum::split;
 use crate::spectrum::{self, EigenParams, Spectrum, WarmStart};
 
 /// Pipeline stage names used in error records.
@@ -259,23 +260,31 @@ impl FrameProcessor for HktProcessor {
         let (neumann, dirichlet) = std::thread::scope(|scope| {
             let features = &self.matching.features;
             let (mesh, ops) = (&mesh, &ops);
+            // Two solves already fill the two cores: neither gets a partner thread for
+            // its kernels (spectrum::split::without_partner says what that cost).
             let d = scope.spawn(move || {
-                match dirichlet_for_with(mesh, &self.eigen, features, Some(ops), warm_dirichlet) {
-                    Ok(x) => Ok(x),
-                    // As for the Neumann solve below: a warm path that errs gets a cold try.
-                    Err(_) if warm_dirichlet.is_some() => {
-                        dirichlet_for_with(mesh, &self.eigen, features, Some(ops), None)
+                split::without_partner(|| {
+                    match dirichlet_for_with(mesh, &self.eigen, features, Some(ops), warm_dirichlet)
+                    {
+                        Ok(x) => Ok(x),
+                        // As for the Neumann solve below: a warm path that errs gets a cold
+                        // try.
+                        Err(_) if warm_dirichlet.is_some() => {
+                            dirichlet_for_with(mesh, &self.eigen, features, Some(ops), None)
+                        }
+                        Err(e) => Err(e),
                     }
+                })
+            });
+            let n = split::without_partner(|| {
+                match solve_with_operators(mesh, ops, &self.eigen, warm) {
+                    Ok(x) => Ok(x),
+                    // The solver falls back to cold by itself; one more cold try costs little
+                    // and covers a warm path that errs instead of falling back.
+                    Err(_) if warm.is_some() => solve_with_operators(mesh, ops, &self.eigen, None),
                     Err(e) => Err(e),
                 }
             });
-            let n = match solve_with_operators(mesh, ops, &self.eigen, warm) {
-                Ok(x) => Ok(x),
-                // The solver falls back to cold by itself; one more cold try costs little
-                // and covers a warm path that errs instead of falling back.
-                Err(_) if warm.is_some() => solve_with_operators(mesh, ops, &self.eigen, None),
-                Err(e) => Err(e),
-            };
             let d = d.join().unwrap_or_else(|_| {
                 Err(spectrum::SpectrumError::NotConverged(
                     "the Dirichlet solve panicked".into(),
