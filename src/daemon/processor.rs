@@ -443,7 +443,7 @@ impl FrameProcessor for IndexProcessor {
             std::thread::sleep(std::time::Duration::from_millis(self.delay_ms));
         }
         let features = (0..mesh.vertex_count())
-            .filter(|&v| mesh.source_index[v] % self.stride.max(1) == 0)
+            .filter(|&v| mesh.source_index[v].is_multiple_of(self.stride.max(1)))
             .collect();
         Ok((IndexShape { mesh, features }, AnalyseReport::default()))
     }

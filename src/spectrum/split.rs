@@ -420,7 +420,7 @@ mod tests {
     fn halves_cover_the_rows_and_depend_on_n_only() {
         for n in [4096, 4097, 10_001, 104_002] {
             let h = halves(n).unwrap();
-            assert!(h > 0 && h < n && h % 8 == 0, "n = {n}: h = {h}");
+            assert!(h > 0 && h < n && h.is_multiple_of(8), "n = {n}: h = {h}");
             assert!(h.abs_diff(n - h) <= 16);
         }
         assert_eq!(halves(MIN_SPLIT_ROWS - 1), None);

@@ -21,8 +21,14 @@
 //! a helper's build running). The update kernel works the same way (chunks of
 //! [`UPDATE_CHUNK`] rows, two columns of `V` against four of `W`, `W`'s chunk in the
 //! first-level cache): 34 against faer's 59 ms at c = 200, 41 against 78 ms at c = 300.
-//! Both need AVX2 and FMA at run time and unit row stride; anything else goes to faer's
-//! product. Results agree with faer's to rounding (the sums are associated differently).
+//! Both need AVX2 and FMA (or AVX-512F, used where present: the same code with 8 lanes,
+//! [`Isa`]) at run time and unit row stride; anything else goes to faer's product.
+//! Results agree with faer's to rounding (the sums are associated differently).
+//!
+//! 2026-12-20, on an AMD Zen 5 core (full-width AVX-512), faer's product was the faster
+//! update (2x at both sizes), so [`subtract_products`] now uses it by default; the
+//! coefficients stay with the kernel, whose AVX-512 form cut a whole solve's
+//! orthogonalisation by ~10 % against the AVX2 form there.
 //!
 //! ```
 //! use faer::Mat;
@@ -55,11 +61,11 @@ pub fn inner_products(out: MatMut<'_, f64>, v: MatRef<'_, f64>, x: MatRef<'_, f6
         "out needs one column per column of X"
     );
     #[cfg(target_arch = "x86_64")]
-    if has_avx2_fma() && v.row_stride() == 1 && x.row_stride() == 1 && out.row_stride() == 1 {
+    if let (Some(isa), 1, 1, 1) = (simd(), v.row_stride(), x.row_stride(), out.row_stride()) {
         let Some(h) = split::halves(v.nrows()) else {
-            // SAFETY: AVX2 and FMA are present (checked above); the kernel reads
-            // `v`, `x` and writes `out` only within their shapes, through their strides.
-            unsafe { avx2::inner_products(out, v, x) };
+            // SAFETY: `simd` checked the instruction set; the kernel reads `v`, `x` and
+            // writes `out` only within their shapes, through their strides.
+            unsafe { isa.inner_products(out, v, x) };
             return;
         };
         // Two halves of the rows (crate::spectrum::split): the top into `out`, the
@@ -77,10 +83,8 @@ pub fn inner_products(out: MatMut<'_, f64>, v: MatRef<'_, f64>, x: MatRef<'_, f6
             let bot_out = MatMut::from_column_major_slice_mut(&mut buf[..], c, b);
             split::join(
                 // SAFETY: as above, on disjoint row ranges of `v` and `x`.
-                || unsafe { avx2::inner_products(top_out, v.subrows(0, h), x.subrows(0, h)) },
-                || unsafe {
-                    avx2::inner_products(bot_out, v.subrows(h, n - h), x.subrows(h, n - h))
-                },
+                || unsafe { isa.inner_products(top_out, v.subrows(0, h), x.subrows(0, h)) },
+                || unsafe { isa.inner_products(bot_out, v.subrows(h, n - h), x.subrows(h, n - h)) },
             );
         }
         for j in 0..b {
@@ -102,10 +106,10 @@ pub fn inner_products(out: MatMut<'_, f64>, v: MatRef<'_, f64>, x: MatRef<'_, f6
     crate::vzero::clear();
 }
 
-/// `w <- w - V C` (`w` n x b, `v` n x c, `coef` c x b): the Gram–Schmidt update, row
-/// chunk by row chunk like [`inner_products`] (faer's general product streamed `V` at
-/// 3.3 GB/s at n = 104k, c = 200, b = 8, the chunked kernel at about twice that, see
-/// `examples/gs_probe`).
+/// `w <- w - V C` (`w` n x b, `v` n x c, `coef` c x b): the Gram–Schmidt update, in the
+/// two row halves of [`split`], each by faer's product or, with `HKT_TSGEMM_UPDATE=kernel`,
+/// by this module's chunked kernel (which was faster on one machine and slower on
+/// another: see [`update_kernel`]).
 pub fn subtract_products(w: MatMut<'_, f64>, v: MatRef<'_, f64>, coef: MatRef<'_, f64>) {
     assert_eq!(v.nrows(), w.nrows(), "V and W need the same rows");
     assert_eq!(coef.nrows(), v.ncols(), "C needs one row per column of V");
@@ -115,11 +119,11 @@ pub fn subtract_products(w: MatMut<'_, f64>, v: MatRef<'_, f64>, coef: MatRef<'_
         "C needs one column per column of W"
     );
     #[cfg(target_arch = "x86_64")]
-    if has_avx2_fma() && v.row_stride() == 1 && w.row_stride() == 1 {
+    if let (Some(isa), 1, 1, true) = (simd(), v.row_stride(), w.row_stride(), update_kernel()) {
         let Some(h) = split::halves(v.nrows()) else {
-            // SAFETY: AVX2 and FMA are present (checked above); the kernel reads `v`,
-            // `coef` and writes `w` only within their shapes, through their strides.
-            unsafe { avx2::subtract_products(w, v, coef) };
+            // SAFETY: `simd` checked the instruction set; the kernel reads `v`, `coef`
+            // and writes `w` only within their shapes, through their strides.
+            unsafe { isa.subtract_products(w, v, coef) };
             return;
         };
         // Rows are independent: each half updates its own rows of `w`.
@@ -127,19 +131,136 @@ pub fn subtract_products(w: MatMut<'_, f64>, v: MatRef<'_, f64>, coef: MatRef<'_
         let (top, bot) = w.split_at_row_mut(h);
         split::join(
             // SAFETY: as above, on disjoint row ranges.
-            || unsafe { avx2::subtract_products(top, v.subrows(0, h), coef) },
-            || unsafe { avx2::subtract_products(bot, v.subrows(h, n - h), coef) },
+            || unsafe { isa.subtract_products(top, v.subrows(0, h), coef) },
+            || unsafe { isa.subtract_products(bot, v.subrows(h, n - h), coef) },
         );
         return;
     }
-    matmul(w, Accum::Add, v, coef, -1.0, crate::spectrum::par());
-    crate::vzero::clear();
+    // faer's product, in the two row halves of crate::spectrum::split.
+    split::matmul_rows(w, Accum::Add, v, coef, -1.0);
 }
 
-/// (`is_x86_feature_detected!` caches what it finds, so this is cheap per call.)
+/// Whether [`subtract_products`] uses this module's streaming kernel instead of faer's
+/// product: `HKT_TSGEMM_UPDATE=kernel` (read once). By default faer's: measured
+/// 2026-12-20 on an AMD Zen 5 core (AVX-512, `examples/gs_probe`, one thread) faer's
+/// update took 0.22 against 0.41-0.46 ms at 5.8k x 200 (a solve's half of 11.6k rows)
+/// and 9 against 24 ms at 104k x 200, and in whole solves (`bench_eigs one`, two threads,
+/// four interleaved rounds) orthogonalisation / sparse solves fell from 2.13 to 1.40
+/// (median ratio) at 11.6k and orthogonalisation from 1.06 to 0.85 s at 104k. On the
+/// AVX-512 Xeon of session 6 the kernel was the faster one (34 against 59 ms at 104k x
+/// 200): set the variable on such a machine after checking with `gs_probe`.
+fn update_kernel() -> bool {
+    static K: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *K.get_or_init(|| std::env::var("HKT_TSGEMM_UPDATE").is_ok_and(|v| v.trim() == "kernel"))
+}
+
+/// The vector instruction set of the streaming kernels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    /// 256-bit AVX2 with FMA.
+    Avx2,
+    /// 512-bit AVX-512F (a core with full-width units does twice the FMAs per cycle).
+    Avx512,
+}
+
+/// The instruction set the kernels use, detected once: AVX-512F where present, else
+/// AVX2 + FMA, else none (faer's general product). `HKT_TSGEMM_ISA=avx2` or `=none`
+/// narrows the choice (for comparisons; an instruction set the CPU lacks is never used).
+pub fn simd() -> Option<Isa> {
+    static ISA: std::sync::OnceLock<Option<Isa>> = std::sync::OnceLock::new();
+    *ISA.get_or_init(
+        || match std::env::var("HKT_TSGEMM_ISA").unwrap_or_default().trim() {
+            "none" => None,
+            "avx2" => Isa::Avx2.available().then_some(Isa::Avx2),
+            _ => detect(),
+        },
+    )
+}
+
+fn detect() -> Option<Isa> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return Some(Isa::Avx512);
+        }
+        if has_avx2_fma() {
+            return Some(Isa::Avx2);
+        }
+    }
+    None
+}
+
 #[cfg(target_arch = "x86_64")]
 fn has_avx2_fma() -> bool {
     std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn has_avx2_fma() -> bool {
+    false
+}
+
+impl Isa {
+    /// Whether this CPU has it.
+    pub fn available(self) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            match self {
+                Isa::Avx2 => has_avx2_fma(),
+                Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
+    }
+
+    /// `out <- V^T X`, unit row strides.
+    ///
+    /// # Safety
+    /// The CPU has this instruction set ([`Isa::available`]); `out`, `v`, `x` have unit
+    /// row stride and the shapes of [`inner_products`].
+    pub unsafe fn inner_products(
+        self,
+        out: MatMut<'_, f64>,
+        v: MatRef<'_, f64>,
+        x: MatRef<'_, f64>,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as the caller promised.
+        unsafe {
+            match self {
+                Isa::Avx2 => avx2::inner_products(out, v, x),
+                Isa::Avx512 => avx512::inner_products(out, v, x),
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = (out, v, x);
+    }
+
+    /// `w <- w - V C`, unit row strides.
+    ///
+    /// # Safety
+    /// The CPU has this instruction set; `w`, `v` have unit row stride and the shapes of
+    /// [`subtract_products`].
+    pub unsafe fn subtract_products(
+        self,
+        w: MatMut<'_, f64>,
+        v: MatRef<'_, f64>,
+        coef: MatRef<'_, f64>,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as the caller promised.
+        unsafe {
+            match self {
+                Isa::Avx2 => avx2::subtract_products(w, v, coef),
+                Isa::Avx512 => avx512::subtract_products(w, v, coef),
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = (w, v, coef);
+    }
 }
 
 /// Rows per chunk of the coefficient kernel: X's chunk (CHUNK x 8 doubles = 64 KiB) stays
@@ -150,189 +271,257 @@ const CHUNK: usize = 1024;
 /// first-level cache.
 const UPDATE_CHUNK: usize = 256;
 
+/// Calls `visit(two, rest, i, j, r0, r1)` for every tile of a chunked product over
+/// `n` rows, `c` columns of V and `b` of the other matrix: rows `r0..r1` in chunks of
+/// `chunk`, V's columns `i..` two at a time (`two`, else the last one alone), the
+/// other's columns `j..` four at a time (`rest` columns left from `j`).
 #[cfg(target_arch = "x86_64")]
-mod avx2 {
-    use faer::{MatMut, MatRef};
-    use std::arch::x86_64::*;
-
-    /// Sum of the four lanes.
-    #[inline]
-    #[target_feature(enable = "avx2,fma")]
-    unsafe fn hsum(a: __m256d) -> f64 {
-        let lo = _mm256_castpd256_pd128(a);
-        let hi = _mm256_extractf128_pd(a, 1);
-        let s = _mm_add_pd(lo, hi);
-        let h = _mm_unpackhi_pd(s, s);
-        _mm_cvtsd_f64(_mm_add_sd(s, h))
-    }
-
-    /// Dot products of `VC` columns of `v` (from `i`) with `XC` columns of `x` (from `j`)
-    /// over rows `r0..r1`, added to `out[(i + p, j + q)]`.
-    #[inline]
-    #[target_feature(enable = "avx2,fma")]
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn tile<const VC: usize, const XC: usize>(
-        out: &mut MatMut<'_, f64>,
-        v: MatRef<'_, f64>,
-        x: MatRef<'_, f64>,
-        i: usize,
-        j: usize,
-        r0: usize,
-        r1: usize,
-    ) {
-        let vp: [*const f64; VC] = std::array::from_fn(|p| v.ptr_at(0, i + p));
-        let xp: [*const f64; XC] = std::array::from_fn(|q| x.ptr_at(0, j + q));
-        let mut acc = [[_mm256_setzero_pd(); XC]; VC];
-        let mut t = r0;
-        while t + 4 <= r1 {
-            let vs: [__m256d; VC] = std::array::from_fn(|p| _mm256_loadu_pd(vp[p].add(t)));
-            for q in 0..XC {
-                let xq = _mm256_loadu_pd(xp[q].add(t));
-                for p in 0..VC {
-                    acc[p][q] = _mm256_fmadd_pd(vs[p], xq, acc[p][q]);
-                }
+fn walk(
+    n: usize,
+    c: usize,
+    b: usize,
+    chunk: usize,
+    mut visit: impl FnMut(bool, usize, usize, usize, usize, usize),
+) {
+    let mut r0 = 0;
+    while r0 < n {
+        let r1 = (r0 + chunk).min(n);
+        let mut i = 0;
+        while i < c {
+            let two = i + 2 <= c;
+            let mut j = 0;
+            while j < b {
+                visit(two, b - j, i, j, r0, r1);
+                j += (b - j).min(4);
             }
-            t += 4;
+            i += if two { 2 } else { 1 };
         }
-        for p in 0..VC {
-            for q in 0..XC {
-                let mut s = hsum(acc[p][q]);
-                for r in t..r1 {
-                    s += *vp[p].add(r) * *xp[q].add(r);
-                }
-                out[(i + p, j + q)] += s;
-            }
-        }
-    }
-
-    /// `w[r0..r1, j..j + XC] -= v[r0..r1, i..i + VC] coef[i..i + VC, j..j + XC]`.
-    #[inline]
-    #[target_feature(enable = "avx2,fma")]
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn update<const VC: usize, const XC: usize>(
-        w: &mut MatMut<'_, f64>,
-        v: MatRef<'_, f64>,
-        coef: MatRef<'_, f64>,
-        i: usize,
-        j: usize,
-        r0: usize,
-        r1: usize,
-    ) {
-        let vp: [*const f64; VC] = std::array::from_fn(|p| v.ptr_at(0, i + p));
-        let wp: [*mut f64; XC] = std::array::from_fn(|q| {
-            w.as_ptr_mut()
-                .wrapping_offset((j + q) as isize * w.col_stride())
-        });
-        let cs: [[f64; XC]; VC] =
-            std::array::from_fn(|p| std::array::from_fn(|q| coef[(i + p, j + q)]));
-        let cb: [[__m256d; XC]; VC] =
-            std::array::from_fn(|p| std::array::from_fn(|q| _mm256_set1_pd(cs[p][q])));
-        let mut t = r0;
-        while t + 4 <= r1 {
-            let vs: [__m256d; VC] = std::array::from_fn(|p| _mm256_loadu_pd(vp[p].add(t)));
-            for q in 0..XC {
-                let mut x = _mm256_loadu_pd(wp[q].add(t));
-                for p in 0..VC {
-                    x = _mm256_fnmadd_pd(vs[p], cb[p][q], x);
-                }
-                _mm256_storeu_pd(wp[q].add(t), x);
-            }
-            t += 4;
-        }
-        for r in t..r1 {
-            for q in 0..XC {
-                let mut x = *wp[q].add(r);
-                for p in 0..VC {
-                    x -= *vp[p].add(r) * cs[p][q];
-                }
-                *wp[q].add(r) = x;
-            }
-        }
-    }
-
-    /// Calls `visit(two, rest, i, j, r0, r1)` for every tile of a chunked product over
-    /// `n` rows, `c` columns of V and `b` of the other matrix: rows `r0..r1` in chunks of
-    /// `chunk`, V's columns `i..` two at a time (`two`, else the last one alone), the
-    /// other's columns `j..` four at a time (`rest` columns left from `j`).
-    fn walk(
-        n: usize,
-        c: usize,
-        b: usize,
-        chunk: usize,
-        mut visit: impl FnMut(bool, usize, usize, usize, usize, usize),
-    ) {
-        let mut r0 = 0;
-        while r0 < n {
-            let r1 = (r0 + chunk).min(n);
-            let mut i = 0;
-            while i < c {
-                let two = i + 2 <= c;
-                let mut j = 0;
-                while j < b {
-                    visit(two, b - j, i, j, r0, r1);
-                    j += (b - j).min(4);
-                }
-                i += if two { 2 } else { 1 };
-            }
-            r0 = r1;
-        }
-    }
-
-    /// `$f::<VC, XC>(args)` for the tile shape that [`walk`] gives.
-    macro_rules! tile_shape {
-        ($f:ident, $two:expr, $rest:expr, $($arg:expr),*) => {
-            match ($two, $rest) {
-                (true, r) if r >= 4 => $f::<2, 4>($($arg),*),
-                (true, 3) => $f::<2, 3>($($arg),*),
-                (true, 2) => $f::<2, 2>($($arg),*),
-                (true, _) => $f::<2, 1>($($arg),*),
-                (false, r) if r >= 4 => $f::<1, 4>($($arg),*),
-                (false, 3) => $f::<1, 3>($($arg),*),
-                (false, 2) => $f::<1, 2>($($arg),*),
-                (false, _) => $f::<1, 1>($($arg),*),
-            }
-        };
-    }
-
-    /// `w <- w - V C` for unit row strides of `w` and `v`.
-    #[target_feature(enable = "avx2,fma")]
-    pub unsafe fn subtract_products(
-        mut w: MatMut<'_, f64>,
-        v: MatRef<'_, f64>,
-        coef: MatRef<'_, f64>,
-    ) {
-        // Row chunks small enough that W's chunk (UPDATE_CHUNK x b) stays in the first-level
-        // cache while V's columns stream past it.
-        walk(
-            v.nrows(),
-            v.ncols(),
-            w.ncols(),
-            super::UPDATE_CHUNK,
-            |two, rest, i, j, r0, r1| {
-                // SAFETY: the caller checked AVX2 and FMA; the tile stays within the shapes.
-                unsafe { tile_shape!(update, two, rest, &mut w, v, coef, i, j, r0, r1) }
-            },
-        );
-    }
-
-    /// `out <- V^T X` for unit row strides.
-    #[target_feature(enable = "avx2,fma")]
-    pub unsafe fn inner_products(mut out: MatMut<'_, f64>, v: MatRef<'_, f64>, x: MatRef<'_, f64>) {
-        out.fill(0.0);
-        // Row chunks: the chunk of X (CHUNK x b) stays in cache while every column of V
-        // passes over it, so V and X are each read from memory once (see the module docs).
-        walk(
-            v.nrows(),
-            v.ncols(),
-            x.ncols(),
-            super::CHUNK,
-            |two, rest, i, j, r0, r1| {
-                // SAFETY: as above.
-                unsafe { tile_shape!(tile, two, rest, &mut out, v, x, i, j, r0, r1) }
-            },
-        );
+        r0 = r1;
     }
 }
+
+/// `$f::<VC, XC>(args)` for the tile shape that [`walk`] gives.
+#[cfg(target_arch = "x86_64")]
+macro_rules! tile_shape {
+    ($f:ident, $two:expr, $rest:expr, $($arg:expr),*) => {
+        match ($two, $rest) {
+            (true, r) if r >= 4 => $f::<2, 4>($($arg),*),
+            (true, 3) => $f::<2, 3>($($arg),*),
+            (true, 2) => $f::<2, 2>($($arg),*),
+            (true, _) => $f::<2, 1>($($arg),*),
+            (false, r) if r >= 4 => $f::<1, 4>($($arg),*),
+            (false, 3) => $f::<1, 3>($($arg),*),
+            (false, 2) => $f::<1, 2>($($arg),*),
+            (false, _) => $f::<1, 1>($($arg),*),
+        }
+    };
+}
+
+/// The two kernels for one vector instruction set: `$lanes` doubles per register of type
+/// `$v`, the intrinsics named after them. The AVX2 and AVX-512 kernels are the same code
+/// (one macro), so they cannot drift apart.
+#[cfg(target_arch = "x86_64")]
+macro_rules! simd_kernels {
+    (
+        $module:ident, $feature:literal, $v:ty, $lanes:expr,
+        load = $load:ident, store = $store:ident, zero = $zero:ident, splat = $splat:ident,
+        fmadd = $fmadd:ident, fnmadd = $fnmadd:ident, hsum = $hsum:ident
+    ) => {
+        mod $module {
+            use faer::{MatMut, MatRef};
+            use std::arch::x86_64::*;
+
+            const LANES: usize = $lanes;
+
+            /// Dot products of `VC` columns of `v` (from `i`) with `XC` columns of `x`
+            /// (from `j`) over rows `r0..r1`, added to `out[(i + p, j + q)]`.
+            #[inline]
+            #[target_feature(enable = $feature)]
+            #[allow(clippy::too_many_arguments)]
+            unsafe fn tile<const VC: usize, const XC: usize>(
+                out: &mut MatMut<'_, f64>,
+                v: MatRef<'_, f64>,
+                x: MatRef<'_, f64>,
+                i: usize,
+                j: usize,
+                r0: usize,
+                r1: usize,
+            ) {
+                let vp: [*const f64; VC] = std::array::from_fn(|p| v.ptr_at(0, i + p));
+                let xp: [*const f64; XC] = std::array::from_fn(|q| x.ptr_at(0, j + q));
+                let mut acc = [[$zero(); XC]; VC];
+                let mut t = r0;
+                while t + LANES <= r1 {
+                    let vs: [$v; VC] = std::array::from_fn(|p| $load(vp[p].add(t)));
+                    for q in 0..XC {
+                        let xq = $load(xp[q].add(t));
+                        for p in 0..VC {
+                            acc[p][q] = $fmadd(vs[p], xq, acc[p][q]);
+                        }
+                    }
+                    t += LANES;
+                }
+                for p in 0..VC {
+                    for q in 0..XC {
+                        let mut s = hsum(acc[p][q]);
+                        for r in t..r1 {
+                            s += *vp[p].add(r) * *xp[q].add(r);
+                        }
+                        out[(i + p, j + q)] += s;
+                    }
+                }
+            }
+
+            /// `w[r0..r1, j..j + XC] -= v[r0..r1, i..i + VC] coef[i..i + VC, j..j + XC]`.
+            #[inline]
+            #[target_feature(enable = $feature)]
+            #[allow(clippy::too_many_arguments)]
+            unsafe fn update<const VC: usize, const XC: usize>(
+                w: &mut MatMut<'_, f64>,
+                v: MatRef<'_, f64>,
+                coef: MatRef<'_, f64>,
+                i: usize,
+                j: usize,
+                r0: usize,
+                r1: usize,
+            ) {
+                let vp: [*const f64; VC] = std::array::from_fn(|p| v.ptr_at(0, i + p));
+                let wp: [*mut f64; XC] = std::array::from_fn(|q| {
+                    w.as_ptr_mut()
+                        .wrapping_offset((j + q) as isize * w.col_stride())
+                });
+                let cs: [[f64; XC]; VC] =
+                    std::array::from_fn(|p| std::array::from_fn(|q| coef[(i + p, j + q)]));
+                let cb: [[$v; XC]; VC] =
+                    std::array::from_fn(|p| std::array::from_fn(|q| $splat(cs[p][q])));
+                let mut t = r0;
+                while t + LANES <= r1 {
+                    let vs: [$v; VC] = std::array::from_fn(|p| $load(vp[p].add(t)));
+                    for q in 0..XC {
+                        let mut x = $load(wp[q].add(t));
+                        for p in 0..VC {
+                            x = $fnmadd(vs[p], cb[p][q], x);
+                        }
+                        $store(wp[q].add(t), x);
+                    }
+                    t += LANES;
+                }
+                for r in t..r1 {
+                    for q in 0..XC {
+                        let mut x = *wp[q].add(r);
+                        for p in 0..VC {
+                            x -= *vp[p].add(r) * cs[p][q];
+                        }
+                        *wp[q].add(r) = x;
+                    }
+                }
+            }
+
+            /// `w <- w - V C` for unit row strides of `w` and `v`.
+            #[target_feature(enable = $feature)]
+            pub unsafe fn subtract_products(
+                mut w: MatMut<'_, f64>,
+                v: MatRef<'_, f64>,
+                coef: MatRef<'_, f64>,
+            ) {
+                // Row chunks small enough that W's chunk (UPDATE_CHUNK x b) stays in the
+                // first-level cache while V's columns stream past it.
+                super::walk(
+                    v.nrows(),
+                    v.ncols(),
+                    w.ncols(),
+                    super::UPDATE_CHUNK,
+                    |two, rest, i, j, r0, r1| {
+                        // SAFETY: the caller checked the instruction set; the tile stays
+                        // within the shapes.
+                        unsafe { tile_shape!(update, two, rest, &mut w, v, coef, i, j, r0, r1) }
+                    },
+                );
+            }
+
+            /// `out <- V^T X` for unit row strides.
+            #[target_feature(enable = $feature)]
+            pub unsafe fn inner_products(
+                mut out: MatMut<'_, f64>,
+                v: MatRef<'_, f64>,
+                x: MatRef<'_, f64>,
+            ) {
+                out.fill(0.0);
+                // Row chunks: the chunk of X (CHUNK x b) stays in cache while every column
+                // of V passes over it, so V and X are each read from memory once (see the
+                // module docs).
+                super::walk(
+                    v.nrows(),
+                    v.ncols(),
+                    x.ncols(),
+                    super::CHUNK,
+                    |two, rest, i, j, r0, r1| {
+                        // SAFETY: as above.
+                        unsafe { tile_shape!(tile, two, rest, &mut out, v, x, i, j, r0, r1) }
+                    },
+                );
+            }
+
+            /// Sum of the lanes.
+            #[inline]
+            #[target_feature(enable = $feature)]
+            unsafe fn hsum(a: $v) -> f64 {
+                super::$hsum(a)
+            }
+        }
+    };
+}
+
+/// Sum of the four lanes of an AVX register.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn hsum256(a: std::arch::x86_64::__m256d) -> f64 {
+    use std::arch::x86_64::*;
+    let lo = _mm256_castpd256_pd128(a);
+    let hi = _mm256_extractf128_pd(a, 1);
+    let s = _mm_add_pd(lo, hi);
+    let h = _mm_unpackhi_pd(s, s);
+    _mm_cvtsd_f64(_mm_add_sd(s, h))
+}
+
+/// Sum of the eight lanes of an AVX-512 register.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512f")]
+unsafe fn hsum512(a: std::arch::x86_64::__m512d) -> f64 {
+    std::arch::x86_64::_mm512_reduce_add_pd(a)
+}
+
+#[cfg(target_arch = "x86_64")]
+simd_kernels!(
+    avx2,
+    "avx2,fma",
+    __m256d,
+    4,
+    load = _mm256_loadu_pd,
+    store = _mm256_storeu_pd,
+    zero = _mm256_setzero_pd,
+    splat = _mm256_set1_pd,
+    fmadd = _mm256_fmadd_pd,
+    fnmadd = _mm256_fnmadd_pd,
+    hsum = hsum256
+);
+
+#[cfg(target_arch = "x86_64")]
+simd_kernels!(
+    avx512,
+    "avx512f",
+    __m512d,
+    8,
+    load = _mm512_loadu_pd,
+    store = _mm512_storeu_pd,
+    zero = _mm512_setzero_pd,
+    splat = _mm512_set1_pd,
+    fmadd = _mm512_fmadd_pd,
+    fnmadd = _mm512_fnmadd_pd,
+    hsum = hsum512
+);
 
 #[cfg(test)]
 mod tests {
@@ -407,6 +596,62 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn every_instruction_set_this_cpu_has_agrees_with_direct_sums() {
+        // The dispatch picks one; the others must stay right too (another machine picks
+        // them). An instruction set this CPU lacks is reported, not silently passed.
+        let mut tried = 0;
+        for isa in [Isa::Avx2, Isa::Avx512] {
+            if !isa.available() {
+                eprintln!("{isa:?} not on this CPU: not tested here");
+                continue;
+            }
+            tried += 1;
+            for &(n, c, b) in &SHAPES {
+                let big = basis(n, c);
+                let v = big.as_ref().submatrix(2, 1, n, c);
+                let x =
+                    Mat::<f64>::from_fn(n, b, |i, j| (((i * 13 + j * 5) % 19) as f64 - 9.0) / 3.0);
+                let mut out = Mat::<f64>::from_fn(c, b, |_, _| f64::NAN);
+                // SAFETY: available (checked), unit row strides, matching shapes.
+                unsafe { isa.inner_products(out.as_mut(), v, x.as_ref()) };
+                let want = reference(v, x.as_ref());
+                let mut w = x.clone();
+                // SAFETY: as above.
+                unsafe { isa.subtract_products(w.as_mut(), v, want.as_ref()) };
+                for i in 0..c {
+                    for j in 0..b {
+                        let scale = (0..n).map(|t| (v[(t, i)] * x[(t, j)]).abs()).sum::<f64>();
+                        assert!(
+                            (out[(i, j)] - want[(i, j)]).abs() <= 1e-13 * scale.max(1.0),
+                            "{isa:?} n={n} c={c} b={b} ({i},{j})"
+                        );
+                    }
+                }
+                for t in 0..n {
+                    for q in 0..b {
+                        let direct =
+                            x[(t, q)] - (0..c).map(|p| v[(t, p)] * want[(p, q)]).sum::<f64>();
+                        let scale = 1.0
+                            + (0..c)
+                                .map(|p| (v[(t, p)] * want[(p, q)]).abs())
+                                .sum::<f64>();
+                        assert!(
+                            (w[(t, q)] - direct).abs() <= 1e-13 * scale,
+                            "{isa:?} update n={n} c={c} b={b} ({t},{q})"
+                        );
+                    }
+                }
+            }
+        }
+        #[cfg(target_arch = "x86_64")]
+        assert!(
+            tried > 0 || simd().is_none(),
+            "the dispatch chose a kernel that was not tested"
+        );
+        let _ = tried;
     }
 
     #[test]
