@@ -74,8 +74,9 @@ use crate::mesh::Mesh;
 /// Parallelism handed to faer's own kernels inside the eigensolver:
 /// `HKT_EIGS_FAER_THREADS` (default 1, a benchmark knob). The solver's heavy kernels
 /// split in two themselves ([`split`], `HKT_EIGS_THREADS`); faer's finer-grained
-/// parallel products were slower on the 2-core machine (11.6k vertices, k = 100: 629
-/// against 609 ms on a quiet machine; at 104k under load 57 s against 10.3 s): its
+/// parallel products were slower on the 2-core machine (11.6k vertices, k = 100, one
+/// kernel thread: 629 against 609 ms on a quiet machine, 416 / 461 against 363 / 358 ms
+/// on 2026-12-20; at 104k under load 57 s against 10.3 s): its
 /// workers spin at barriers when their cores are taken.
 pub fn par() -> faer::Par {
     static PAR: std::sync::OnceLock<faer::Par> = std::sync::OnceLock::new();

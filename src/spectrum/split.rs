@@ -13,8 +13,9 @@
 //! search scans several directions at once) uses `rayon::join`, and the tracker, which
 //! already runs two solves side by side, turns partners off ([`without_partner`]).
 //! faer's own parallel kernels (`Par::rayon`, `HKT_EIGS_FAER_THREADS`) split finer and
-//! meet at a barrier inside every product: they made the solve slower (11.6k vertices:
-//! 629 against 609 ms on one thread).
+//! meet at a barrier inside every product: they made the solve slower (11.6k vertices,
+//! `HKT_EIGS_THREADS=1`, `bench_eigs one cow.off --subdiv 1 --runs 5`: 629 against 609 ms
+//! in session 12; 416 / 461 against 363 / 358 ms in two rounds on 2026-12-20).
 //!
 //! **The split does not depend on the thread count**: [`halves`] is a function of n only,
 //! and with one thread the two halves run one after the other, summed in the same order.
@@ -34,7 +35,7 @@ use faer::linalg::matmul::matmul;
 use faer::prelude::*;
 use faer::sparse::linalg::matmul::sparse_dense_matmul;
 use faer::sparse::SparseColMatRef;
-use faer::{Accum, Mat, MatMut, MatRef};
+use faer::{Accum, MatMut, MatRef};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 
@@ -294,9 +295,63 @@ impl Shared {
     }
 }
 
+/// `f(dst_rows, r0, len)` for the two row halves of `dst` ([`halves`] of its rows, one
+/// thread each through [`join`]), or once for all rows below the split size. For kernels
+/// whose rows are independent: each half writes only its own rows of `dst`.
+pub fn over_row_halves<F>(dst: MatMut<'_, f64>, f: F)
+where
+    F: Fn(MatMut<'_, f64>, usize, usize) + Sync,
+{
+    let n = dst.nrows();
+    match halves(n) {
+        Some(h) => {
+            let (top, bot) = dst.split_at_row_mut(h);
+            let f = &f;
+            join(|| f(top, 0, h), || f(bot, h, n - h));
+        }
+        None => f(dst, 0, n),
+    }
+}
+
+thread_local! {
+    /// The bottom half's result in [`sum_of_row_halves`] (reused).
+    static BOTTOM: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// `dst <- f(rows [0, h)) + f(rows [h, n))` for a reduction over `n` rows (a product
+/// `A^T B` of two n-row matrices): `f(out, r0, len)` writes its half's result into `out`
+/// (the shape of `dst`), the top half into `dst`, the bottom into a scratch, then added,
+/// the same sum on one thread or two. Below the split size, `f(dst, 0, n)`.
+pub fn sum_of_row_halves<F>(mut dst: MatMut<'_, f64>, n: usize, f: F)
+where
+    F: Fn(MatMut<'_, f64>, usize, usize) + Sync,
+{
+    let Some(h) = halves(n) else {
+        f(dst, 0, n);
+        return;
+    };
+    let (r, c) = (dst.nrows(), dst.ncols());
+    // Taken out of the thread-local, not borrowed across the join: while it waits, this
+    // thread may run other work (rayon's) that reduces too.
+    let mut buf = BOTTOM.with(|cell| std::mem::take(&mut *cell.borrow_mut()));
+    buf.clear();
+    buf.resize(r * c, 0.0);
+    {
+        let bottom = MatMut::from_column_major_slice_mut(&mut buf[..], r, c);
+        let f = &f;
+        let top = dst.rb_mut();
+        join(|| f(top, 0, h), || f(bottom, h, n - h));
+    }
+    for j in 0..c {
+        for i in 0..r {
+            dst[(i, j)] += buf[j * r + i];
+        }
+    }
+    BOTTOM.with(|cell| *cell.borrow_mut() = buf);
+}
+
 /// `dst <- a b` (`accum` Replace) or `dst <- dst + alpha a b` (Add), `dst` and `a` with
-/// n rows: the two row halves of [`halves`] as two faer products (one thread each). Below
-/// the split size, one product.
+/// n rows: the two row halves of [`halves`] as two faer products ([`over_row_halves`]).
 pub fn matmul_rows(
     dst: MatMut<'_, f64>,
     accum: Accum,
@@ -304,54 +359,35 @@ pub fn matmul_rows(
     b: MatRef<'_, f64>,
     alpha: f64,
 ) {
-    let one = |dst: MatMut<'_, f64>, a: MatRef<'_, f64>| {
-        matmul(dst, accum, a, b, alpha, crate::spectrum::par());
+    assert_eq!(dst.nrows(), a.nrows(), "dst needs the rows of a");
+    over_row_halves(dst, |dst, r0, len| {
+        matmul(
+            dst,
+            accum,
+            a.subrows(r0, len),
+            b,
+            alpha,
+            crate::spectrum::par(),
+        );
         // faer's kernels leave the upper register state dirty (see crate::vzero).
         crate::vzero::clear();
-    };
-    match halves(a.nrows()) {
-        Some(h) if b.ncols() > 0 => {
-            let n = a.nrows();
-            let (top, bot) = dst.split_at_row_mut(h);
-            join(
-                || one(top, a.subrows(0, h)),
-                || one(bot, a.subrows(h, n - h)),
-            );
-        }
-        _ => one(dst, a),
-    }
+    });
 }
 
-/// `dst <- a^T b` (`a`, `b` with n rows): each row half's product, then their sum (the
-/// same sum on one thread or two). Below the split size, one product.
-pub fn gram(mut dst: MatMut<'_, f64>, a: MatRef<'_, f64>, b: MatRef<'_, f64>) {
-    let one = |dst: MatMut<'_, f64>, a: MatRef<'_, f64>, b: MatRef<'_, f64>| {
+/// `dst <- a^T b` (`a`, `b` with n rows): each row half's product, then their sum
+/// ([`sum_of_row_halves`]).
+pub fn gram(dst: MatMut<'_, f64>, a: MatRef<'_, f64>, b: MatRef<'_, f64>) {
+    sum_of_row_halves(dst, a.nrows(), |dst, r0, len| {
         matmul(
             dst,
             Accum::Replace,
-            a.transpose(),
-            b,
+            a.subrows(r0, len).transpose(),
+            b.subrows(r0, len),
             1.0,
             crate::spectrum::par(),
         );
         crate::vzero::clear();
-    };
-    match halves(a.nrows()) {
-        Some(h) => {
-            let n = a.nrows();
-            let mut bottom = Mat::<f64>::zeros(dst.nrows(), dst.ncols());
-            join(
-                || one(dst.rb_mut(), a.subrows(0, h), b.subrows(0, h)),
-                || one(bottom.as_mut(), a.subrows(h, n - h), b.subrows(h, n - h)),
-            );
-            for j in 0..dst.ncols() {
-                for i in 0..dst.nrows() {
-                    dst[(i, j)] += bottom[(i, j)];
-                }
-            }
-        }
-        None => one(dst, a, b),
-    }
+    });
 }
 
 /// `dst <- l x` for a sparse `l`: the two halves of `x`'s columns as two products (on one

@@ -43,13 +43,7 @@
 
 use crate::spectrum::split;
 use faer::linalg::matmul::matmul;
-use faer::prelude::*;
 use faer::{Accum, MatMut, MatRef};
-
-thread_local! {
-    /// The bottom half's coefficients in [`inner_products`] (c x b, reused).
-    static BOTTOM: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
-}
 
 /// `out <- V^T X` (`out` c x b, `v` n x c, `x` n x b).
 pub fn inner_products(out: MatMut<'_, f64>, v: MatRef<'_, f64>, x: MatRef<'_, f64>) {
@@ -62,37 +56,12 @@ pub fn inner_products(out: MatMut<'_, f64>, v: MatRef<'_, f64>, x: MatRef<'_, f6
     );
     #[cfg(target_arch = "x86_64")]
     if let (Some(isa), 1, 1, 1) = (simd(), v.row_stride(), x.row_stride(), out.row_stride()) {
-        let Some(h) = split::halves(v.nrows()) else {
+        // Two halves of the rows, summed (crate::spectrum::split).
+        split::sum_of_row_halves(out, v.nrows(), |out, r0, len| {
             // SAFETY: `simd` checked the instruction set; the kernel reads `v`, `x` and
             // writes `out` only within their shapes, through their strides.
-            unsafe { isa.inner_products(out, v, x) };
-            return;
-        };
-        // Two halves of the rows (crate::spectrum::split): the top into `out`, the
-        // bottom into a per-thread scratch, then added (the same sum on one thread).
-        let (c, b) = (v.ncols(), x.ncols());
-        // Taken out of the thread-local, not borrowed across the join: while it waits,
-        // this thread may run other stolen work that calls this function too.
-        let mut buf = BOTTOM.with(|cell| std::mem::take(&mut *cell.borrow_mut()));
-        buf.clear();
-        buf.resize(c * b, 0.0);
-        let n = v.nrows();
-        let mut out = out;
-        {
-            let top_out = out.rb_mut();
-            let bot_out = MatMut::from_column_major_slice_mut(&mut buf[..], c, b);
-            split::join(
-                // SAFETY: as above, on disjoint row ranges of `v` and `x`.
-                || unsafe { isa.inner_products(top_out, v.subrows(0, h), x.subrows(0, h)) },
-                || unsafe { isa.inner_products(bot_out, v.subrows(h, n - h), x.subrows(h, n - h)) },
-            );
-        }
-        for j in 0..b {
-            for i in 0..c {
-                out[(i, j)] += buf[j * c + i];
-            }
-        }
-        BOTTOM.with(|cell| *cell.borrow_mut() = buf);
+            unsafe { isa.inner_products(out, v.subrows(r0, len), x.subrows(r0, len)) }
+        });
         return;
     }
     matmul(
@@ -120,20 +89,12 @@ pub fn subtract_products(w: MatMut<'_, f64>, v: MatRef<'_, f64>, coef: MatRef<'_
     );
     #[cfg(target_arch = "x86_64")]
     if let (Some(isa), 1, 1, true) = (simd(), v.row_stride(), w.row_stride(), update_kernel()) {
-        let Some(h) = split::halves(v.nrows()) else {
+        // Rows are independent: each half updates its own rows of `w`.
+        split::over_row_halves(w, |w, r0, len| {
             // SAFETY: `simd` checked the instruction set; the kernel reads `v`, `coef`
             // and writes `w` only within their shapes, through their strides.
-            unsafe { isa.subtract_products(w, v, coef) };
-            return;
-        };
-        // Rows are independent: each half updates its own rows of `w`.
-        let n = v.nrows();
-        let (top, bot) = w.split_at_row_mut(h);
-        split::join(
-            // SAFETY: as above, on disjoint row ranges.
-            || unsafe { isa.subtract_products(top, v.subrows(0, h), coef) },
-            || unsafe { isa.subtract_products(bot, v.subrows(h, n - h), coef) },
-        );
+            unsafe { isa.subtract_products(w, v.subrows(r0, len), coef) }
+        });
         return;
     }
     // faer's product, in the two row halves of crate::spectrum::split.
