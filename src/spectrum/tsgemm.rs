@@ -11,9 +11,15 @@
 //! (9.9 GB/s); 1.72 against 1.25 ms at c = 200, 0.61 against 0.55 ms at c = 100, where
 //! `V` still fits in cache.
 //!
-//! The coefficient kernel streams two columns of `V` against four of `X` at a time (eight
-//! AVX2 FMA accumulators over four rows each), so each element of `V` is loaded from
-//! memory once per group of four `X` columns and the second group reads it from cache.
+//! The coefficient kernel streams a few columns of `V` against four of `X` at a time
+//! (four with AVX-512, sixteen accumulators; three with AVX2, twelve of its sixteen
+//! registers), so each element of `V` is loaded from memory once per group of four `X`
+//! columns and the second group reads it from cache. Four columns of `V` rather than two
+//! (session 14, AMD Zen 5, `examples/gs_probe`, one thread, three rounds): 0.32-0.37
+//! against 0.40-0.52 ms at 11.6k x 100, 5.3 against 7.6 ms at 104k x 100, 11.2 against
+//! 15.4 ms at 104k x 200; two against eight `X` columns was no faster than two against
+//! four, six against four no faster than four; with AVX2, three columns of `V` 0.43-0.51
+//! against 0.58-0.77 ms at 11.6k x 100.
 //! It works through the rows in chunks of [`CHUNK`]: without them every pair of `V`'s
 //! columns streamed all of `X` again, which stays in cache at 10k rows (640 KB) but not
 //! at 104k (6.6 MB), and the kernel fell to 2.7 GB/s there, below faer (6.2 GB/s). With
@@ -227,48 +233,61 @@ const CHUNK: usize = 1024;
 /// first-level cache.
 const UPDATE_CHUNK: usize = 256;
 
-/// Calls `visit(two, rest, i, j, r0, r1)` for every tile of a chunked product over
-/// `n` rows, `c` columns of V and `b` of the other matrix: rows `r0..r1` in chunks of
-/// `chunk`, V's columns `i..` two at a time (`two`, else the last one alone), the
-/// other's columns `j..` four at a time (`rest` columns left from `j`).
+/// Calls `visit(vc, xc, i, j, r0, r1)` for every tile of a chunked product over `n`
+/// rows, `c` columns of V and `b` of the other matrix: rows `r0..r1` in chunks of
+/// `chunk`, V's columns `i..i + vc` (`vc` = `vmax`, fewer at the end), the other's columns
+/// `j..j + xc` (`xc` = `xmax`, else what is left); `xmax` at most 4.
 #[cfg(target_arch = "x86_64")]
+#[allow(clippy::too_many_arguments)]
 fn walk(
     n: usize,
     c: usize,
     b: usize,
     chunk: usize,
-    mut visit: impl FnMut(bool, usize, usize, usize, usize, usize),
+    vmax: usize,
+    xmax: usize,
+    mut visit: impl FnMut(usize, usize, usize, usize, usize, usize),
 ) {
     let mut r0 = 0;
     while r0 < n {
         let r1 = (r0 + chunk).min(n);
         let mut i = 0;
         while i < c {
-            let two = i + 2 <= c;
+            let vc = (c - i).min(vmax);
             let mut j = 0;
             while j < b {
-                visit(two, b - j, i, j, r0, r1);
-                j += (b - j).min(4);
+                let rest = b - j;
+                let xc = rest.min(xmax);
+                visit(vc, xc, i, j, r0, r1);
+                j += xc;
             }
-            i += if two { 2 } else { 1 };
+            i += vc;
         }
         r0 = r1;
     }
 }
 
-/// `$f::<VC, XC>(args)` for the tile shape that [`walk`] gives.
+/// `$f::<VC, XC>(args)` for the tile shape that [`walk`] gives (`VC`, `XC` 1-4).
 #[cfg(target_arch = "x86_64")]
 macro_rules! tile_shape {
-    ($f:ident, $two:expr, $rest:expr, $($arg:expr),*) => {
-        match ($two, $rest) {
-            (true, r) if r >= 4 => $f::<2, 4>($($arg),*),
-            (true, 3) => $f::<2, 3>($($arg),*),
-            (true, 2) => $f::<2, 2>($($arg),*),
-            (true, _) => $f::<2, 1>($($arg),*),
-            (false, r) if r >= 4 => $f::<1, 4>($($arg),*),
-            (false, 3) => $f::<1, 3>($($arg),*),
-            (false, 2) => $f::<1, 2>($($arg),*),
-            (false, _) => $f::<1, 1>($($arg),*),
+    ($f:ident, $vc:expr, $xc:expr, $($arg:expr),*) => {
+        match ($vc, $xc) {
+            (4, 4) => $f::<4, 4>($($arg),*),
+            (4, 3) => $f::<4, 3>($($arg),*),
+            (4, 2) => $f::<4, 2>($($arg),*),
+            (4, _) => $f::<4, 1>($($arg),*),
+            (3, 4) => $f::<3, 4>($($arg),*),
+            (3, 3) => $f::<3, 3>($($arg),*),
+            (3, 2) => $f::<3, 2>($($arg),*),
+            (3, _) => $f::<3, 1>($($arg),*),
+            (2, 4) => $f::<2, 4>($($arg),*),
+            (2, 3) => $f::<2, 3>($($arg),*),
+            (2, 2) => $f::<2, 2>($($arg),*),
+            (2, _) => $f::<2, 1>($($arg),*),
+            (_, 4) => $f::<1, 4>($($arg),*),
+            (_, 3) => $f::<1, 3>($($arg),*),
+            (_, 2) => $f::<1, 2>($($arg),*),
+            (_, _) => $f::<1, 1>($($arg),*),
         }
     };
 }
@@ -280,6 +299,7 @@ macro_rules! tile_shape {
 macro_rules! simd_kernels {
     (
         $module:ident, $feature:literal, $v:ty, $lanes:expr,
+        coef_tile = ($vmax:expr, $xmax:expr),
         load = $load:ident, store = $store:ident, zero = $zero:ident, splat = $splat:ident,
         fmadd = $fmadd:ident, fnmadd = $fnmadd:ident, hsum = $hsum:ident
     ) => {
@@ -387,10 +407,12 @@ macro_rules! simd_kernels {
                     v.ncols(),
                     w.ncols(),
                     super::UPDATE_CHUNK,
-                    |two, rest, i, j, r0, r1| {
+                    2,
+                    4,
+                    |vc, xc, i, j, r0, r1| {
                         // SAFETY: the caller checked the instruction set; the tile stays
                         // within the shapes.
-                        unsafe { tile_shape!(update, two, rest, &mut w, v, coef, i, j, r0, r1) }
+                        unsafe { tile_shape!(update, vc, xc, &mut w, v, coef, i, j, r0, r1) }
                     },
                 );
             }
@@ -411,9 +433,11 @@ macro_rules! simd_kernels {
                     v.ncols(),
                     x.ncols(),
                     super::CHUNK,
-                    |two, rest, i, j, r0, r1| {
+                    $vmax,
+                    $xmax,
+                    |vc, xc, i, j, r0, r1| {
                         // SAFETY: as above.
-                        unsafe { tile_shape!(tile, two, rest, &mut out, v, x, i, j, r0, r1) }
+                        unsafe { tile_shape!(tile, vc, xc, &mut out, v, x, i, j, r0, r1) }
                     },
                 );
             }
@@ -455,6 +479,7 @@ simd_kernels!(
     "avx2,fma",
     __m256d,
     4,
+    coef_tile = (3, 4),
     load = _mm256_loadu_pd,
     store = _mm256_storeu_pd,
     zero = _mm256_setzero_pd,
@@ -470,6 +495,7 @@ simd_kernels!(
     "avx512f",
     __m512d,
     8,
+    coef_tile = (4, 4),
     load = _mm512_loadu_pd,
     store = _mm512_storeu_pd,
     zero = _mm512_setzero_pd,
@@ -492,8 +518,9 @@ mod tests {
 
     /// (n, c, b): odd row counts (tail rows), odd column counts (1-column tiles), b not a
     /// multiple of four, rows across chunk boundaries.
-    const SHAPES: [(usize, usize, usize); 5] = [
+    const SHAPES: [(usize, usize, usize); 6] = [
         (1, 1, 1),
+        (517, 7, 6),
         (7, 3, 5),
         (1003, 9, 8),
         (4096, 16, 3),
