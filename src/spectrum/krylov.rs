@@ -160,14 +160,29 @@ fn weigh(mut mw: MatMut<'_, f64>, w: MatRef<'_, f64>, m: &[f64]) {
     }
 }
 
-/// Whether every coefficient in `coef` is below `skip` times `norm`.
-fn negligible(coef: MatRef<'_, f64>, norm: f64, skip: f64) -> bool {
-    let bound = skip * norm;
-    (0..coef.ncols()).all(|j| (0..coef.nrows()).all(|i| coef[(i, j)].abs() < bound))
+/// Runs `(first, len)` of the rows of `coef` that hold a coefficient of magnitude
+/// `bound` or more, into `runs` (cleared first). Runs less than [`RUN_GAP`] rows apart
+/// are merged: subtracting a few small coefficients costs less than another product.
+fn runs_above(coef: MatRef<'_, f64>, bound: f64, runs: &mut Vec<(usize, usize)>) {
+    runs.clear();
+    for i in 0..coef.nrows() {
+        if !(0..coef.ncols()).any(|j| !(coef[(i, j)].abs() < bound)) {
+            continue;
+        }
+        match runs.last_mut() {
+            Some((s0, len)) if i < *s0 + *len + RUN_GAP => *len = i + 1 - *s0,
+            _ => runs.push((i, 1)),
+        }
+    }
 }
+
+/// See [`runs_above`]: rows of small coefficients that may sit inside one run.
+const RUN_GAP: usize = 4;
 
 /// Scratch for [`orthonormalise`].
 struct OrthoScratch<'a> {
+    /// Runs of columns the full pass subtracts (see [`runs_above`]).
+    runs: &'a mut Vec<(usize, usize)>,
     coef: MatMut<'a, f64>,
     tmp: MatMut<'a, f64>,
     r: MatMut<'a, f64>,
@@ -195,6 +210,7 @@ fn orthonormalise(
     let mut tmp = sc.tmp.rb_mut().subrows_mut(0, c);
     let mut r = sc.r.rb_mut();
     let mut mw = sc.mw.rb_mut();
+    let runs = &mut *sc.runs;
     coef.fill(0.0);
     if c > 0 {
         // Pass 1 against the columns that carry T's large couplings (in exact arithmetic
@@ -226,15 +242,30 @@ fn orthonormalise(
                 .fold(f64::INFINITY, f64::min);
             weigh(mw.rb_mut(), w.rb(), m);
             inner_products(tmp.rb_mut(), v, mw.rb());
-            if skip > 0.0 && !local.is_empty() && passes == 0 && negligible(tmp.rb(), before, skip)
-            {
-                // The first pass left nothing worth removing (KrylovParams::ortho_skip).
-                break;
-            }
-            subtract_products(w.rb_mut(), v, tmp.rb());
-            for j in 0..b {
-                for i in 0..c {
-                    coef[(i, j)] += tmp[(i, j)];
+            if skip > 0.0 && !local.is_empty() && passes == 0 {
+                // What the first pass left above rounding sits in a few columns, nearly
+                // all among the first (the converged Ritz directions, where Lanczos loses
+                // orthogonality): subtract only the runs of columns holding a coefficient
+                // above the threshold (KrylovParams::ortho_skip); below it, the rest is
+                // left in as it would be if every coefficient were that small.
+                runs_above(tmp.rb(), before * skip, runs);
+                if runs.is_empty() {
+                    break;
+                }
+                for &(s0, len) in runs.iter() {
+                    subtract_products(w.rb_mut(), v.subcols(s0, len), tmp.rb().subrows(s0, len));
+                    for j in 0..b {
+                        for i in s0..s0 + len {
+                            coef[(i, j)] += tmp[(i, j)];
+                        }
+                    }
+                }
+            } else {
+                subtract_products(w.rb_mut(), v, tmp.rb());
+                for j in 0..b {
+                    for i in 0..c {
+                        coef[(i, j)] += tmp[(i, j)];
+                    }
                 }
             }
             passes += 1;
@@ -387,6 +418,7 @@ pub fn krylov_schur(
     let mut mw = Mat::<f64>::zeros(n, bw);
     let mut ybuf = Mat::<f64>::zeros(n, keep);
     let mut s_sel = Mat::<f64>::zeros(m_first, keep);
+    let mut runs: Vec<(usize, usize)> = Vec::with_capacity(m_first);
 
     // Start block.
     match start {
@@ -415,6 +447,7 @@ pub fn krylov_schur(
         &[],
         w.as_mut(),
         &mut OrthoScratch {
+            runs: &mut runs,
             coef: coef.as_mut(),
             tmp: tmp.as_mut(),
             r: r.as_mut(),
@@ -477,6 +510,7 @@ pub fn krylov_schur(
                 &local,
                 w.as_mut(),
                 &mut OrthoScratch {
+                    runs: &mut runs,
                     coef: coef.as_mut(),
                     tmp: tmp.as_mut(),
                     r: r.as_mut(),
