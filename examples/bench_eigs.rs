@@ -7,6 +7,7 @@
 //! cargo run --release --example bench_eigs -- seq [--runs R] [--k K] [--fps F] [--frame I]
 //! cargo run --release --example bench_eigs -- probe [--k K] [--p P] [--dt S]
 //! cargo run --release --example bench_eigs -- frame [--frame I] [--frames N] [--resolution N] [--tol T] [--warm-only]
+//! cargo run --release --example bench_eigs -- apply MESH [--subdiv S] [--b B] [--reps R]
 //! ```
 //!
 //! * `one`: cold solves of one mesh (Loop-subdivided S times), medians of R runs, peak
@@ -38,6 +39,10 @@
 //!   orthogonalisation, Rayleigh–Ritz, checks), then CPU-time and solve-count medians
 //!   and how far warm and cold Dirichlet eigenvalues lie apart. `--tol` sets the
 //!   relative residual target of all solves.
+//! * `apply`: the shift-inverted operator alone (`ShiftInvert::apply`, the solver's
+//!   sparse solves) on blocks of B columns (default 8), median of R (default 51) calls,
+//!   with the factor's kind and size; compare `HKT_TRISOLVE=faer` (faer's own simplicial
+//!   solve) and `HKT_EIGS_THREADS=1`.
 //!
 //! Data: /work/shared/data/cgal (override with HKT_DATA).
 
@@ -107,6 +112,37 @@ fn peak_rss_mib() -> f64 {
         }
     }
     f64::NAN
+}
+
+/// `apply`: time the shift-inverted operator on blocks of `--b` columns.
+fn run_apply(args: &[String]) {
+    let name = args.get(2).cloned().unwrap_or_else(|| "cow.off".into());
+    let subdiv: u32 = arg(args, "--subdiv", 1);
+    let b: usize = arg(args, "--b", 8);
+    let reps: usize = arg(args, "--reps", 51);
+    let mesh = load_mesh(&name, subdiv);
+    let ops = operators::build(&mesh, OperatorKind::Cotan, MassKind::Voronoi);
+    let (l, m) = (&ops.stiffness, &ops.mass);
+    let shift = hkt_track::spectrum::solver::default_shift(l, m);
+    let (op, _, _, _) = hkt_track::spectrum::solver::factorise(l, m, shift, false).unwrap();
+    let n = l.nrows();
+    let x0 = faer::Mat::<f64>::from_fn(n, b, |i, j| (((i * 31 + j * 17) % 23) as f64 - 11.0) / 7.0);
+    let mut x = x0.clone();
+    let _team = hkt_track::spectrum::split::Team::new(n);
+    let mut times = Vec::with_capacity(reps);
+    for _ in 0..reps {
+        x.copy_from(&x0);
+        let t = Instant::now();
+        op.apply(x.as_mut());
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let checksum: f64 = (0..n).map(|i| x[(i, 0)]).sum();
+    println!(
+        "{}",
+        serde_json::json!({"mode": "apply", "mesh": name, "subdiv": subdiv, "vertices": n,
+            "b": b, "reps": reps, "factor_nnz": op.factor_nnz(),
+            "median_ms": median(&mut times), "checksum": checksum})
+    );
 }
 
 /// One Loop subdivision step (Loop 1987 weights; boundary edges/vertices use the cubic
@@ -564,10 +600,11 @@ fn main() {
         Some("table") => run_table(&args),
         Some("warm") => run_warm(&args),
         Some("probe") => run_probe(&args),
+        Some("apply") => run_apply(&args),
         Some("seq") => run_seq(&args),
         Some("frame") => run_frame(&args),
         _ => {
-            eprintln!("usage: bench_eigs one MESH [--subdiv S] [--k K] [--runs R] [--scipy] | table [--runs R] [--scipy] | warm [--runs R] [--k K] | seq [--runs R] [--k K] [--fps F] [--frame I] | probe [--k K] [--p P] [--dt S] | frame [--frame I] [--frames N] [--resolution N] [--tol T] [--warm-only]");
+            eprintln!("usage: bench_eigs one MESH [--subdiv S] [--k K] [--runs R] [--scipy] | apply MESH [--subdiv S] [--b B] [--reps R] | table [--runs R] [--scipy] | warm [--runs R] [--k K] | seq [--runs R] [--k K] [--fps F] [--frame I] | probe [--k K] [--p P] [--dt S] | frame [--frame I] [--frames N] [--resolution N] [--tol T] [--warm-only]");
             std::process::exit(2);
         }
     }

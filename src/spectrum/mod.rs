@@ -65,6 +65,7 @@
 pub mod krylov;
 pub mod solver;
 pub mod split;
+pub mod trisolve;
 pub mod tsgemm;
 pub mod verify;
 pub mod warm;

@@ -7,6 +7,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
 use super::krylov::{krylov_schur, ortho_skip_for, KrylovParams, Verdict};
+use super::trisolve::{self, SimplicialFactor};
 use super::verify::{self, Residuals};
 use super::{split, EigenParams, SolveReport, Spectrum, SpectrumError, WarmStart};
 use crate::mesh::Mesh;
@@ -16,7 +17,7 @@ use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::prelude::*;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
-    SymmetricOrdering,
+    SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMat, Triplet};
@@ -164,6 +165,9 @@ pub struct ShiftInvert {
     /// Solve workspaces (one per half of a block, see [`ShiftInvert::apply`]), sized for
     /// the widest half seen so far.
     scratch: RefCell<(usize, MemBuffer, MemBuffer)>,
+    /// Buffers of the interleaved simplicial solves ([`crate::spectrum::trisolve`]), one
+    /// per half.
+    interleaved: RefCell<(Vec<f64>, Vec<f64>)>,
     /// The shift s.
     pub shift: f64,
 }
@@ -188,19 +192,39 @@ impl ShiftInvert {
             *sc = (widths.0, MemBuffer::new(req), MemBuffer::new(req));
         }
         let (_, s0, s1) = &mut *sc;
+        let mut ib = self.interleaved.borrow_mut();
+        let (i0, i1) = &mut *ib;
         let llt = LltRef::new(&self.symbolic, &self.values);
         let mass = &self.mass[..];
-        let solve = move |mut x: MatMut<'_, f64>, buf: &mut MemBuffer| {
+        let simplicial = match (self.symbolic.raw(), interleaved_solves()) {
+            (SymbolicCholeskyRaw::Simplicial(s), true) => Some(SimplicialFactor::new(
+                s.col_ptr(),
+                s.row_idx(),
+                &self.values,
+                self.symbolic.perm().map(|p| p.arrays()),
+            )),
+            _ => None,
+        };
+        let simplicial = simplicial.as_ref();
+        let solve = move |mut x: MatMut<'_, f64>, buf: &mut MemBuffer, ibuf: &mut Vec<f64>| {
+            if let Some(f) = simplicial {
+                if f.solve_scaled(mass, x.rb_mut(), ibuf) {
+                    return;
+                }
+            }
             scale_rows(x.rb_mut(), mass);
             llt.solve_in_place_with_conj(faer::Conj::No, x, par, MemStack::new(buf));
             // faer's kernels leave the upper register state dirty (see crate::vzero).
             crate::vzero::clear();
         };
-        if halves {
+        // The interleaved solve rounds every column the same whatever the block's width,
+        // so on one thread it takes the block whole (the factor read once, not twice).
+        let whole = simplicial.is_some() && b <= trisolve::MAX_WIDTH && !split::joins_in_parallel();
+        if halves && !whole {
             let (left, right) = x.rb_mut().split_at_col_mut(widths.0);
-            split::join(|| solve(left, s0), || solve(right, s1));
+            split::join(|| solve(left, s0, i0), || solve(right, s1, i1));
         } else {
-            solve(x, s0);
+            solve(x, s0, i0);
         }
     }
 
@@ -208,6 +232,13 @@ impl ShiftInvert {
     pub fn factor_nnz(&self) -> usize {
         self.values.len()
     }
+}
+
+/// Whether simplicial factors are solved by [`crate::spectrum::trisolve`] (the default)
+/// rather than faer's own solve (`HKT_TRISOLVE=faer`, for comparisons).
+fn interleaved_solves() -> bool {
+    static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *ON.get_or_init(|| !std::env::var("HKT_TRISOLVE").is_ok_and(|v| v.trim() == "faer"))
 }
 
 /// Multiply row i of `x` by `d[i]`.
@@ -327,6 +358,7 @@ pub fn factorise(
                 MemBuffer::new(faer::dyn_stack::StackReq::EMPTY),
                 MemBuffer::new(faer::dyn_stack::StackReq::EMPTY),
             )),
+            interleaved: RefCell::new((Vec::new(), Vec::new())),
             shift,
         },
         symbolic_ms,

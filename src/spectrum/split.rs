@@ -87,6 +87,13 @@ where
     b();
 }
 
+/// Whether [`join`] on this thread would run its two closures on two threads (a kernel
+/// that is as cheap whole as in halves may then skip the split).
+pub fn joins_in_parallel() -> bool {
+    threads() > 1
+        && (TEAM.with(|t| t.borrow().is_some()) || rayon::current_thread_index().is_some())
+}
+
 thread_local! {
     /// The team of the solve running on this thread, if any.
     static TEAM: std::cell::RefCell<Option<Arc<Shared>>> = const { std::cell::RefCell::new(None) };
