@@ -41,7 +41,7 @@ pub mod intrinsic;
 pub mod matrix_market;
 
 use crate::mesh::{dist, Mesh};
-use faer::sparse::{SparseColMat, Triplet};
+use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 
 pub use crate::spectrum::{MassKind, OperatorKind};
 
@@ -94,29 +94,95 @@ pub fn half_cotangents(l: FaceLengths) -> Option<[f64; 3]> {
 }
 
 /// Assemble the PSD stiffness from per-face lengths over `faces` (n vertices).
+///
+/// Column by column, without a global sort: each vertex collects the weights of its
+/// edges (one per face corner, so an interior edge twice), sorts its dozen or so
+/// entries, sums duplicates and puts the diagonal (the sum of its edge weights, in face
+/// order) in place. faer's triplet constructor did the same through a sort of all 12 F
+/// triplets: 6-9 ms of an 11.6k-vertex solve's ~190 ms. Off-diagonal entries are the
+/// same bits as before (a sum of two terms does not depend on their order).
 pub fn stiffness_from_lengths(
     n: usize,
     faces: &[[u32; 3]],
     lengths: &[FaceLengths],
 ) -> SparseColMat<usize, f64> {
-    let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(12 * faces.len());
-    for (f, l) in faces.iter().zip(lengths) {
-        let Some(hc) = half_cotangents(*l) else {
-            continue;
-        };
+    // Pass 1: per-vertex count of edge entries (both directions), and the diagonal.
+    let mut count = vec![0usize; n + 1];
+    let mut diag = vec![0.0f64; n];
+    let mut has_diag = vec![false; n];
+    let weights: Vec<Option<[f64; 3]>> = lengths.iter().map(|l| half_cotangents(*l)).collect();
+    for (f, hc) in faces.iter().zip(&weights) {
+        let Some(hc) = hc else { continue };
         for c in 0..3 {
-            // edge opposite corner c joins corners c+1 and c+2
             let i = f[(c + 1) % 3] as usize;
             let j = f[(c + 2) % 3] as usize;
-            let w = hc[c];
-            trip.push(Triplet::new(i, j, -w));
-            trip.push(Triplet::new(j, i, -w));
-            trip.push(Triplet::new(i, i, w));
-            trip.push(Triplet::new(j, j, w));
+            if i == j {
+                continue;
+            }
+            count[i] += 1;
+            count[j] += 1;
+            diag[i] += hc[c];
+            diag[j] += hc[c];
+            has_diag[i] = true;
+            has_diag[j] = true;
         }
     }
-    // Duplicate (row, col) entries are summed by faer's triplet constructor.
-    SparseColMat::try_new_from_triplets(n, n, &trip).expect("indices are in range by construction")
+    // Offsets of each vertex's edge entries.
+    let mut start = vec![0usize; n + 1];
+    for v in 0..n {
+        start[v + 1] = start[v] + count[v];
+    }
+    let mut fill = start.clone();
+    let mut entries: Vec<(usize, f64)> = vec![(0, 0.0); start[n]];
+    for (f, hc) in faces.iter().zip(&weights) {
+        let Some(hc) = hc else { continue };
+        for c in 0..3 {
+            let i = f[(c + 1) % 3] as usize;
+            let j = f[(c + 2) % 3] as usize;
+            if i == j {
+                continue;
+            }
+            entries[fill[i]] = (j, -hc[c]);
+            fill[i] += 1;
+            entries[fill[j]] = (i, -hc[c]);
+            fill[j] += 1;
+        }
+    }
+    // Pass 2: each column sorted, duplicates summed, the diagonal inserted.
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    let mut row_idx = Vec::with_capacity(start[n] / 2 + n);
+    let mut values = Vec::with_capacity(start[n] / 2 + n);
+    col_ptr.push(0);
+    for v in 0..n {
+        let col = &mut entries[start[v]..start[v + 1]];
+        col.sort_unstable_by_key(|e| e.0);
+        let mut diag_done = !has_diag[v];
+        let mut k = 0;
+        while k < col.len() {
+            let (r, mut w) = col[k];
+            k += 1;
+            while k < col.len() && col[k].0 == r {
+                w += col[k].1;
+                k += 1;
+            }
+            if !diag_done && r > v {
+                row_idx.push(v);
+                values.push(diag[v]);
+                diag_done = true;
+            }
+            row_idx.push(r);
+            values.push(w);
+        }
+        if !diag_done {
+            row_idx.push(v);
+            values.push(diag[v]);
+        }
+        col_ptr.push(row_idx.len());
+    }
+    SparseColMat::new(
+        SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx),
+        values,
+    )
 }
 
 /// Lumped mass (diagonal) from per-face lengths.

@@ -20,7 +20,7 @@ use faer::sparse::linalg::cholesky::{
     SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::linalg::SupernodalThreshold;
-use faer::sparse::{SparseColMat, Triplet};
+use faer::sparse::SparseColMat;
 use faer::{Mat, MatMut, MatRef, Side};
 use rand::Rng;
 use rand_chacha::rand_core::SeedableRng;
@@ -276,20 +276,44 @@ pub fn factorise(
     supernodal: bool,
 ) -> Result<(ShiftInvert, f64, f64, bool), SpectrumError> {
     let n = l.nrows();
-    // C with an explicit diagonal for every vertex (L may lack one for isolated vertices).
-    let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(l.val().len() + n);
+    // The lower triangle of C = L + sM, with an explicit diagonal for every vertex (L may
+    // lack one for isolated vertices), column by column from L's sorted columns (faer's
+    // triplet constructor sorted them all again: a few ms at 11.6k vertices; the sums
+    // are of two terms, so the same bits).
     let rows = l.symbolic().row_idx();
     let vals = l.val();
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    let mut row_idx = Vec::with_capacity(vals.len() / 2 + n);
+    let mut values = Vec::with_capacity(vals.len() / 2 + n);
+    col_ptr.push(0);
     for j in 0..n {
+        let mut diag = shift * mass[j];
+        let start = row_idx.len();
+        row_idx.push(j);
+        values.push(0.0);
+        let mut prev = j;
         for p in l.as_ref().col_range(j) {
-            if rows[p] >= j {
-                trip.push(Triplet::new(rows[p], j, vals[p]));
+            let r = rows[p];
+            if r == j {
+                diag += vals[p];
+            } else if r > j {
+                if r <= prev {
+                    return Err(SpectrumError::Factorisation(format!(
+                        "column {j} of L is not sorted"
+                    )));
+                }
+                prev = r;
+                row_idx.push(r);
+                values.push(vals[p]);
             }
         }
-        trip.push(Triplet::new(j, j, shift * mass[j]));
+        values[start] = diag;
+        col_ptr.push(row_idx.len());
     }
-    let c = SparseColMat::try_new_from_triplets(n, n, &trip)
-        .map_err(|e| SpectrumError::Factorisation(format!("{e:?}")))?;
+    let c = SparseColMat::<usize, f64>::new(
+        faer::sparse::SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx),
+        values,
+    );
     let t = Instant::now();
     let cached = SYMBOLIC_CACHE.lock().map(|g| g.clone()).unwrap_or(None);
     let (symbolic, reused) = match cached {
