@@ -5,7 +5,9 @@
 //! `C = L + s M` is factorised once with faer's sparse Cholesky (fill-reducing ordering;
 //! the symbolic analysis is cached and reused while the connectivity stays the same), and
 //! a block Krylov–Schur method ([`krylov`]) finds the largest eigenvalues
-//! `theta = 1/(lambda + s)` of `C^{-1} M`, working in the M-inner product. The null space
+//! `theta = 1/(lambda + s)` of `C^{-1} M`, working in the M-inner product (the block
+//! solves with a simplicial factor go through [`trisolve`], which keeps a row's
+//! right-hand sides together; supernodal factors through faer). The null space
 //! (constants on each connected component whose rows of `L` sum to zero, one zero
 //! eigenvalue each) is known exactly and deflated before the iteration, so its huge
 //! `theta = 1/s` cannot pollute close pairs; a component where `|L 1|` is not at rounding

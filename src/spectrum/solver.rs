@@ -176,11 +176,13 @@ impl ShiftInvert {
     /// Apply in place to every column of `x`. Blocks of two or more columns on meshes of
     /// [`split::MIN_SPLIT_ROWS`] vertices or more are solved as two halves of their
     /// columns, on two threads when the solve has a partner ([`split`]), else one after
-    /// the other. Always in halves, not only with two threads: the supernodal solves round
-    /// a column differently in a block of 8 than in a block of 4 (a 10k-vertex sphere's
-    /// eigenvalues moved in the 15th digit), and a spectrum should not depend on the
-    /// thread count. On one thread the halves cost no measurable time (cow.off
-    /// subdivided, 11.6k vertices, 392 solves: 244-297 against 258-302 ms, 3 runs each).
+    /// the other. In halves also on one thread when faer solves (a supernodal factor, or
+    /// `HKT_TRISOLVE=faer`): its supernodal solves round a column differently in a block
+    /// of 8 than in a block of 4 (a 10k-vertex sphere's eigenvalues moved in the 15th
+    /// digit), and a spectrum should not depend on the thread count. The interleaved
+    /// simplicial solve ([`crate::spectrum::trisolve`]) rounds a column the same at any
+    /// width, so on one thread it takes the block whole (the factor read once, not twice:
+    /// 11.6k vertices, 8 columns, 0.66 against 0.97 ms in halves).
     pub fn apply(&self, mut x: MatMut<'_, f64>) {
         let par = crate::spectrum::par();
         let b = x.ncols();

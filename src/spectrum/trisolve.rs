@@ -7,17 +7,20 @@
 //! are 4 columns per half ([`crate::spectrum::split`]): here the B right-hand sides of one
 //! row sit next to each other (row-major, `B` doubles), so a non-zero updates one short
 //! contiguous vector, and the gather into that layout applies the fill-reducing
-//! permutation and the diagonal scaling on the way. Measured on cow.off subdivided
-//! (11.6k vertices, 293k factor non-zeros, 392 solves, one thread): see
-//! [`crate::spectrum::solver::ShiftInvert::apply`].
+//! permutation and the diagonal scaling on the way. Measured (`bench_eigs apply`, cow.off
+//! subdivided once: 11.6k vertices, 293k factor non-zeros, a block of 8, AMD Zen 5): one
+//! thread 0.63-0.69 ms whole against faer's 1.55-2.55 ms, two threads (4 columns each)
+//! 0.47-0.49 against 0.96-1.13 ms, the same results to the bit. Where the factor does not
+//! stay in cache (104k vertices, 84 MB) two threads are bound by memory bandwidth and gain
+//! nothing; one thread, whole, 46 against 80 ms.
 //!
 //! ```
-//! use faer::sparse::{SparseColMat, Triplet};
 //! use faer::Mat;
 //! use hkt_track::spectrum::trisolve::SimplicialFactor;
 //! // A = [[4, 1], [1, 3]]: L = [[2, 0], [0.5, sqrt(2.75)]], no permutation.
 //! let l22 = 2.75f64.sqrt();
-//! let f = SimplicialFactor::new(&[0, 2, 3], &[0, 1, 1], &[2.0, 0.5, l22], None);
+//! let values = [2.0, 0.5, l22];
+//! let f = SimplicialFactor::new(&[0, 2, 3], &[0, 1, 1], &values, None);
 //! let mut x = Mat::from_fn(2, 1, |i, _| [5.0, 4.0][i]);
 //! let mut buf = Vec::new();
 //! f.solve_scaled(&[1.0, 1.0], x.as_mut(), &mut buf);
