@@ -65,14 +65,20 @@ impl<'a> SimplicialFactor<'a> {
 
     /// Order of the factor.
     pub fn n(&self) -> usize {
-        self.col_ptr.len() - 1
+        self.col_ptr.len().saturating_sub(1)
     }
 
     /// `x <- A^{-1} diag(scale) x` for `x` with `n` rows and 1 to [`MAX_WIDTH`] columns
     /// (returns `false`, leaving `x` alone, for wider blocks or a shape mismatch). `buf`
     /// is reused between calls.
     pub fn solve_scaled(&self, scale: &[f64], x: MatMut<'_, f64>, buf: &mut Vec<f64>) -> bool {
-        if x.nrows() != self.n() || scale.len() != self.n() {
+        let n = self.n();
+        let consistent = self.col_ptr.last().is_some_and(|&e| {
+            e <= self.row_idx.len()
+                && e <= self.values.len()
+                && self.perm.is_none_or(|(f, i)| f.len() == n && i.len() == n)
+        });
+        if !consistent || x.nrows() != n || scale.len() != n {
             return false;
         }
         match x.ncols() {
@@ -319,5 +325,10 @@ mod tests {
         }
         let mut wide = Mat::<f64>::zeros(n, MAX_WIDTH + 1);
         assert!(!f.solve_scaled(&scale, wide.as_mut(), &mut buf));
+        // Shapes that do not fit are refused, not solved or panicked on.
+        let mut one = Mat::<f64>::zeros(n, 1);
+        assert!(!f.solve_scaled(&scale[1..], one.as_mut(), &mut buf));
+        let empty = SimplicialFactor::new(&[], &[], &[], None);
+        assert!(!empty.solve_scaled(&[], Mat::<f64>::zeros(0, 1).as_mut(), &mut buf));
     }
 }
