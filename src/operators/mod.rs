@@ -111,21 +111,13 @@ pub fn stiffness_from_lengths(
     let mut diag = vec![0.0f64; n];
     let mut has_diag = vec![false; n];
     let weights: Vec<Option<[f64; 3]>> = lengths.iter().map(|l| half_cotangents(*l)).collect();
-    for (f, hc) in faces.iter().zip(&weights) {
-        let Some(hc) = hc else { continue };
-        for c in 0..3 {
-            let i = f[(c + 1) % 3] as usize;
-            let j = f[(c + 2) % 3] as usize;
-            if i == j {
-                continue;
-            }
-            count[i] += 1;
-            count[j] += 1;
-            diag[i] += hc[c];
-            diag[j] += hc[c];
-            has_diag[i] = true;
-            has_diag[j] = true;
-        }
+    for (i, j, w) in edge_weights(faces, &weights) {
+        count[i] += 1;
+        count[j] += 1;
+        diag[i] += w;
+        diag[j] += w;
+        has_diag[i] = true;
+        has_diag[j] = true;
     }
     // Offsets of each vertex's edge entries.
     let mut start = vec![0usize; n + 1];
@@ -134,19 +126,11 @@ pub fn stiffness_from_lengths(
     }
     let mut fill = start.clone();
     let mut entries: Vec<(usize, f64)> = vec![(0, 0.0); start[n]];
-    for (f, hc) in faces.iter().zip(&weights) {
-        let Some(hc) = hc else { continue };
-        for c in 0..3 {
-            let i = f[(c + 1) % 3] as usize;
-            let j = f[(c + 2) % 3] as usize;
-            if i == j {
-                continue;
-            }
-            entries[fill[i]] = (j, -hc[c]);
-            fill[i] += 1;
-            entries[fill[j]] = (i, -hc[c]);
-            fill[j] += 1;
-        }
+    for (i, j, w) in edge_weights(faces, &weights) {
+        entries[fill[i]] = (j, -w);
+        fill[i] += 1;
+        entries[fill[j]] = (i, -w);
+        fill[j] += 1;
     }
     // Pass 2: each column sorted, duplicates summed, the diagonal inserted.
     let mut col_ptr = Vec::with_capacity(n + 1);
@@ -183,6 +167,22 @@ pub fn stiffness_from_lengths(
         SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx),
         values,
     )
+}
+
+/// The edges of every valid face with their weights, `(i, j, w)` in face and corner order:
+/// the edge opposite corner c joins corners c+1 and c+2 and weighs c's half-cotangent.
+fn edge_weights<'a>(
+    faces: &'a [[u32; 3]],
+    weights: &'a [Option<[f64; 3]>],
+) -> impl Iterator<Item = (usize, usize, f64)> + 'a {
+    faces
+        .iter()
+        .zip(weights)
+        .filter_map(|(f, hc)| hc.map(|hc| (f, hc)))
+        .flat_map(|(f, hc)| {
+            (0..3).map(move |c| (f[(c + 1) % 3] as usize, f[(c + 2) % 3] as usize, hc[c]))
+        })
+        .filter(|&(i, j, _)| i != j)
 }
 
 /// Lumped mass (diagonal) from per-face lengths.
