@@ -9,8 +9,9 @@
 //! matrix–matrix products (BLAS-3 via faer's gemm): a first pass against the columns
 //! the Lanczos recurrence couples (last two blocks, the kept Ritz vectors after a
 //! restart), then one full pass against the whole basis (a third only if the norms drop
-//! by half: "twice is enough"; its subtraction skipped when the coefficients are at
-//! rounding level, see [`KrylovParams::ortho_skip`]), then Cholesky-QR twice inside the block. The
+//! by half: "twice is enough"; its subtraction skipped, or limited to the columns that need
+//! it, when the coefficients are at rounding level, see [`KrylovParams::ortho_skip`]), then
+//! Cholesky-QR twice inside the block. The
 //! coefficients `V^T M W` come from a streaming kernel ([`crate::spectrum::tsgemm`]). The projected
 //! matrix `H = V^T M T V` comes for free from the Gram–Schmidt coefficients. Restarts keep
 //! the best Ritz vectors (Krylov–Schur), so memory stays at `max_basis` columns.
@@ -70,7 +71,9 @@ pub struct KrylovParams {
     /// the full pass finds is rounding that the recurrence spread into the older columns:
     /// on the daemon_bench captures at tol 1e-4 (431 blocks, two warm frames) every
     /// coefficient was 1e-17 to 1e-13 of the column norm. Computing them is one read of
-    /// the basis, subtracting them a second, so skipping the second halves the pass. The
+    /// the basis, subtracting them a second, so skipping the second halves the pass; where
+    /// some pass the threshold, only the runs of columns holding them are subtracted
+    /// (nearly always a few of the first columns, the converged Ritz directions). The
     /// coefficients are still computed for every block, so a loss of orthogonality that
     /// grows is removed once it exceeds this. What is left in stays in the Ritz vectors,
     /// amplified in their relative residuals by the spread of the eigenvalues: at 1e-10
