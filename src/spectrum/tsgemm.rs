@@ -20,7 +20,8 @@
 //! 15.4 ms at 104k x 200; two against eight `X` columns was no faster than two against
 //! four, six against four no faster than four; with AVX2, three columns of `V` 0.43-0.51
 //! against 0.58-0.77 ms at 11.6k x 100.
-//! It works through the rows in chunks of [`CHUNK`]: without them every pair of `V`'s
+//!
+//! The coefficient kernel works through the rows in chunks of [`CHUNK`]: without them every pair of `V`'s
 //! columns streamed all of `X` again, which stays in cache at 10k rows (640 KB) but not
 //! at 104k (6.6 MB), and the kernel fell to 2.7 GB/s there, below faer (6.2 GB/s). With
 //! them, at n = 104k, c = 200: 23 ms against 62 ms before and faer's 27 ms (medians of 5,
