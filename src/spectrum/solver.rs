@@ -163,7 +163,7 @@ pub struct ShiftInvert {
     values: Vec<f64>,
     mass: Vec<f64>,
     /// Solve workspaces (one per half of a block, see [`ShiftInvert::apply`]), sized for
-    /// the widest half seen so far.
+    /// the widest part seen so far.
     scratch: RefCell<(usize, MemBuffer, MemBuffer)>,
     /// Buffers of the interleaved simplicial solves ([`crate::spectrum::trisolve`]), one
     /// per half.
@@ -186,18 +186,6 @@ impl ShiftInvert {
     pub fn apply(&self, mut x: MatMut<'_, f64>) {
         let par = crate::spectrum::par();
         let b = x.ncols();
-        let halves = b >= 2 && split::halves(x.nrows()).is_some();
-        let widths = if halves { (b / 2, b - b / 2) } else { (b, 0) };
-        let mut sc = self.scratch.borrow_mut();
-        if sc.0 < widths.0 {
-            let req = self.symbolic.solve_in_place_scratch::<f64>(widths.0, par);
-            *sc = (widths.0, MemBuffer::new(req), MemBuffer::new(req));
-        }
-        let (_, s0, s1) = &mut *sc;
-        let mut ib = self.interleaved.borrow_mut();
-        let (i0, i1) = &mut *ib;
-        let llt = LltRef::new(&self.symbolic, &self.values);
-        let mass = &self.mass[..];
         let simplicial = match (self.symbolic.raw(), interleaved_solves()) {
             (SymbolicCholeskyRaw::Simplicial(s), true) => Some(SimplicialFactor::new(
                 s.col_ptr(),
@@ -208,6 +196,23 @@ impl ShiftInvert {
             _ => None,
         };
         let simplicial = simplicial.as_ref();
+        // The interleaved solve rounds every column the same whatever the block's width,
+        // so on one thread it takes the block whole (the factor read once, not twice).
+        let whole = simplicial.is_some() && b <= trisolve::MAX_WIDTH && !split::joins_in_parallel();
+        let halves = !whole && b >= 2 && split::halves(x.nrows()).is_some();
+        // faer's workspace, for the widest part solved at once (the right half when b is
+        // odd), in case faer takes over.
+        let widest = if halves { b - b / 2 } else { b };
+        let mut sc = self.scratch.borrow_mut();
+        if sc.0 < widest {
+            let req = self.symbolic.solve_in_place_scratch::<f64>(widest, par);
+            *sc = (widest, MemBuffer::new(req), MemBuffer::new(req));
+        }
+        let (_, s0, s1) = &mut *sc;
+        let mut ib = self.interleaved.borrow_mut();
+        let (i0, i1) = &mut *ib;
+        let llt = LltRef::new(&self.symbolic, &self.values);
+        let mass = &self.mass[..];
         let solve = move |mut x: MatMut<'_, f64>, buf: &mut MemBuffer, ibuf: &mut Vec<f64>| {
             if let Some(f) = simplicial {
                 if f.solve_scaled(mass, x.rb_mut(), ibuf) {
@@ -219,11 +224,8 @@ impl ShiftInvert {
             // faer's kernels leave the upper register state dirty (see crate::vzero).
             crate::vzero::clear();
         };
-        // The interleaved solve rounds every column the same whatever the block's width,
-        // so on one thread it takes the block whole (the factor read once, not twice).
-        let whole = simplicial.is_some() && b <= trisolve::MAX_WIDTH && !split::joins_in_parallel();
-        if halves && !whole {
-            let (left, right) = x.rb_mut().split_at_col_mut(widths.0);
+        if halves {
+            let (left, right) = x.rb_mut().split_at_col_mut(b / 2);
             split::join(|| solve(left, s0, i0), || solve(right, s1, i1));
         } else {
             solve(x, s0, i0);
