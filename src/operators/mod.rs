@@ -109,15 +109,12 @@ pub fn stiffness_from_lengths(
     // Pass 1: per-vertex count of edge entries (both directions), and the diagonal.
     let mut count = vec![0usize; n + 1];
     let mut diag = vec![0.0f64; n];
-    let mut has_diag = vec![false; n];
     let weights: Vec<Option<[f64; 3]>> = lengths.iter().map(|l| half_cotangents(*l)).collect();
     for (i, j, w) in edge_weights(faces, &weights) {
         count[i] += 1;
         count[j] += 1;
         diag[i] += w;
         diag[j] += w;
-        has_diag[i] = true;
-        has_diag[j] = true;
     }
     // Offsets of each vertex's edge entries.
     let mut start = vec![0usize; n + 1];
@@ -140,7 +137,8 @@ pub fn stiffness_from_lengths(
     for v in 0..n {
         let col = &mut entries[start[v]..start[v + 1]];
         col.sort_unstable_by_key(|e| e.0);
-        let mut diag_done = !has_diag[v];
+        // A vertex without edges (isolated) has no diagonal entry either.
+        let mut diag_done = count[v] == 0;
         let mut k = 0;
         while k < col.len() {
             let (r, mut w) = col[k];
