@@ -6,7 +6,7 @@
 //! cargo run --release --example bench_eigs -- warm [--runs R]
 //! cargo run --release --example bench_eigs -- seq [--runs R] [--k K] [--fps F] [--frame I]
 //! cargo run --release --example bench_eigs -- probe [--k K] [--p P] [--dt S]
-//! cargo run --release --example bench_eigs -- frame [--frame I] [--frames N] [--resolution N] [--tol T] [--warm-only]
+//! cargo run --release --example bench_eigs -- frame [--frame I] [--frames N] [--resolution N] [--tol T] [--k K] [--warm-only]
 //! cargo run --release --example bench_eigs -- apply MESH [--subdiv S] [--b B] [--reps R]
 //! ```
 //!
@@ -293,7 +293,8 @@ fn run_one(args: &[String]) {
         "median_solve_ms": median(&mut solve_t),
         "iterations": rep.iterations,
         "breakdown_ms": {"apply": rep.apply_ms, "orthogonalise": rep.orthogonalise_ms,
-                         "rayleigh_ritz": rep.rayleigh_ritz_ms, "check": rep.check_ms},
+                         "rayleigh_ritz": rep.rayleigh_ritz_ms, "check": rep.check_ms,
+                         "count": rep.count_ms},
         "solves": rep.solves,
         "factor_nnz": rep.factor_nnz,
         "strategy": rep.strategy,
@@ -604,7 +605,7 @@ fn main() {
         Some("seq") => run_seq(&args),
         Some("frame") => run_frame(&args),
         _ => {
-            eprintln!("usage: bench_eigs one MESH [--subdiv S] [--k K] [--runs R] [--scipy] | apply MESH [--subdiv S] [--b B] [--reps R] | table [--runs R] [--scipy] | warm [--runs R] [--k K] | seq [--runs R] [--k K] [--fps F] [--frame I] | probe [--k K] [--p P] [--dt S] | frame [--frame I] [--frames N] [--resolution N] [--tol T] [--warm-only]");
+            eprintln!("usage: bench_eigs one MESH [--subdiv S] [--k K] [--runs R] [--scipy] | apply MESH [--subdiv S] [--b B] [--reps R] | table [--runs R] [--scipy] | warm [--runs R] [--k K] | seq [--runs R] [--k K] [--fps F] [--frame I] | probe [--k K] [--p P] [--dt S] | frame [--frame I] [--frames N] [--resolution N] [--tol T] [--k K] [--warm-only]");
             std::process::exit(2);
         }
     }
@@ -879,6 +880,7 @@ fn breakdown(r: &SolveReport) -> serde_json::Value {
         "iterations": r.iterations, "solves": r.solves, "zero_eigenvalues": r.zero_eigenvalues, "warm_iterations": r.warm_iterations,
         "warm_solve_ms": r.warm_solve_ms, "factor_nnz": r.factor_nnz,
         "max_rel_residual": r.max_rel_residual, "guard_max_rel_residual": r.guard_max_rel_residual,
+        "count_check": r.count_check, "count_ms": r.count_ms, "rejected": r.rejected,
     })
 }
 
@@ -899,6 +901,7 @@ fn run_frame(args: &[String]) {
     let resolution: usize = arg(args, "--resolution", 328);
     let tol: f64 = arg(args, "--tol", 1e-8);
     let cold_too = !flag(args, "--warm-only");
+    let k: usize = arg(args, "--k", hkt_track::config::Config::default().eigen.k);
     let mut sp = SimParams::default();
     sp.capture.resolution = resolution;
     let sim = Simulator::new(sp).expect("simulator");
@@ -906,6 +909,7 @@ fn run_frame(args: &[String]) {
     // the daemon's eigen settings (config defaults), tolerance from the command line
     let p = EigenParams {
         tol,
+        k,
         ..hkt_track::config::Config::default().eigen.params()
     };
     let mut prev = clean(&sim.frame(first).capture.mesh);

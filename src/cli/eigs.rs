@@ -7,7 +7,8 @@
 //! {"mesh": PATH, "vertices": n, "faces": f, "components": c, "k": k,
 //!  "eigenvalues": [...ascending, first ~0...], "max_rel_residual": r,
 //!  "orthogonality_error": e, "timings_ms": {"load","operator","factor","solve","total"},
-//!  "solve": {full SolveReport}, "clean": {clean-up report},
+//!  "solve": {full SolveReport, with "count_check": {"sigma", "expected", "counted"}},
+//!  "clean": {clean-up report},
 //!  "warm": {...}  // only with --warm-from
 //! }
 //! ```
@@ -179,8 +180,15 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             show.join(" "),
             ev[ev.len() - 1]
         );
+        let count = match &report.count_check {
+            Some(c) => format!(
+                ", {} of {} eigenvalues below {:.4e} found (Sylvester count)",
+                c.expected, c.counted, c.sigma
+            ),
+            None => String::new(),
+        };
         println!(
-            "verified: max rel residual {:.1e} (tol {:.0e}), M-orthonormality error {:.1e}, {} zero eigenvalue(s), strategy {}",
+            "verified: max rel residual {:.1e} (tol {:.0e}), M-orthonormality error {:.1e}, {} zero eigenvalue(s){count}, strategy {}",
             report.max_rel_residual, args.tol, report.orthogonality_error, report.zero_eigenvalues, report.strategy
         );
         println!(

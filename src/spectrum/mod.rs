@@ -25,7 +25,11 @@
 //!   `sqrt(tol)`), so the `k`-th eigenvalue is known not to be followed by a missed lower
 //!   one within the Krylov space, and degenerate clusters that straddle `k` are complete;
 //! * nothing doubled: eigenvalues ascending, vectors orthonormal (a repeated pair would
-//!   show as orthogonality error 1).
+//!   show as orthogonality error 1);
+//! * nothing missed: the eigenvalues of the pencil below a shift in the widest gap above
+//!   the k-th pair are counted (Sylvester's law of inertia on an LDL^T of `L - sigma M`,
+//!   [`inertia`]) and must equal the pairs computed there; a warm attempt that fails this
+//!   falls back to a cold one, a cold one to the retry.
 //!
 //! A failed check triggers a retry with a larger basis and another seed, then (small
 //! meshes) a dense solve; if all fail, [`SpectrumError::NotConverged`] is returned.
@@ -64,6 +68,7 @@
 //! assert!(report.max_rel_residual <= params.tol);
 //! ```
 
+pub mod inertia;
 pub mod krylov;
 pub mod solver;
 pub mod split;
@@ -238,6 +243,12 @@ pub struct SolveReport {
     pub check_ms: f64,
     /// Strategies tried before the one that succeeded, with why each was rejected.
     pub rejected: Vec<String>,
+    /// The count of eigenvalues below a shift above the k-th pair ([`inertia`]): equal to
+    /// the pairs computed there, or the attempt was rejected. `None` for dense and
+    /// null-space answers, which are complete by construction.
+    pub count_check: Option<inertia::CountCheck>,
+    /// Milliseconds of the counts (one LDL^T each; also counted in `solve_ms`).
+    pub count_ms: f64,
 }
 
 /// A previous frame's mesh and basis to start from.

@@ -236,6 +236,12 @@ impl ShiftInvert {
     pub fn factor_nnz(&self) -> usize {
         self.values.len()
     }
+
+    /// The symbolic analysis of `L + sM` (also that of `L - sigma M`, same pattern; see
+    /// [`super::inertia::count_below`]).
+    pub fn symbolic(&self) -> &Arc<SymbolicCholesky<usize>> {
+        &self.symbolic
+    }
 }
 
 /// Whether simplicial factors are solved by [`crate::spectrum::trisolve`] (the default)
@@ -270,15 +276,14 @@ struct CachedSymbolic {
 /// same connectivity; the fill-reducing ordering and elimination tree do not change.
 static SYMBOLIC_CACHE: Mutex<Option<Arc<CachedSymbolic>>> = Mutex::new(None);
 
-/// Factorise `C = L + s M`, reusing the cached symbolic analysis when the pattern matches.
-/// `supernodal` forces the supernodal (BLAS-3, faster multi-column solves) variant;
-/// `false` lets faer choose. Returns the operator, symbolic ms, numeric ms, reused flag.
-pub fn factorise(
+/// The lower triangle of `L + shift M`, with an explicit diagonal for every vertex: the
+/// matrix [`factorise`] factors, and (with a negative shift) the one
+/// [`super::inertia::count_below`] counts on, so both share one symbolic analysis.
+pub(crate) fn lower_shifted(
     l: &SparseColMat<usize, f64>,
     mass: &[f64],
     shift: f64,
-    supernodal: bool,
-) -> Result<(ShiftInvert, f64, f64, bool), SpectrumError> {
+) -> Result<SparseColMat<usize, f64>, SpectrumError> {
     let n = l.nrows();
     // The lower triangle of C = L + sM, with an explicit diagonal for every vertex (L may
     // lack one for isolated vertices), column by column from L's sorted columns (faer's
@@ -314,10 +319,22 @@ pub fn factorise(
         values[start] = diag;
         col_ptr.push(row_idx.len());
     }
-    let c = SparseColMat::<usize, f64>::new(
+    Ok(SparseColMat::<usize, f64>::new(
         faer::sparse::SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx),
         values,
-    );
+    ))
+}
+
+/// Factorise `C = L + s M`, reusing the cached symbolic analysis when the pattern matches.
+/// `supernodal` forces the supernodal (BLAS-3, faster multi-column solves) variant;
+/// `false` lets faer choose. Returns the operator, symbolic ms, numeric ms, reused flag.
+pub fn factorise(
+    l: &SparseColMat<usize, f64>,
+    mass: &[f64],
+    shift: f64,
+    supernodal: bool,
+) -> Result<(ShiftInvert, f64, f64, bool), SpectrumError> {
+    let c = lower_shifted(l, mass, shift)?;
     let t = Instant::now();
     let cached = SYMBOLIC_CACHE.lock().map(|g| g.clone()).unwrap_or(None);
     let (symbolic, reused) = match cached {
@@ -884,6 +901,49 @@ pub fn solve_pencil(
 
     let mut solves = 0;
     let mut attempt: Option<(Attempt, &'static str)> = None;
+    // A converged attempt must also have found every eigenvalue below the last wanted
+    // pair ([`super::inertia`]): residuals cannot tell a skipped eigenvalue. An attempt
+    // that missed one is turned into a failed one, with the count as its reason.
+    let symbolic = op.symbolic.clone();
+    let counted = |a: &mut Attempt, report: &mut SolveReport| -> Option<String> {
+        if !a.converged {
+            return None;
+        }
+        let t = Instant::now();
+        let check = super::inertia::check_count(l, mass, &a.lam, k, Some(&symbolic));
+        report.count_ms += ms(t);
+        match check {
+            Some(Ok(c)) => {
+                report.count_check = Some(c.clone());
+                if c.counted < c.expected {
+                    // Fewer eigenvalues than verified, M-orthonormal pairs: the pivots
+                    // of the unpivoted LDL^T, not the pairs, are wrong.
+                    tracing::warn!(
+                        sigma = c.sigma,
+                        expected = c.expected,
+                        counted = c.counted,
+                        "eigenvalue count below the verified pairs; residuals checked only"
+                    );
+                    None
+                } else if c.ok() {
+                    None
+                } else {
+                    a.converged = false;
+                    Some(format!(
+                        "{} eigenvalues below {:.6e} (Sylvester count), {} pairs found there",
+                        c.counted, c.sigma, c.expected
+                    ))
+                }
+            }
+            Some(Err(e)) => {
+                // The count is a check on top of the residuals; a factorisation that
+                // cannot be done (a zero pivot) leaves the residual-checked answer.
+                tracing::warn!(error = %e, "eigenvalue count not possible; residuals checked only");
+                None
+            }
+            None => None,
+        }
+    };
 
     if let Some(s) = start {
         let tw = Instant::now();
@@ -924,7 +984,8 @@ pub fn solve_pencil(
             kp.first_check = (nev_k as f64 * tuning.warm_first_check_factor) as usize;
             kp.check_step = ((nev_k as f64 * tuning.warm_check_step_factor) as usize).max(1);
         }
-        let a = run(Some(sb.as_ref()), &kp, params.tol, &mut solves);
+        let mut a = run(Some(sb.as_ref()), &kp, params.tol, &mut solves);
+        let missed = counted(&mut a, &mut report);
         report.warm_iterations = a.iterations;
         report.warm_solve_ms = ms(tw);
         if a.converged {
@@ -932,24 +993,23 @@ pub fn solve_pencil(
             attempt = Some((a, "krylov-schur-warm"));
         } else {
             report.fallback_to_cold = true;
-            report
-                .rejected
-                .push(format!("warm start: {}", describe(&a)));
+            let why = missed.unwrap_or_else(|| describe(&a));
+            report.rejected.push(format!("warm start: {why}"));
         }
     }
     if attempt.is_none() {
-        let a = run(
+        let mut a = run(
             None,
             &cold_params(tuning.basis_factor, params.seed),
             params.tol,
             &mut solves,
         );
+        let missed = counted(&mut a, &mut report);
         if a.converged {
             attempt = Some((a, "krylov-schur"));
         } else {
-            report
-                .rejected
-                .push(format!("krylov-schur: {}", describe(&a)));
+            let why = missed.unwrap_or_else(|| describe(&a));
+            report.rejected.push(format!("krylov-schur: {why}"));
             // The retry also subtracts every Gram–Schmidt coefficient (ortho_skip 0), in
             // case what the first run left in stalled it.
             let retry = KrylovParams {
@@ -959,13 +1019,13 @@ pub fn solve_pencil(
                     params.seed.wrapping_add(0x9e37_79b9),
                 )
             };
-            let a2 = run(None, &retry, params.tol, &mut solves);
+            let mut a2 = run(None, &retry, params.tol, &mut solves);
+            let missed = counted(&mut a2, &mut report);
             if a2.converged {
                 attempt = Some((a2, "krylov-schur-retry"));
             } else {
-                report
-                    .rejected
-                    .push(format!("krylov-schur-retry: {}", describe(&a2)));
+                let why = missed.unwrap_or_else(|| describe(&a2));
+                report.rejected.push(format!("krylov-schur-retry: {why}"));
             }
         }
     }
