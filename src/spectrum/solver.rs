@@ -153,6 +153,10 @@ impl Default for SolverTuning {
     }
 }
 
+/// Size of the random part of a warm start block, relative to its mixes of the previous
+/// basis (see [`solve_pencil`]).
+const WARM_NOISE: f64 = 0.3;
+
 /// Tightest tolerance at which a warm start's first fill is checked before it ends.
 const EARLY_CHECK_MIN_TOL: f64 = 1e-6;
 
@@ -948,10 +952,11 @@ pub fn solve_pencil(
     if let Some(s) = start {
         let tw = Instant::now();
         // The start block: `block` random combinations of the previous eigenvectors
-        // (seeded). Every wanted direction is present in it, the unwanted ones only at
-        // the size of the frame-to-frame change, so the Krylov space reaches the
-        // invariant subspace in fewer steps than from a random block; a block as wide as
-        // the previous basis would instead pay k solves per step.
+        // (seeded). Every direction the previous basis holds is present in it, the
+        // others only at the size of the frame-to-frame change (and of the random part
+        // added below), so the Krylov space reaches the invariant subspace in fewer
+        // steps than from a random block; a block as wide as the previous basis would
+        // instead pay k solves per step.
         let mut rng = ChaCha8Rng::seed_from_u64(params.seed ^ 0x77a7);
         let width = tuning.warm_block.max(1).min(nev_k);
         let mut g = Mat::<f64>::zeros(s.ncols(), width);
@@ -962,9 +967,23 @@ pub fn solve_pencil(
             }
         }
         let mut sb = Mat::<f64>::zeros(n, width);
+        // Plus a random part (WARM_NOISE times the mixes' M-norm): an eigenvector the
+        // previous basis lacks (a Dirichlet mode of the newly seen part of a scan) is
+        // then in the start block as it is in a cold one, and the Krylov space finds it.
+        // Without it the warm Dirichlet solve at k = 150 skipped an eigenvalue on 2 of 6
+        // daemon_bench frames (caught by the count, then solved cold); with it none,
+        // at the same number of solves (also at k = 100).
+        let scale = WARM_NOISE * (s.ncols() as f64 / 3.0).sqrt()
+            / mass.iter().sum::<f64>().max(f64::MIN_POSITIVE).sqrt();
+        for j in 0..width {
+            for i in 0..n {
+                // uniform on +-sqrt(3): unit variance
+                sb[(i, j)] = scale * 3f64.sqrt() * rng.gen_range(-1.0..1.0);
+            }
+        }
         faer::linalg::matmul::matmul(
             sb.as_mut(),
-            faer::Accum::Replace,
+            faer::Accum::Add,
             s,
             g.as_ref(),
             1.0,
