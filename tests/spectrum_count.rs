@@ -35,7 +35,12 @@ fn counts_match_the_dense_spectrum_with_every_factor_kind() {
             ("supernodal", Some(supernodal.symbolic())),
         ] {
             let n = count_below(l, m, sigma, sym).unwrap();
-            assert_eq!(n, i + 1, "{name}: below {sigma} (between pairs {i} and {})", i + 1);
+            assert_eq!(
+                n,
+                i + 1,
+                "{name}: below {sigma} (between pairs {i} and {})",
+                i + 1
+            );
         }
     }
     // below the zero eigenvalue: none

@@ -98,7 +98,12 @@ pub fn count_below(
         }
         SymbolicCholeskyRaw::Supernodal(s) => {
             let val_ptr = s.col_ptr_for_val();
-            for (i, (&b, &e)) in s.supernode_begin().iter().zip(s.supernode_end()).enumerate() {
+            for (i, (&b, &e)) in s
+                .supernode_begin()
+                .iter()
+                .zip(s.supernode_end())
+                .enumerate()
+            {
                 let ncols = e - b;
                 let (v0, v1) = (val_ptr[i], val_ptr[i + 1]);
                 let nrows = (v1 - v0) / ncols.max(1);
@@ -152,9 +157,11 @@ pub fn check_count(
     }
     let (_, i) = best?;
     let sigma = 0.5 * (lam[i] + lam[i + 1]);
-    Some(count_below(l, mass, sigma, symbolic).map(|counted| CountCheck {
-        sigma,
-        expected: i + 1,
-        counted,
-    }))
+    Some(
+        count_below(l, mass, sigma, symbolic).map(|counted| CountCheck {
+            sigma,
+            expected: i + 1,
+            counted,
+        }),
+    )
 }
