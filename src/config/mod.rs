@@ -514,6 +514,18 @@ mod tests {
     }
 
     #[test]
+    fn accuracy_preset_loads_and_differs_only_in_the_spectrum() {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("config/accurate.toml");
+        let cfg = Config::load(&path).expect("config/accurate.toml loads");
+        assert_eq!(cfg.eigen.k, 150);
+        assert_eq!(cfg.matching.params().features.dirichlet_pairs, 150);
+        let mut back = cfg.clone();
+        back.eigen.k = Config::default().eigen.k;
+        back.matching = Config::default().matching;
+        assert_eq!(back, Config::default());
+    }
+
+    #[test]
     fn shipped_file_mentions_every_key() {
         // Every key of the default config, serialised, must appear in the shipped file
         // (live, or for [match] as a commented default), so it documents every knob.
