@@ -920,8 +920,9 @@ pub fn solve_pencil(
             Some(Ok(c)) => {
                 report.count_check = Some(c.clone());
                 if c.counted < c.expected {
-                    // Fewer eigenvalues than verified, M-orthonormal pairs: the pivots
-                    // of the unpivoted LDL^T, not the pairs, are wrong.
+                    // Fewer eigenvalues counted than verified, M-orthonormal pairs
+                    // found: the count (the pivots of the unpivoted LDL^T) is what is
+                    // wrong, not the pairs, so it is reported and the answer kept.
                     tracing::warn!(
                         sigma = c.sigma,
                         expected = c.expected,
