@@ -519,9 +519,11 @@ mod tests {
         let cfg = Config::load(&path).expect("config/accurate.toml loads");
         assert_eq!(cfg.eigen.k, 150);
         assert_eq!(cfg.matching.params().features.dirichlet_pairs, 150);
+        // with those two set back, everything else is the default
         let mut back = cfg.clone();
         back.eigen.k = Config::default().eigen.k;
-        back.matching = Config::default().matching;
+        back.matching.0.features.dirichlet_pairs =
+            Config::default().matching.features.dirichlet_pairs;
         assert_eq!(back, Config::default());
     }
 

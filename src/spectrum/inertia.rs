@@ -14,7 +14,8 @@
 //! number of negative entries of `D` is the number of eigenvalues of `(L, M)` below
 //! `sigma`. [`count_below`] does that; [`check_count`] places `sigma` in the widest
 //! relative gap above the wanted pairs and compares. Cost: one numeric factorisation
-//! (a few ms at 10k vertices, against a solve of 100-400 ms).
+//! (6-8 ms per solve of 193-369 ms on the ~9.9k-vertex daemon_bench captures at k = 100,
+//! `bench_eigs frame`; 68 ms of 2.3 s at 46k vertices).
 //!
 //! ```
 //! use hkt_track::mesh::shapes;

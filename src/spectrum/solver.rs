@@ -918,25 +918,26 @@ pub fn solve_pencil(
         report.count_ms += ms(t);
         match check {
             Some(Ok(c)) => {
-                report.count_check = Some(c.clone());
-                if c.counted < c.expected {
+                let (sigma, expected, counted) = (c.sigma, c.expected, c.counted);
+                let ok = c.ok();
+                report.count_check = Some(c);
+                if counted < expected {
                     // Fewer eigenvalues counted than verified, M-orthonormal pairs
                     // found: the count (the pivots of the unpivoted LDL^T) is what is
                     // wrong, not the pairs, so it is reported and the answer kept.
                     tracing::warn!(
-                        sigma = c.sigma,
-                        expected = c.expected,
-                        counted = c.counted,
+                        sigma,
+                        expected,
+                        counted,
                         "eigenvalue count below the verified pairs; residuals checked only"
                     );
                     None
-                } else if c.ok() {
+                } else if ok {
                     None
                 } else {
                     a.converged = false;
                     Some(format!(
-                        "{} eigenvalues below {:.6e} (Sylvester count), {} pairs found there",
-                        c.counted, c.sigma, c.expected
+                        "{counted} eigenvalues below {sigma:.6e} (Sylvester count), {expected} pairs found there"
                     ))
                 }
             }
