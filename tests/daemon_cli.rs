@@ -387,6 +387,42 @@ fn bad_configuration_is_refused_naming_the_key() {
 }
 
 #[test]
+fn demo_refuses_a_bad_configuration_before_writing_anything() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("bad.toml");
+    fs::write(&cfg, "[eigen]\nk = 1\n").unwrap();
+    let out = tmp.path().join("demo");
+    let o = Command::new(BIN)
+        .arg("demo")
+        .arg("--out")
+        .arg(&out)
+        .arg("--config")
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("eigen.k") && err.contains("bad.toml"), "{err}");
+    assert!(
+        !out.exists(),
+        "the demo wrote {} before refusing",
+        out.display()
+    );
+    // A missing file is named as well.
+    let o = Command::new(BIN)
+        .arg("demo")
+        .arg("--out")
+        .arg(&out)
+        .arg("--config")
+        .arg(tmp.path().join("nowhere.toml"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("nowhere.toml"));
+    assert!(!out.exists());
+}
+
+#[test]
 fn systemd_units_run_unprivileged_and_hardened() {
     // `systemd-analyze verify` needs the binary installed; it was run by hand (see the
     // README). This checks the directives the service depends on are all there.

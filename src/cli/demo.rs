@@ -46,6 +46,10 @@ pub struct Args {
     /// Simulate the walk cycle instead of the dance.
     #[arg(long)]
     pub walk: bool,
+    /// Tracker configuration (TOML like config/hkt-track.toml, e.g. config/accurate.toml);
+    /// the built-in defaults otherwise. `--seed` still sets the matcher's seed.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
 }
 
 /// Run the subcommand.
@@ -55,6 +59,13 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         args.fps.is_finite() && args.fps > 0.0,
         "--fps must be positive"
     );
+    // The configuration first: a bad file stops the demo before anything is written.
+    let mut cfg = match &args.config {
+        Some(p) => Config::load(p)?,
+        None => Config::default(),
+    };
+    cfg.matching.0.seed = args.seed;
+    cfg.validate("demo")?;
     let root = match &args.out {
         Some(p) => p.clone(),
         None => std::env::temp_dir().join(format!("hkt-track-demo-{}", std::process::id())),
@@ -136,9 +147,6 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         let _ = ctrlc::set_handler(move || s2.stop());
     }
 
-    let mut cfg = Config::default();
-    cfg.matching.0.seed = args.seed;
-    cfg.validate("demo")?;
     let proc = Arc::new(HktProcessor::from_config(&cfg));
     let opts = DaemonOptions {
         input: capture.clone(),
