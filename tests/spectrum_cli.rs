@@ -68,6 +68,49 @@ fn one_and_two_kernel_threads_give_the_same_bits() {
     assert!(one["max_rel_residual"].as_f64().unwrap() <= 1e-8);
 }
 
+/// The solver's reused workspaces (spectrum::pool) have other column strides than fresh
+/// matrices; the spectrum must not depend on that. Three solves in one process (the
+/// previous frame, then this one cold and warm), so the later ones run on pooled buffers.
+#[test]
+fn pooled_workspaces_give_the_same_bits() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("a.off");
+    let b = dir.path().join("b.off");
+    let m = shapes::icosphere(5);
+    write_off(&a, &m);
+    let mut m2 = m.clone();
+    for p in &mut m2.positions {
+        p[0] *= 1.1;
+    }
+    write_off(&b, &m2);
+    let run = |pool: &str| -> serde_json::Value {
+        let out = Command::new(env!("CARGO_BIN_EXE_hkt-track"))
+            .arg("eigs")
+            .arg(&b)
+            .args(["--k", "30", "--json", "--warm-from"])
+            .arg(&a)
+            .env("HKT_EIGS_POOL", pool)
+            .output()
+            .expect("run hkt-track");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let fresh = run("0");
+    let pooled = run("1");
+    assert_eq!(fresh["eigenvalues"], pooled["eigenvalues"]);
+    assert_eq!(fresh["max_rel_residual"], pooled["max_rel_residual"]);
+    assert_eq!(fresh["orthogonality_error"], pooled["orthogonality_error"]);
+    assert_eq!(
+        fresh["warm"]["warm_iterations"],
+        pooled["warm"]["warm_iterations"]
+    );
+    assert!(pooled["max_rel_residual"].as_f64().unwrap() <= 1e-8);
+}
+
 #[test]
 fn json_output_has_the_contract_keys() {
     let dir = tempfile::tempdir().unwrap();

@@ -29,6 +29,7 @@
 // loops over several parallel arrays read better than zipped iterators.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
+use crate::spectrum::pool;
 use crate::spectrum::split;
 use crate::spectrum::tsgemm::{inner_products, subtract_products};
 use faer::linalg::matmul::matmul;
@@ -412,15 +413,16 @@ pub fn krylov_schur(
     .min(n);
     let keep = params.keep.clamp(nev, m.saturating_sub(bw).max(nev));
 
-    let mut v = Mat::<f64>::zeros(n, m_first);
+    // The large buffers come from the pool (pages already mapped, see spectrum::pool).
+    let mut v = pool::zeros(n, m_first);
     let mut w = Mat::<f64>::zeros(n, bw);
-    let mut h = Mat::<f64>::zeros(m_first, m_first);
+    let mut h = pool::zeros(m_first, m_first);
     let mut coef = Mat::<f64>::zeros(m_first, bw);
     let mut tmp = Mat::<f64>::zeros(m_first, bw);
     let mut r = Mat::<f64>::zeros(bw, bw);
     let mut mw = Mat::<f64>::zeros(n, bw);
-    let mut ybuf = Mat::<f64>::zeros(n, keep);
-    let mut s_sel = Mat::<f64>::zeros(m_first, keep);
+    let mut ybuf = pool::zeros(n, keep);
+    let mut s_sel = pool::zeros(m_first, keep);
     let mut runs: Vec<(usize, usize)> = Vec::with_capacity(m_first);
 
     // Start block.

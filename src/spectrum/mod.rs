@@ -70,6 +70,7 @@
 
 pub mod inertia;
 pub mod krylov;
+pub mod pool;
 pub mod solver;
 pub mod split;
 pub mod trisolve;

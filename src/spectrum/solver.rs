@@ -7,6 +7,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
 use super::krylov::{krylov_schur, ortho_skip_for, KrylovParams, Verdict};
+use super::pool;
 use super::trisolve::{self, SimplicialFactor};
 use super::verify::{self, Residuals};
 use super::{split, EigenParams, SolveReport, Spectrum, SpectrumError, WarmStart};
@@ -584,7 +585,7 @@ pub fn null_components(l: &SparseColMat<usize, f64>, ncomp: usize, labels: &[usi
 struct Attempt {
     /// Eigenvalues of the last checked pairs (ascending).
     lam: Vec<f64>,
-    vectors: Mat<f64>,
+    vectors: pool::Workspace,
     iterations: usize,
     applications: usize,
     converged: bool,
@@ -624,7 +625,7 @@ pub fn solve_pencil(
         let (vals, vecs) = verify::dense_pencil(l, mass, nev)?;
         let res = verify::residuals(l, mass, &vals, vecs.as_ref(), k, params.tol);
         report.solve_ms = ms(t);
-        return finish(vals, vecs, res, mass, params, report, "dense");
+        return finish(vals, vecs.as_ref(), res, mass, params, report, "dense");
     }
 
     let t = Instant::now();
@@ -733,7 +734,15 @@ pub fn solve_pencil(
         let lam = vec![0.0; nz];
         let res = verify::residuals(l, mass, &lam, zbasis.as_ref(), k, params.tol);
         report.solve_ms = ms(t_solve);
-        return finish(lam, zbasis, res, mass, params, report, "null-space");
+        return finish(
+            lam,
+            zbasis.as_ref(),
+            res,
+            mass,
+            params,
+            report,
+            "null-space",
+        );
     }
     let nev_k = nev - nz;
 
@@ -742,11 +751,12 @@ pub fn solve_pencil(
                tol: f64,
                solves: &mut usize|
      -> Attempt {
-        let mut phi = Mat::<f64>::zeros(n, nz + kp.nev);
+        // n x nev buffers from the pool (see spectrum::pool).
+        let mut phi = pool::zeros(n, nz + kp.nev);
         phi.as_mut().subcols_mut(0, nz).copy_from(zbasis.as_ref());
-        let mut work = Mat::<f64>::zeros(n, nz + kp.nev);
-        let mut phi2 = Mat::<f64>::zeros(0, 0);
-        let mut work2 = Mat::<f64>::zeros(0, 0);
+        let mut work = pool::zeros(n, nz + kp.nev);
+        let mut phi2 = pool::zeros(0, 0);
+        let mut work2 = pool::zeros(0, 0);
         let mut lam_acc: Vec<f64> = Vec::new();
         let mut refined = false;
         let mut last: Option<Residuals> = None;
@@ -815,8 +825,8 @@ pub fn solve_pencil(
             // on (L, M) itself within the converged span (see rayleigh_ritz_pencil).
             if !r.ok && r.max_rel_residual < repair && r.guard_max_rel_residual < repair {
                 if phi2.ncols() != phi.ncols() {
-                    phi2 = Mat::<f64>::zeros(n, phi.ncols());
-                    work2 = Mat::<f64>::zeros(n, phi.ncols());
+                    phi2 = pool::zeros(n, phi.ncols());
+                    work2 = pool::zeros(n, phi.ncols());
                 }
                 if let Some(lam2) = verify::rayleigh_ritz_pencil(
                     phi.as_ref(),
@@ -1065,7 +1075,7 @@ pub fn solve_pencil(
             let res = a.last.expect("a converged attempt was checked");
             report.solve_ms = ms(t_solve);
             let _ = a.applications;
-            finish(lam, phi, res, mass, params, report, name)
+            finish(lam, phi.as_ref(), res, mass, params, report, name)
         }
         None => {
             if n <= 3000 {
@@ -1073,7 +1083,15 @@ pub fn solve_pencil(
                 let (vals, vecs) = verify::dense_pencil(l, mass, nev)?;
                 let res = verify::residuals(l, mass, &vals, vecs.as_ref(), k, params.tol);
                 report.solve_ms = ms(t_solve) + ms(t);
-                finish(vals, vecs, res, mass, params, report, "dense-fallback")
+                finish(
+                    vals,
+                    vecs.as_ref(),
+                    res,
+                    mass,
+                    params,
+                    report,
+                    "dense-fallback",
+                )
             } else {
                 Err(SpectrumError::NotConverged(report.rejected.join("; ")))
             }
@@ -1098,7 +1116,7 @@ fn describe(a: &Attempt) -> String {
 /// Final checks on the chosen pairs; cut to k; fill the report.
 fn finish(
     lam: Vec<f64>,
-    phi: Mat<f64>,
+    phi: MatRef<'_, f64>,
     res: Residuals,
     mass: &[f64],
     params: &EigenParams,

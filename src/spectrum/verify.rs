@@ -130,7 +130,7 @@ pub fn residuals(
     k: usize,
     tol: f64,
 ) -> Residuals {
-    let mut work = Mat::<f64>::zeros(phi.nrows(), phi.ncols());
+    let mut work = super::pool::zeros(phi.nrows(), phi.ncols());
     residuals_into(l, mass, lam, phi, work.as_mut(), k, tol)
 }
 
@@ -138,7 +138,7 @@ pub fn residuals(
 pub fn m_orthogonality_error(phi: MatRef<'_, f64>, mass: &[f64]) -> f64 {
     let n = phi.nrows();
     let k = phi.ncols();
-    let mut mphi = Mat::<f64>::zeros(n, k);
+    let mut mphi = super::pool::zeros(n, k);
     for j in 0..k {
         for i in 0..n {
             mphi[(i, j)] = mass[i] * phi[(i, j)];

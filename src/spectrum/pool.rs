@@ -1,0 +1,160 @@
+//! Dense workspaces that outlive one solve.
+//!
+//! A solve's largest buffers are its Krylov basis (n x 3 nev on a warm start's first
+//! fill: 41 MB at 9.8k vertices and k = 150), the Ritz vectors and the verification's
+//! products. Allocated afresh, each is mapped from the kernel again, so every page of it
+//! faults on its first touch (the zero fill): on the daemon_bench captures at k = 150,
+//! 90 % of the solver's page faults were in those fills and the process spent 12 % of
+//! its time in the kernel. [`zeros`] hands out a matrix from a process-wide pool instead
+//! (the smallest pooled one that holds it and is at most twice its size, else a new
+//! one with room for frames a few per cent larger) and takes it back when the [`Workspace`] is dropped. The matrix is zeroed
+//! either way, so a solve computes exactly what it would with `Mat::zeros`; only the
+//! column stride may be larger, which no kernel's arithmetic depends on (tested: the
+//! same eigenpairs to the bit with and without the pool, `HKT_EIGS_POOL=0`).
+//!
+//! The pool keeps at most [`MAX_POOLED`] matrices and [`MAX_POOLED_BYTES`] in all;
+//! a matrix larger than [`MAX_ONE_BYTES`] is freed on drop, as before (a 743k-vertex
+//! basis is 2 GB, which a long-running daemon should not hold between solves).
+//!
+//! ```
+//! use hkt_track::spectrum::pool;
+//! let mut a = pool::zeros(1000, 20);
+//! a[(3, 4)] = 1.0;
+//! drop(a);
+//! // The same memory again, zeroed.
+//! let b = pool::zeros(900, 20);
+//! assert_eq!((b.nrows(), b.ncols()), (900, 20));
+//! assert!(b.as_ref().col_iter().all(|c| c.iter().all(|&x| x == 0.0)));
+//! ```
+
+use std::ops::{Deref, DerefMut};
+use std::sync::Mutex;
+
+use faer::Mat;
+
+/// Most matrices kept for reuse (a solve takes about eight; the tracker runs two at once).
+pub const MAX_POOLED: usize = 16;
+/// Most bytes kept for reuse, all pooled matrices together (two solves at 10k vertices
+/// and k = 150 hold about 240 MB).
+pub const MAX_POOLED_BYTES: usize = 512 << 20;
+/// A matrix larger than this is not kept.
+pub const MAX_ONE_BYTES: usize = 256 << 20;
+
+/// A pooled matrix and the shape it has room for.
+struct Entry {
+    mat: Mat<f64>,
+    rows: usize,
+    cols: usize,
+}
+
+static POOL: Mutex<Vec<Entry>> = Mutex::new(Vec::new());
+
+fn enabled() -> bool {
+    static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *ON.get_or_init(|| !std::env::var("HKT_EIGS_POOL").is_ok_and(|v| v.trim() == "0"))
+}
+
+/// Matrices and bytes the pool holds now.
+pub fn pooled() -> (usize, usize) {
+    let pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
+    (pool.len(), pool.iter().map(entry_bytes).sum())
+}
+
+fn entry_bytes(e: &Entry) -> usize {
+    e.rows * e.cols * std::mem::size_of::<f64>()
+}
+
+/// A zeroed `nrows x ncols` matrix, from the pool where one fits.
+pub fn zeros(nrows: usize, ncols: usize) -> Workspace {
+    // An empty placeholder must not hold on to a pooled matrix that another buffer of
+    // the same solve could use.
+    if !enabled() || nrows == 0 || ncols == 0 {
+        return Workspace {
+            entry: Some(Entry {
+                mat: Mat::zeros(nrows, ncols),
+                rows: nrows,
+                cols: ncols,
+            }),
+            pooled: false,
+        };
+    }
+    let taken = {
+        let mut pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
+        pool.iter()
+            .enumerate()
+            // Not one more than twice the size: a small buffer must not take the large
+            // one that the solve's basis will ask for next.
+            .filter(|(_, e)| {
+                e.rows >= nrows && e.cols >= ncols && e.rows * e.cols <= 2 * nrows * ncols
+            })
+            .min_by_key(|(i, e)| (e.rows * e.cols, *i))
+            .map(|(i, _)| i)
+            .map(|i| pool.swap_remove(i))
+    };
+    let entry = match taken {
+        Some(mut e) => {
+            // Capacity is kept: truncating and growing again only writes the zeros.
+            e.mat.truncate(0, 0);
+            e.mat.resize_with(nrows, ncols, |_, _| 0.0);
+            e
+        }
+        None => {
+            // Room for the next frames, whose vertex counts differ by a few per cent.
+            let rows = nrows + nrows / 16;
+            let mut mat = Mat::zeros(rows, ncols);
+            mat.truncate(nrows, ncols);
+            Entry {
+                mat,
+                rows,
+                cols: ncols,
+            }
+        }
+    };
+    Workspace {
+        entry: Some(entry),
+        pooled: true,
+    }
+}
+
+/// A matrix from [`zeros`]; derefs to `Mat<f64>` and goes back to the pool on drop.
+pub struct Workspace {
+    entry: Option<Entry>,
+    pooled: bool,
+}
+
+impl Deref for Workspace {
+    type Target = Mat<f64>;
+    fn deref(&self) -> &Mat<f64> {
+        &self.entry.as_ref().expect("workspace in use").mat
+    }
+}
+
+impl DerefMut for Workspace {
+    fn deref_mut(&mut self) -> &mut Mat<f64> {
+        &mut self.entry.as_mut().expect("workspace in use").mat
+    }
+}
+
+impl Drop for Workspace {
+    fn drop(&mut self) {
+        let Some(e) = self.entry.take() else { return };
+        let bytes = entry_bytes;
+        if !self.pooled || bytes(&e) > MAX_ONE_BYTES {
+            return;
+        }
+        let mut pool = POOL.lock().unwrap_or_else(|p| p.into_inner());
+        pool.push(e);
+        // Over a limit: the smallest go first (the large ones are the costly ones to map).
+        while pool.len() > MAX_POOLED || pool.iter().map(bytes).sum::<usize>() > MAX_POOLED_BYTES {
+            let Some(i) = pool
+                .iter()
+                .enumerate()
+                .min_by_key(|(i, e)| (bytes(e), *i))
+                .map(|(i, _)| i)
+            else {
+                break;
+            };
+            pool.swap_remove(i);
+        }
+    }
+}
