@@ -13,17 +13,18 @@
 //! same eigenpairs to the bit with and without the pool, `HKT_EIGS_POOL=0`).
 //!
 //! The pool keeps at most [`MAX_POOLED`] matrices and [`MAX_POOLED_BYTES`] in all;
-//! a matrix larger than [`MAX_ONE_BYTES`] is freed on drop, as before (a 743k-vertex
+//! matrices under [`MIN_POOLED_BYTES`] are not pooled, and one larger than
+//! [`MAX_ONE_BYTES`] is freed on drop, as before (a 743k-vertex
 //! basis is 2 GB, which a long-running daemon should not hold between solves).
 //!
 //! ```
 //! use hkt_track::spectrum::pool;
-//! let mut a = pool::zeros(1000, 20);
+//! let mut a = pool::zeros(20_000, 100); // 16 MB
 //! a[(3, 4)] = 1.0;
 //! drop(a);
 //! // The same memory again, zeroed.
-//! let b = pool::zeros(900, 20);
-//! assert_eq!((b.nrows(), b.ncols()), (900, 20));
+//! let b = pool::zeros(19_000, 100);
+//! assert_eq!((b.nrows(), b.ncols()), (19_000, 100));
 //! assert!(b.as_ref().col_iter().all(|c| c.iter().all(|&x| x == 0.0)));
 //! ```
 
@@ -39,6 +40,10 @@ pub const MAX_POOLED: usize = 16;
 pub const MAX_POOLED_BYTES: usize = 512 << 20;
 /// A matrix larger than this is not kept.
 pub const MAX_ONE_BYTES: usize = 256 << 20;
+/// A matrix smaller than this is allocated as before, not pooled: the allocator keeps
+/// such sizes on its heap already, and pooling them only held memory (daemon_bench at
+/// 2.3k vertices: the same speed, 40 MB more resident).
+pub const MIN_POOLED_BYTES: usize = 8 << 20;
 
 /// A pooled matrix and the shape it has room for.
 struct Entry {
@@ -66,9 +71,8 @@ fn entry_bytes(e: &Entry) -> usize {
 
 /// A zeroed `nrows x ncols` matrix, from the pool where one fits.
 pub fn zeros(nrows: usize, ncols: usize) -> Workspace {
-    // An empty placeholder must not hold on to a pooled matrix that another buffer of
-    // the same solve could use.
-    if !enabled() || nrows == 0 || ncols == 0 {
+    // Small ones (an empty placeholder among them) do not touch the pool.
+    if !enabled() || nrows * ncols * std::mem::size_of::<f64>() < MIN_POOLED_BYTES {
         return Workspace {
             entry: Some(Entry {
                 mat: Mat::zeros(nrows, ncols),
