@@ -70,7 +70,8 @@ fn one_and_two_kernel_threads_give_the_same_bits() {
 
 /// The solver's reused workspaces (spectrum::pool) have other column strides than fresh
 /// matrices; the spectrum must not depend on that. Three solves in one process (the
-/// previous frame, then this one cold and warm), so the later ones run on pooled buffers.
+/// previous frame, then this one cold and warm), so the later ones run on pooled buffers
+/// (at 10k vertices and k = 60 the basis and the Ritz vectors are above the pool's 8 MB).
 #[test]
 fn pooled_workspaces_give_the_same_bits() {
     let dir = tempfile::tempdir().unwrap();
@@ -87,7 +88,7 @@ fn pooled_workspaces_give_the_same_bits() {
         let out = Command::new(env!("CARGO_BIN_EXE_hkt-track"))
             .arg("eigs")
             .arg(&b)
-            .args(["--k", "30", "--json", "--warm-from"])
+            .args(["--k", "60", "--json", "--warm-from"])
             .arg(&a)
             .env("HKT_EIGS_POOL", pool)
             .output()
