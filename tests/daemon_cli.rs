@@ -389,17 +389,20 @@ fn bad_configuration_is_refused_naming_the_key() {
 #[test]
 fn demo_refuses_a_bad_configuration_before_writing_anything() {
     let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("demo");
+    let demo = |cfg: &Path| {
+        Command::new(BIN)
+            .arg("demo")
+            .arg("--out")
+            .arg(&out)
+            .arg("--config")
+            .arg(cfg)
+            .output()
+            .unwrap()
+    };
     let cfg = tmp.path().join("bad.toml");
     fs::write(&cfg, "[eigen]\nk = 1\n").unwrap();
-    let out = tmp.path().join("demo");
-    let o = Command::new(BIN)
-        .arg("demo")
-        .arg("--out")
-        .arg(&out)
-        .arg("--config")
-        .arg(&cfg)
-        .output()
-        .unwrap();
+    let o = demo(&cfg);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("eigen.k") && err.contains("bad.toml"), "{err}");
@@ -409,14 +412,7 @@ fn demo_refuses_a_bad_configuration_before_writing_anything() {
         out.display()
     );
     // A missing file is named as well.
-    let o = Command::new(BIN)
-        .arg("demo")
-        .arg("--out")
-        .arg(&out)
-        .arg("--config")
-        .arg(tmp.path().join("nowhere.toml"))
-        .output()
-        .unwrap();
+    let o = demo(&tmp.path().join("nowhere.toml"));
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("nowhere.toml"));
     assert!(!out.exists());

@@ -26,6 +26,25 @@ fn two_spheres() -> Mesh {
     ])
 }
 
+/// `a.off`, an icosphere, and `b.off`, the same faces stretched along `axis` by `factor`
+/// (a previous frame and the next one, for warm starts).
+fn sphere_and_stretched(
+    dir: &Path,
+    level: u32,
+    axis: usize,
+    factor: f64,
+) -> (std::path::PathBuf, std::path::PathBuf) {
+    let (a, b) = (dir.join("a.off"), dir.join("b.off"));
+    let m = shapes::icosphere(level);
+    write_off(&a, &m);
+    let mut m2 = m.clone();
+    for p in &mut m2.positions {
+        p[axis] *= factor;
+    }
+    write_off(&b, &m2);
+    (a, b)
+}
+
 fn eigs(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_hkt-track"))
         .arg("eigs")
@@ -35,11 +54,17 @@ fn eigs(args: &[&str]) -> std::process::Output {
 }
 
 fn eigs_json_with_threads(mesh: &Path, threads: &str) -> serde_json::Value {
+    let mesh = mesh.to_str().unwrap();
+    eigs_json_with_env(&[mesh, "--k", "30"], ("HKT_EIGS_THREADS", threads))
+}
+
+/// `eigs ARGS --json` with one environment variable set; the parsed output.
+fn eigs_json_with_env(args: &[&str], (key, value): (&str, &str)) -> serde_json::Value {
     let out = Command::new(env!("CARGO_BIN_EXE_hkt-track"))
         .arg("eigs")
-        .arg(mesh)
-        .args(["--k", "30", "--json"])
-        .env("HKT_EIGS_THREADS", threads)
+        .args(args)
+        .arg("--json")
+        .env(key, value)
         .output()
         .expect("run hkt-track");
     assert!(
@@ -75,30 +100,10 @@ fn one_and_two_kernel_threads_give_the_same_bits() {
 #[test]
 fn pooled_workspaces_give_the_same_bits() {
     let dir = tempfile::tempdir().unwrap();
-    let a = dir.path().join("a.off");
-    let b = dir.path().join("b.off");
-    let m = shapes::icosphere(5);
-    write_off(&a, &m);
-    let mut m2 = m.clone();
-    for p in &mut m2.positions {
-        p[0] *= 1.1;
-    }
-    write_off(&b, &m2);
-    let run = |pool: &str| -> serde_json::Value {
-        let out = Command::new(env!("CARGO_BIN_EXE_hkt-track"))
-            .arg("eigs")
-            .arg(&b)
-            .args(["--k", "60", "--json", "--warm-from"])
-            .arg(&a)
-            .env("HKT_EIGS_POOL", pool)
-            .output()
-            .expect("run hkt-track");
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        serde_json::from_slice(&out.stdout).unwrap()
+    let (a, b) = sphere_and_stretched(dir.path(), 5, 0, 1.1);
+    let (a, b) = (a.to_str().unwrap(), b.to_str().unwrap());
+    let run = |pool: &str| {
+        eigs_json_with_env(&[b, "--k", "60", "--warm-from", a], ("HKT_EIGS_POOL", pool))
     };
     let fresh = run("0");
     let pooled = run("1");
@@ -159,15 +164,7 @@ fn json_output_has_the_contract_keys() {
 #[test]
 fn warm_from_reports_cold_and_warm() {
     let dir = tempfile::tempdir().unwrap();
-    let a = dir.path().join("a.off");
-    let b = dir.path().join("b.off");
-    let m = shapes::icosphere(4);
-    write_off(&a, &m);
-    let mut m2 = m.clone();
-    for p in &mut m2.positions {
-        p[2] *= 1.05;
-    }
-    write_off(&b, &m2);
+    let (a, b) = sphere_and_stretched(dir.path(), 4, 2, 1.05);
     let out = eigs(&[
         b.to_str().unwrap(),
         "--k",
