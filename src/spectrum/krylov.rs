@@ -413,7 +413,8 @@ pub fn krylov_schur(
     .min(n);
     let keep = params.keep.clamp(nev, m.saturating_sub(bw).max(nev));
 
-    // The large buffers come from the pool (pages already mapped, see spectrum::pool).
+    // Buffers that grow with n or the basis come from the pool (pages already mapped;
+    // it leaves the small ones to the allocator, see spectrum::pool).
     let mut v = pool::zeros(n, m_first);
     let mut w = Mat::<f64>::zeros(n, bw);
     let mut h = pool::zeros(m_first, m_first);

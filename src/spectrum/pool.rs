@@ -10,7 +10,8 @@
 //! one with room for frames a few per cent larger) and takes it back when the [`Workspace`] is dropped. The matrix is zeroed
 //! either way, so a solve computes exactly what it would with `Mat::zeros`; only the
 //! column stride may be larger, which no kernel's arithmetic depends on (tested: the
-//! same eigenpairs to the bit with and without the pool, `HKT_EIGS_POOL=0`).
+//! same eigenvalues, residuals and orthogonality error to the bit with and without the
+//! pool, `HKT_EIGS_POOL=0`; daemon_bench's tracks score the same).
 //!
 //! The pool keeps at most [`MAX_POOLED`] matrices and [`MAX_POOLED_BYTES`] in all;
 //! matrices under [`MIN_POOLED_BYTES`] are not pooled, and one larger than
