@@ -983,6 +983,9 @@ fn run_frame(args: &[String]) {
                 "dirichlet_warm": median(&mut dw_s), "dirichlet_cold": median(&mut dc_s),
             },
             "dirichlet_warm_vs_cold_max_eigenvalue_diff_rel_lambda_k": diff,
+            // what the solver's workspace pool holds after these solves (spectrum::pool)
+            "pool": {"matrices": hkt_track::spectrum::pool::pooled().0,
+                     "mb": hkt_track::spectrum::pool::pooled().1 as f64 / 1e6},
         })
     );
 }

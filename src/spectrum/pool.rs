@@ -34,10 +34,12 @@ use std::sync::Mutex;
 
 use faer::Mat;
 
-/// Most matrices kept for reuse (a solve takes about eight; the tracker runs two at once).
+/// Most matrices kept for reuse (up to six of a solve's are above MIN_POOLED_BYTES at
+/// 10k vertices; the tracker runs two solves at once).
 pub const MAX_POOLED: usize = 16;
-/// Most bytes kept for reuse, all pooled matrices together (two solves at 10k vertices
-/// and k = 150 hold about 240 MB).
+/// Most bytes kept for reuse, all pooled matrices together (after Neumann and Dirichlet
+/// solves on ~9.8k-vertex captures it holds 7 matrices, 126 MB at k = 100 and 183 MB at
+/// k = 150: `bench_eigs frame` prints it).
 pub const MAX_POOLED_BYTES: usize = 512 << 20;
 /// A matrix larger than this is not kept.
 pub const MAX_ONE_BYTES: usize = 256 << 20;
@@ -75,12 +77,8 @@ pub fn zeros(nrows: usize, ncols: usize) -> Workspace {
     // Small ones (an empty placeholder among them) do not touch the pool.
     if !enabled() || nrows * ncols * std::mem::size_of::<f64>() < MIN_POOLED_BYTES {
         return Workspace {
-            entry: Some(Entry {
-                mat: Mat::zeros(nrows, ncols),
-                rows: nrows,
-                cols: ncols,
-            }),
-            pooled: false,
+            mat: Mat::zeros(nrows, ncols),
+            room: None,
         };
     }
     let taken = {
@@ -96,70 +94,80 @@ pub fn zeros(nrows: usize, ncols: usize) -> Workspace {
             .map(|(i, _)| i)
             .map(|i| pool.swap_remove(i))
     };
-    let entry = match taken {
-        Some(mut e) => {
+    match taken {
+        Some(Entry {
+            mut mat,
+            rows,
+            cols,
+        }) => {
             // Capacity is kept: truncating and growing again only writes the zeros.
-            e.mat.truncate(0, 0);
-            e.mat.resize_with(nrows, ncols, |_, _| 0.0);
-            e
+            mat.truncate(0, 0);
+            mat.resize_with(nrows, ncols, |_, _| 0.0);
+            Workspace {
+                mat,
+                room: Some((rows, cols)),
+            }
         }
         None => {
             // Room for the next frames, whose vertex counts differ by a few per cent.
             let rows = nrows + nrows / 16;
             let mut mat = Mat::zeros(rows, ncols);
             mat.truncate(nrows, ncols);
-            Entry {
+            Workspace {
                 mat,
-                rows,
-                cols: ncols,
+                room: Some((rows, ncols)),
             }
         }
-    };
-    Workspace {
-        entry: Some(entry),
-        pooled: true,
     }
 }
 
 /// A matrix from [`zeros`]; derefs to `Mat<f64>` and goes back to the pool on drop.
 pub struct Workspace {
-    entry: Option<Entry>,
-    pooled: bool,
+    mat: Mat<f64>,
+    /// The shape its memory has room for, when it goes back to the pool.
+    room: Option<(usize, usize)>,
 }
 
 impl Deref for Workspace {
     type Target = Mat<f64>;
     fn deref(&self) -> &Mat<f64> {
-        &self.entry.as_ref().expect("workspace in use").mat
+        &self.mat
     }
 }
 
 impl DerefMut for Workspace {
     fn deref_mut(&mut self) -> &mut Mat<f64> {
-        &mut self.entry.as_mut().expect("workspace in use").mat
+        &mut self.mat
     }
 }
 
 impl Drop for Workspace {
     fn drop(&mut self) {
-        let Some(e) = self.entry.take() else { return };
-        let bytes = entry_bytes;
-        if !self.pooled || bytes(&e) > MAX_ONE_BYTES {
+        let Some((rows, cols)) = self.room else {
+            return;
+        };
+        let e = Entry {
+            mat: std::mem::replace(&mut self.mat, Mat::new()),
+            rows,
+            cols,
+        };
+        if entry_bytes(&e) > MAX_ONE_BYTES {
             return;
         }
         let mut pool = POOL.lock().unwrap_or_else(|p| p.into_inner());
         pool.push(e);
         // Over a limit: the smallest go first (the large ones are the costly ones to map).
-        while pool.len() > MAX_POOLED || pool.iter().map(bytes).sum::<usize>() > MAX_POOLED_BYTES {
+        let mut total: usize = pool.iter().map(entry_bytes).sum();
+        while pool.len() > MAX_POOLED || total > MAX_POOLED_BYTES {
             let Some(i) = pool
                 .iter()
                 .enumerate()
-                .min_by_key(|(i, e)| (bytes(e), *i))
+                .min_by_key(|(i, e)| (entry_bytes(e), *i))
                 .map(|(i, _)| i)
             else {
                 break;
             };
-            pool.swap_remove(i);
+            total -= entry_bytes(&pool.swap_remove(i));
         }
     }
 }
