@@ -30,6 +30,9 @@ pub struct Args {
     /// Eigenpairs per mesh.
     #[arg(long, default_value_t = EigenParams::default().k)]
     pub k: usize,
+    /// Eigensolver tolerance (max relative residual) for every spectrum of the run.
+    #[arg(long, default_value_t = EigenParams::default().tol)]
+    pub tol: f64,
     /// Seed for noise, holes, shuffles and the matcher's sampling.
     #[arg(long, default_value_t = 0x5eed)]
     pub seed: u64,
@@ -40,6 +43,9 @@ pub struct Args {
 
 /// Run the subcommand.
 pub fn run(args: &Args) -> anyhow::Result<()> {
+    if !(args.tol > 0.0 && args.tol < 1.0) {
+        anyhow::bail!("--tol {} is not in (0, 1)", args.tol);
+    }
     let names: Vec<String> = match &args.pairs {
         Some(v) => v.clone(),
         None => pairs::DEFAULT_PAIRS.iter().map(|s| s.to_string()).collect(),
@@ -64,6 +70,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let params = EvalParams {
         eigen: EigenParams {
             k: args.k,
+            tol: args.tol,
             ..EigenParams::default()
         },
         methods: MethodSpec::standard(&MatchParams {
