@@ -246,6 +246,15 @@ pub struct TracksSection {
     pub report_located: bool,
     /// Reference matches fewer than this share of the smaller feature set are not used.
     pub ref_min_share: f64,
+    /// Weight of a track's previous point carried by the motion of nearby matches
+    /// against the point found on this frame (0 = export the point found).
+    pub smooth_weight: f64,
+    /// The carried point counts only within this share of `sqrt(area)` of the found one.
+    pub smooth_gate: f64,
+    /// Previous-frame matches whose motion carries a point.
+    pub smooth_neighbours: usize,
+    /// Polishing radius of the exported points, mean edge lengths (0 = off).
+    pub polish_radius: f64,
 }
 
 impl Default for TracksSection {
@@ -261,6 +270,10 @@ impl Default for TracksSection {
             locate: true,
             report_located: t.report_located,
             ref_min_share: t.ref_min_share,
+            smooth_weight: t.smooth_weight,
+            smooth_gate: t.smooth_gate,
+            smooth_neighbours: t.smooth_neighbours,
+            polish_radius: t.polish_radius,
         }
     }
 }
@@ -277,6 +290,10 @@ impl TracksSection {
             position_ratio: self.position_ratio,
             report_located: self.report_located,
             ref_min_share: self.ref_min_share,
+            smooth_weight: self.smooth_weight,
+            smooth_gate: self.smooth_gate,
+            smooth_neighbours: self.smooth_neighbours,
+            polish_radius: self.polish_radius,
         }
     }
 }
@@ -386,6 +403,8 @@ impl Config {
             ("tracks.prev_weight", t.prev_weight),
             ("tracks.ref_weight", t.ref_weight),
             ("tracks.position_weight", t.position_weight),
+            ("tracks.smooth_weight", t.smooth_weight),
+            ("tracks.polish_radius", t.polish_radius),
         ] {
             if !(w.is_finite() && w >= 0.0) {
                 return Err(bad(key, format!("{w} must be a finite number >= 0")));
@@ -401,6 +420,18 @@ impl Config {
             return Err(bad(
                 "tracks.ref_min_share",
                 format!("{} is not in [0, 1]", t.ref_min_share),
+            ));
+        }
+        if !(t.smooth_gate.is_finite() && t.smooth_gate > 0.0) {
+            return Err(bad(
+                "tracks.smooth_gate",
+                format!("{} must be a finite number > 0", t.smooth_gate),
+            ));
+        }
+        if !(1..=64).contains(&t.smooth_neighbours) {
+            return Err(bad(
+                "tracks.smooth_neighbours",
+                format!("{} is not in 1..=64", t.smooth_neighbours),
             ));
         }
         if t.max_gap > 1_000_000 {
@@ -585,6 +616,12 @@ mod tests {
             ("[frames]\nrescan_ms = 1\n", "frames.rescan_ms"),
             ("[frames]\nmax_file_bytes = 0\n", "frames.max_file_bytes"),
             ("[tracks]\nmin_confidence = 1.5\n", "tracks.min_confidence"),
+            ("[tracks]\nsmooth_weight = -1.0\n", "tracks.smooth_weight"),
+            ("[tracks]\nsmooth_gate = 0.0\n", "tracks.smooth_gate"),
+            (
+                "[tracks]\nsmooth_neighbours = 0\n",
+                "tracks.smooth_neighbours",
+            ),
             ("[pipeline]\nqueue_depth = 0\n", "pipeline.queue_depth"),
             ("[match]\ntau_one = -1.0\n", "match.tau_one"),
             ("[mesh.smooth]\nmu = -0.4\n", "mesh.smooth.mu"),

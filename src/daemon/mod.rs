@@ -1120,7 +1120,7 @@ fn commit_good<P: FrameProcessor>(
             .and_then(|rg| eq8_error(&mut geo, rg, &pairs(&ref_matches)))
             .map(|q| q.mean)
     };
-    let point_of = match (&*c.reference, is_reference) {
+    let mut point_of: Vec<usize> = match (&*c.reference, is_reference) {
         (Some(r), false) => placement::place_tracks(
             proc,
             shape,
@@ -1132,6 +1132,39 @@ fn commit_good<P: FrameProcessor>(
         ),
         _ => out.assignments.iter().map(|a| a.vertex).collect(),
     };
+    // Live tracks no feature continued, at their located point (confident ones only).
+    let mut located: Vec<(u64, usize, f64)> = Vec::new();
+    if c.st.tracks.params.report_located {
+        let seen: std::collections::BTreeSet<u64> =
+            out.assignments.iter().map(|a| a.track).collect();
+        for (&t, &(v, score)) in &ref_located {
+            if score >= LOCATED_MIN_SCORE
+                && !seen.contains(&t)
+                && c.st.tracks.note_located(job.index, t, mesh.positions[v])
+            {
+                located.push((t, v, score));
+            }
+        }
+    }
+    if let (Some(r), false) = (&*c.reference, is_reference) {
+        placement::polish_points(
+            mesh,
+            proc.mesh(r),
+            &c.st.tracks,
+            &out,
+            &mut point_of,
+            &mut located,
+        );
+    }
+    placement::smooth_points(
+        mesh,
+        c.previous.as_ref().map(|p| proc.mesh(p)),
+        if is_reference { &[] } else { &prev_matches },
+        &mut c.st.tracks,
+        &out,
+        &mut point_of,
+        &mut located,
+    );
     let tracks_ms = ms(t);
 
     // Records in file numbering.
@@ -1158,27 +1191,16 @@ fn commit_good<P: FrameProcessor>(
         .collect();
     // Live tracks no feature continued, at their located point (confident ones only).
     let mut features = features;
-    if c.st.tracks.params.report_located {
-        let seen: std::collections::BTreeSet<u64> =
-            out.assignments.iter().map(|a| a.track).collect();
-        for (&t, &(v, score)) in &ref_located {
-            if score >= LOCATED_MIN_SCORE
-                && !seen.contains(&t)
-                && c.st.tracks.note_located(job.index, t, mesh.positions[v])
-            {
-                features.push(FeatureRecord {
-                    track: t,
-                    vertex: mesh.source_index[v],
-                    position: file_positions[v],
-                    feature_vertex: None,
-                    confidence: score,
-                    source: crate::tracks::Source::Located,
-                    ref_vertex: None,
-                    prev_vertex: None,
-                });
-            }
-        }
-    }
+    features.extend(located.iter().map(|&(t, v, score)| FeatureRecord {
+        track: t,
+        vertex: mesh.source_index[v],
+        position: file_positions[v],
+        feature_vertex: None,
+        confidence: score,
+        source: crate::tracks::Source::Located,
+        ref_vertex: None,
+        prev_vertex: None,
+    }));
     let s = out.stats;
     let mut record = FrameRecord {
         schema: export::FRAME_SCHEMA.into(),

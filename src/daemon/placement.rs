@@ -2,7 +2,11 @@
 //! on the new frame ([`FrameProcessor::locate`], diffusion distances to matched
 //! landmarks), before the track update (where the position evidence looks for a track,
 //! and where a track no feature continues is reported) and after it (the point each
-//! track is exported at; reference points for tracks born on this frame).
+//! track is exported at; reference points for tracks born on this frame). The exported
+//! points are then polished against their neighbours ([`polish_points`]) and smoothed
+//! over time ([`smooth_points`]): each frame's point errs by about the scoring radius
+//! afresh, and the previous frame's point carried by the local motion is a second,
+//! independent estimate.
 
 use std::collections::BTreeMap;
 
@@ -70,10 +74,8 @@ pub(super) fn locate_previous_tracks<P: FrameProcessor>(
             ids.push(*t);
         }
     }
-    for (&t, m) in ids
-        .iter()
-        .zip(proc.locate(shape, r, &landmarks, &queries, &near))
-    {
+    let found = proc.locate(shape, r, &landmarks, &queries, &near);
+    for (&t, m) in ids.iter().zip(found) {
         if let Some(m) = m {
             ref_located.insert(t, (m.a, m.score));
             predicted.push(Prediction {
@@ -197,4 +199,298 @@ pub(super) fn place_tracks<P: FrameProcessor>(
         }
     }
     point_of
+}
+
+/// Polish the exported points ([`crate::tracks::TrackParams::polish_radius`]): each
+/// track's point on this frame may move to the vertex nearby whose straight-line
+/// distances to the points of the tracks nearest it agree best with those of the tracks'
+/// reference points on the reference (`reference`), which stay; as the matcher polishes
+/// match ends ([`crate::hkt::polish`]), so the same gates (a point its neighbours already
+/// agree with stays; a move must cut the disagreement by 30 %). Points are the
+/// assignments' (`point_of`) and the located tracks' (`located`).
+pub(super) fn polish_points(
+    mesh: &crate::mesh::Mesh,
+    reference: &crate::mesh::Mesh,
+    state: &TrackState,
+    out: &FrameTracks,
+    point_of: &mut [usize],
+    located: &mut [(u64, usize, f64)],
+) {
+    let radius = state.params.polish_radius;
+    if radius <= 0.0 {
+        return;
+    }
+    let ref_point = |t: u64| state.tracks.get(&t).and_then(|x| x.ref_point);
+    let mut ends: Vec<(usize, usize)> = Vec::new();
+    let mut slot: Vec<&mut usize> = Vec::new();
+    let points = out
+        .assignments
+        .iter()
+        .map(|a| a.track)
+        .zip(point_of.iter_mut())
+        .chain(located.iter_mut().map(|l| (l.0, &mut l.1)));
+    for (track, v) in points {
+        if let Some(rp) = ref_point(track) {
+            ends.push((*v, rp));
+            slot.push(v);
+        }
+    }
+    let p = crate::hkt::polish::PolishParams {
+        radius,
+        ..Default::default()
+    };
+    crate::hkt::polish::polish_one_side(mesh, reference, &mut ends, &p);
+    for (&(v, _), s) in ends.iter().zip(slot) {
+        *s = v;
+    }
+}
+
+/// Smooth the exported points over time ([`crate::tracks::TrackParams::smooth_weight`]):
+/// a track exported on the previous good frame has a second estimate of its point, the
+/// previous point moved by the mean motion of the nearest previous-frame matches
+/// (`prev_matches`: `a` = vertex of `mesh`, `b` = vertex of `prev`). The point exported
+/// is the vertex nearest the weighted mean of the two, searched over the surface around
+/// the point found (so it does not jump a gap to another limb), unless they lie more
+/// than the gate apart. Why: the point found each frame (located from the reference, or
+/// the detected feature) errs by a few per cent of `sqrt(area)` afresh every frame, the
+/// carried one by the motion estimate's error, and the mean of the two errs less; the
+/// errors of a track near the 5 % scoring radius then cross it less often. Every
+/// exported point is noted in the state for the next frame.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn smooth_points(
+    mesh: &crate::mesh::Mesh,
+    prev: Option<&crate::mesh::Mesh>,
+    prev_matches: &[Match],
+    state: &mut TrackState,
+    out: &FrameTracks,
+    point_of: &mut [usize],
+    located: &mut [(u64, usize, f64)],
+) {
+    let p = state.params;
+    let unit = mesh.total_area().sqrt();
+    let d = crate::mesh::dist;
+    let adj = (p.smooth_weight > 0.0 && prev.is_some() && !prev_matches.is_empty())
+        .then(|| crate::mesh::topology::vertex_neighbors(mesh));
+    let mut near: Vec<(f64, usize)> = Vec::with_capacity(prev_matches.len());
+    let mut points: Vec<(u64, &mut usize)> = out
+        .assignments
+        .iter()
+        .map(|a| a.track)
+        .zip(point_of.iter_mut())
+        .chain(located.iter_mut().map(|l| (l.0, &mut l.1)))
+        .collect();
+    for (track, v) in points.iter_mut() {
+        if let (Some(adj), Some(pm), Some(was)) = (&adj, prev, state.exported_on_previous(*track)) {
+            near.clear();
+            near.extend(
+                prev_matches
+                    .iter()
+                    .enumerate()
+                    .map(|(i, m)| (d(pm.positions[m.b], was), i)),
+            );
+            near.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+            near.truncate(p.smooth_neighbours.max(1));
+            let mut motion = [0.0; 3];
+            for &(_, i) in near.iter() {
+                let m = &prev_matches[i];
+                for (c, x) in motion.iter_mut().enumerate() {
+                    *x += mesh.positions[m.a][c] - pm.positions[m.b][c];
+                }
+            }
+            let carried: [f64; 3] = std::array::from_fn(|c| was[c] + motion[c] / near.len() as f64);
+            let found = mesh.positions[**v];
+            if d(carried, found) <= p.smooth_gate * unit {
+                let w = p.smooth_weight;
+                let target: [f64; 3] =
+                    std::array::from_fn(|c| (found[c] + w * carried[c]) / (1.0 + w));
+                **v = nearest_on_surface(mesh, adj, **v, target, 1.5 * d(target, found));
+            }
+        }
+    }
+    for (track, v) in points {
+        state.note_exported(track, mesh.positions[*v]);
+    }
+}
+
+/// The vertex nearest `target` among those connected to `start` over edges within
+/// `reach` of it (`start` itself if none is nearer).
+fn nearest_on_surface(
+    mesh: &crate::mesh::Mesh,
+    adj: &crate::mesh::topology::Adjacency,
+    start: usize,
+    target: [f64; 3],
+    reach: f64,
+) -> usize {
+    let d = crate::mesh::dist;
+    let c = mesh.positions[start];
+    let mut best = (d(c, target), start);
+    let mut seen = std::collections::BTreeSet::from([start]);
+    let mut queue = std::collections::VecDeque::from([start]);
+    while let Some(v) = queue.pop_front() {
+        for &w in adj.of(v) {
+            let w = w as usize;
+            if d(mesh.positions[w], c) <= reach && seen.insert(w) {
+                let e = d(mesh.positions[w], target);
+                if e < best.0 || (e == best.0 && w < best.1) {
+                    best = (e, w);
+                }
+                queue.push_back(w);
+            }
+        }
+    }
+    best.1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::shapes::grid;
+    use crate::tracks::{Assignment, FrameInput, TrackParams};
+
+    /// A 20 x 20 grid moved 2 units along x between two frames, every vertex matched to
+    /// itself; one track exported at (10, 10) on the first frame and found at (15, 10)
+    /// (3 units past where the motion takes it) on the second. Returns the point exported
+    /// on the second frame and the state after it.
+    fn second_point(params: TrackParams) -> ((f64, f64), TrackState) {
+        let prev = grid(20, 20);
+        let mut cur = prev.clone();
+        for p in &mut cur.positions {
+            p[0] += 2.0;
+        }
+        let id = |i: usize, j: usize| j * 21 + i;
+        let mut st = TrackState::new(params);
+        let first = st.update(&FrameInput::reference(0, &[id(10, 10)]));
+        let track = first.assignments[0].track;
+        st.note_exported(track, prev.positions[id(10, 10)]);
+        let matches: Vec<Match> = (0..prev.vertex_count())
+            .map(|v| Match {
+                a: v,
+                b: v,
+                score: 1.0,
+            })
+            .collect();
+        let found = id(13, 10);
+        st.update(&FrameInput {
+            frame: 1,
+            features: &[found],
+            ref_matches: &[],
+            prev_matches: &[],
+            is_reference: false,
+            positions: &[],
+            predicted: &[],
+        });
+        let out = FrameTracks {
+            assignments: vec![Assignment {
+                vertex: found,
+                track,
+                confidence: 1.0,
+                source: Source::Previous,
+                ref_vertex: None,
+                prev_vertex: None,
+            }],
+            stats: Default::default(),
+        };
+        let mut point_of = vec![found];
+        smooth_points(
+            &cur,
+            Some(&prev),
+            &matches,
+            &mut st,
+            &out,
+            &mut point_of,
+            &mut [],
+        );
+        let p = cur.positions[point_of[0]];
+        ((p[0], p[1]), st)
+    }
+
+    #[test]
+    fn the_exported_point_is_the_weighted_mean_of_the_found_and_the_carried_one() {
+        // Carried: (10 + 2, 10); found: (15, 10); weight 3: (15 + 3 * 12) / 4 = 12.75,
+        // whose nearest vertex is at x = 13.
+        let ((x, y), st) = second_point(TrackParams {
+            smooth_weight: 3.0,
+            smooth_gate: 0.2,
+            ..TrackParams::default()
+        });
+        assert_eq!((x, y), (13.0, 10.0));
+        // The exported point is what the next frame carries.
+        let t = *st.tracks.keys().next().unwrap();
+        assert_eq!(
+            st.tracks[&t].exported.map(|(p, _)| p.map(f64::from_bits)),
+            Some([13.0, 10.0, 0.0])
+        );
+        // Weight 1: 13.5 (ties go to the lower vertex number, x = 13); a heavy weight
+        // follows the motion: 12.
+        let ((x, _), _) = second_point(TrackParams {
+            smooth_weight: 1.0,
+            smooth_gate: 0.2,
+            ..TrackParams::default()
+        });
+        assert_eq!(x, 13.0);
+        let ((x, _), _) = second_point(TrackParams {
+            smooth_weight: 100.0,
+            smooth_gate: 0.2,
+            ..TrackParams::default()
+        });
+        assert_eq!(x, 12.0);
+    }
+
+    #[test]
+    fn no_smoothing_when_off_or_when_the_two_points_lie_beyond_the_gate() {
+        // Off: the found point.
+        let ((x, _), _) = second_point(TrackParams {
+            smooth_weight: 0.0,
+            ..TrackParams::default()
+        });
+        assert_eq!(x, 15.0);
+        // 3 units apart; sqrt(area) = 20, so a gate of 0.1 (2 units) keeps the found
+        // point (a correction), 0.2 (4 units) smooths.
+        let ((x, _), _) = second_point(TrackParams {
+            smooth_weight: 3.0,
+            smooth_gate: 0.1,
+            ..TrackParams::default()
+        });
+        assert_eq!(x, 15.0);
+        let ((x, _), _) = second_point(TrackParams {
+            smooth_weight: 3.0,
+            smooth_gate: 0.2,
+            ..TrackParams::default()
+        });
+        assert_eq!(x, 13.0);
+    }
+
+    #[test]
+    fn polishing_puts_a_point_back_where_its_neighbours_agree() {
+        // Reference and frame the same 20 x 20 grid; tracks anchored at every third
+        // vertex; one track's point 2 vertices off.
+        let mesh = grid(20, 20);
+        let id = |i: usize, j: usize| j * 21 + i;
+        let anchors: Vec<usize> = (1..20)
+            .step_by(3)
+            .flat_map(|j| (1..20).step_by(3).map(move |i| id(i, j)))
+            .collect();
+        let run = |radius: f64| -> (usize, Vec<usize>) {
+            let mut st = TrackState::new(TrackParams {
+                polish_radius: radius,
+                ..TrackParams::default()
+            });
+            let out = st.update(&FrameInput::reference(0, &anchors));
+            let mut point_of: Vec<usize> = out.assignments.iter().map(|a| a.vertex).collect();
+            let k = anchors.iter().position(|&v| v == id(10, 10)).unwrap();
+            point_of[k] = id(12, 10);
+            polish_points(&mesh, &mesh, &st, &out, &mut point_of, &mut []);
+            (k, point_of)
+        };
+        let (k, polished) = run(3.0);
+        assert_eq!(polished[k], id(10, 10));
+        // The others agree already and stay.
+        for (i, (&p, &a)) in polished.iter().zip(&anchors).enumerate() {
+            if i != k {
+                assert_eq!(p, a);
+            }
+        }
+        let (k, off) = run(0.0);
+        assert_eq!(off[k], id(12, 10));
+    }
 }

@@ -98,6 +98,30 @@ pub fn polish(a: &Mesh, b: &Mesh, matches: &mut [Match], p: &PolishParams) -> us
     moves
 }
 
+/// Polish only the first end of each pair `(moving, fixed)`: `moving` on the mesh
+/// `mesh`, the fixed ends on `other` stay where they are (for points whose other end is
+/// an identity, such as a track's point on the reference). Returns the number of moves.
+pub fn polish_one_side(
+    mesh: &Mesh,
+    other: &Mesh,
+    ends: &mut [(usize, usize)],
+    p: &PolishParams,
+) -> usize {
+    if p.radius <= 0.0 || p.neighbours == 0 || ends.len() <= p.neighbours {
+        return 0;
+    }
+    let adj = topology::vertex_neighbors(mesh);
+    let mut moves = 0;
+    for _ in 0..p.rounds {
+        let m = polish_side(mesh, &adj, other, ends, p);
+        moves += m;
+        if m == 0 {
+            break;
+        }
+    }
+    moves
+}
+
 /// Move the first end of each pair `(moving, fixed)` on `mesh` (module docs).
 fn polish_side(
     mesh: &Mesh,

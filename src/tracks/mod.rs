@@ -89,6 +89,24 @@ pub struct TrackParams {
     /// that frame ([`TrackParams::reference_usable`]).
     #[serde(default = "default_ref_min_share")]
     pub ref_min_share: f64,
+    /// Weight of a track's previous point, carried to this frame by the motion of the
+    /// nearest previous-frame matches, against the point found for it on this frame: the
+    /// exported point is their weighted mean (on the surface); 0 exports the point found.
+    #[serde(default = "default_smooth_weight")]
+    pub smooth_weight: f64,
+    /// The carried point is used only when it lies within this share of `sqrt(area)` of
+    /// the point found (farther, the found point is taken as a correction).
+    #[serde(default = "default_smooth_gate")]
+    pub smooth_gate: f64,
+    /// Previous-frame matches nearest to the point whose mean motion carries it.
+    #[serde(default = "default_smooth_neighbours")]
+    pub smooth_neighbours: usize,
+    /// Before the smoothing, each exported point may move to the vertex within this many
+    /// mean edge lengths whose straight-line distances to the neighbouring tracks' points
+    /// agree best with their reference points' ([`crate::hkt::polish::polish_one_side`]);
+    /// 0 = off.
+    #[serde(default = "default_polish_radius")]
+    pub polish_radius: f64,
 }
 
 fn default_prev_weight() -> f64 {
@@ -108,6 +126,18 @@ fn default_report_located() -> bool {
 }
 fn default_ref_min_share() -> f64 {
     TrackParams::default().ref_min_share
+}
+fn default_smooth_weight() -> f64 {
+    TrackParams::default().smooth_weight
+}
+fn default_smooth_gate() -> f64 {
+    TrackParams::default().smooth_gate
+}
+fn default_smooth_neighbours() -> usize {
+    TrackParams::default().smooth_neighbours
+}
+fn default_polish_radius() -> f64 {
+    TrackParams::default().polish_radius
 }
 
 impl Default for TrackParams {
@@ -136,6 +166,10 @@ impl Default for TrackParams {
             // 79.4 -> 81.9 %, switches 20.9 -> 10.0 and 10.8 -> 8.1 per 100 object-frames,
             // drift -4.6 -> -6.9 and +1.2 -> -3.0 points (40 / 30 frames, seeds 0 / 1).
             ref_min_share: 0.2,
+            smooth_weight: 3.0,
+            smooth_gate: 0.15,
+            smooth_neighbours: 4,
+            polish_radius: 3.0,
         }
     }
 }
@@ -296,6 +330,10 @@ pub struct TrackInfo {
     /// born later ([`TrackState::set_reference_point`]).
     #[serde(default)]
     pub ref_point: Option<usize>,
+    /// Where it was last exported (`f64::to_bits` of x, y, z) and the good-frame counter
+    /// then ([`TrackState::note_exported`]).
+    #[serde(default)]
+    pub exported: Option<([u64; 3], u64)>,
 }
 
 impl TrackInfo {
@@ -719,6 +757,21 @@ impl TrackState {
         }
     }
 
+    /// The track's point was exported at `position` on this good frame (after
+    /// [`TrackState::update`]); no effect on tracks that are gone.
+    pub fn note_exported(&mut self, track: u64, position: [f64; 3]) {
+        if let Some(t) = self.tracks.get_mut(&track) {
+            t.exported = Some((position.map(f64::to_bits), self.good_frames));
+        }
+    }
+
+    /// Where the track's point was exported on the previous good frame, if it was (called
+    /// after this frame's [`TrackState::update`]).
+    pub fn exported_on_previous(&self, track: u64) -> Option<[f64; 3]> {
+        let (p, g) = self.tracks.get(&track)?.exported?;
+        (g + 1 == self.good_frames).then(|| p.map(f64::from_bits))
+    }
+
     /// Record where a live track's point lies on the reference frame (a reference
     /// vertex); no effect on tracks that are gone or already have one.
     pub fn set_reference_point(&mut self, track: u64, vertex: usize) {
@@ -741,6 +794,7 @@ impl TrackState {
                 anchor,
                 position: None,
                 ref_point: anchor,
+                exported: None,
             },
         );
         if let Some(r) = anchor {
