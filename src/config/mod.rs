@@ -618,12 +618,14 @@ mod tests {
             ("[tracks]\nmin_confidence = 1.5\n", "tracks.min_confidence"),
             ("[tracks]\nsmooth_weight = -1.0\n", "tracks.smooth_weight"),
             ("[tracks]\nsmooth_gate = 0.0\n", "tracks.smooth_gate"),
+            ("[tracks]\npolish_radius = -3.0\n", "tracks.polish_radius"),
             (
                 "[tracks]\nsmooth_neighbours = 0\n",
                 "tracks.smooth_neighbours",
             ),
             ("[pipeline]\nqueue_depth = 0\n", "pipeline.queue_depth"),
             ("[match]\ntau_one = -1.0\n", "match.tau_one"),
+            ("[match.views]\neigen_tol = 0.0\n", "match.views.eigen_tol"),
             ("[mesh.smooth]\nmu = -0.4\n", "mesh.smooth.mu"),
             ("[mesh.smooth]\nlambda = 1.5\n", "mesh.smooth.lambda"),
             (

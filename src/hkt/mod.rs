@@ -439,6 +439,12 @@ fn check_params(p: &MatchParams) -> Result<(), MatchError> {
             return Err(MatchError::BadParam(name, format!("{x} must be >= 0")));
         }
     }
+    if !(p.views.eigen_tol > 0.0 && p.views.eigen_tol < 1.0) {
+        return Err(MatchError::BadParam(
+            "views.eigen_tol",
+            format!("{} is not in (0, 1)", p.views.eigen_tol),
+        ));
+    }
     if !(0.0..1.0).contains(&pl.min_gain) {
         return Err(MatchError::BadParam(
             "polish.min_gain",

@@ -90,6 +90,11 @@ pub struct ViewParams {
     /// Polishing radius ([`PolishParams::radius`], mean edge lengths) of the best view's
     /// matches on the complete shape; the rest of [`MatchParams::polish`] applies.
     pub polish_radius: f64,
+    /// Tolerance of the virtual scans' eigensolves: the run's [`EigenParams::tol`] or this,
+    /// whichever is looser. The scans only rank directions and are matched at the
+    /// features' scale; at 1e-4 instead of 1e-8 six complete-vs-capture pairs gave the
+    /// same matches and scores with ~20 % less eigensolve time per scan.
+    pub eigen_tol: f64,
 }
 
 impl Default for ViewParams {
@@ -104,6 +109,7 @@ impl Default for ViewParams {
             closed_boundary: 0.5,
             open_boundary: 3.0,
             polish_radius: 3.0,
+            eigen_tol: 1e-4,
         }
     }
 }
@@ -545,11 +551,15 @@ fn scan_one(
     let cap = capture(complete, &camera, &cp, 0);
     let mesh = Mesh::new(cap.mesh.positions.clone(), cap.mesh.faces.clone());
     tried.vertices = mesh.vertex_count();
+    let view_eigen = EigenParams {
+        tol: eigen.tol.max(params.views.eigen_tol),
+        ..eigen.clone()
+    };
     let hit = cache.and_then(|(c, key)| c.get(key, az, el));
     tried.cached = hit.is_some();
     let (neumann, dirichlet) = match hit {
         Some(s) => (s.0.clone(), s.1.clone()),
-        None => match spectra_for(&mesh, eigen, &params.features) {
+        None => match spectra_for(&mesh, &view_eigen, &params.features) {
             Ok(x) => {
                 if let Some((c, key)) = cache {
                     c.put(key, az, el, std::sync::Arc::new(x.clone()));
