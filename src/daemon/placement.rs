@@ -404,16 +404,23 @@ mod tests {
         ((p[0], p[1]), st)
     }
 
+    /// [`second_point`] with this smoothing weight and gate: (x of the point, state).
+    fn smoothed(weight: f64, gate: f64) -> (f64, TrackState) {
+        let ((x, y), st) = second_point(TrackParams {
+            smooth_weight: weight,
+            smooth_gate: gate,
+            ..TrackParams::default()
+        });
+        assert_eq!(y, 10.0);
+        (x, st)
+    }
+
     #[test]
     fn the_exported_point_is_the_weighted_mean_of_the_found_and_the_carried_one() {
         // Carried: (10 + 2, 10); found: (15, 10); weight 3: (15 + 3 * 12) / 4 = 12.75,
         // whose nearest vertex is at x = 13.
-        let ((x, y), st) = second_point(TrackParams {
-            smooth_weight: 3.0,
-            smooth_gate: 0.2,
-            ..TrackParams::default()
-        });
-        assert_eq!((x, y), (13.0, 10.0));
+        let (x, st) = smoothed(3.0, 0.2);
+        assert_eq!(x, 13.0);
         // The exported point is what the next frame carries.
         let t = *st.tracks.keys().next().unwrap();
         assert_eq!(
@@ -422,42 +429,18 @@ mod tests {
         );
         // Weight 1: 13.5 (ties go to the lower vertex number, x = 13); a heavy weight
         // follows the motion: 12.
-        let ((x, _), _) = second_point(TrackParams {
-            smooth_weight: 1.0,
-            smooth_gate: 0.2,
-            ..TrackParams::default()
-        });
-        assert_eq!(x, 13.0);
-        let ((x, _), _) = second_point(TrackParams {
-            smooth_weight: 100.0,
-            smooth_gate: 0.2,
-            ..TrackParams::default()
-        });
-        assert_eq!(x, 12.0);
+        assert_eq!(smoothed(1.0, 0.2).0, 13.0);
+        assert_eq!(smoothed(100.0, 0.2).0, 12.0);
     }
 
     #[test]
     fn no_smoothing_when_off_or_when_the_two_points_lie_beyond_the_gate() {
         // Off: the found point.
-        let ((x, _), _) = second_point(TrackParams {
-            smooth_weight: 0.0,
-            ..TrackParams::default()
-        });
-        assert_eq!(x, 15.0);
+        assert_eq!(smoothed(0.0, 0.2).0, 15.0);
         // 3 units apart; sqrt(area) = 20, so a gate of 0.1 (2 units) keeps the found
         // point (a correction), 0.2 (4 units) smooths.
-        let ((x, _), _) = second_point(TrackParams {
-            smooth_weight: 3.0,
-            smooth_gate: 0.1,
-            ..TrackParams::default()
-        });
-        assert_eq!(x, 15.0);
-        let ((x, _), _) = second_point(TrackParams {
-            smooth_weight: 3.0,
-            smooth_gate: 0.2,
-            ..TrackParams::default()
-        });
-        assert_eq!(x, 13.0);
+        assert_eq!(smoothed(3.0, 0.1).0, 15.0);
+        assert_eq!(smoothed(3.0, 0.2).0, 13.0);
     }
 
     #[test]
