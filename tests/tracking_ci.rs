@@ -283,5 +283,7 @@ fn noisy_dance_is_denoised_and_outputs_keep_the_files_positions() {
 
 /// Mean accuracy the smoothing must add on the noisy dance. Measured 65.1 -> 77.1 %
 /// (12.0 points; switches 24.9 -> 13.5 per 100 object-frames) at the default 3
-/// iterations (79.3 % at 10); margin half.
-const MIN_DENOISE_GAIN: f64 = 0.06;
+/// iterations (79.3 % at 10). Since the tracker polishes and smooths its exported points
+/// (session 17), which the noisy frames gain from too, 77.8 -> 82.5 % (4.7 points;
+/// switches 14.6 -> 11.1); margin about half.
+const MIN_DENOISE_GAIN: f64 = 0.025;
