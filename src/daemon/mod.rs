@@ -1146,18 +1146,12 @@ fn commit_good<P: FrameProcessor>(
             }
         }
     }
-    if let (Some(r), false) = (&*c.reference, is_reference) {
-        placement::polish_points(
-            mesh,
-            proc.mesh(r),
-            &c.st.tracks,
-            &out,
-            &mut point_of,
-            &mut located,
-        );
-    }
-    placement::smooth_points(
+    placement::polish_and_smooth(
         mesh,
+        c.reference
+            .as_ref()
+            .filter(|_| !is_reference)
+            .map(|r| proc.mesh(r)),
         c.previous.as_ref().map(|p| proc.mesh(p)),
         if is_reference { &[] } else { &prev_matches },
         &mut c.st.tracks,
@@ -1189,7 +1183,7 @@ fn commit_good<P: FrameProcessor>(
                 .and_then(|v| prev_mesh.and_then(|m| m.source_index.get(v).copied())),
         })
         .collect();
-    // Live tracks no feature continued, at their located point (confident ones only).
+    // Then the located tracks (above).
     let mut features = features;
     features.extend(located.iter().map(|&(t, v, score)| FeatureRecord {
         track: t,

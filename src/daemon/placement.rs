@@ -201,6 +201,43 @@ pub(super) fn place_tracks<P: FrameProcessor>(
     point_of
 }
 
+/// The exported points' last two steps, on one adjacency of `mesh`: [`polish_points`]
+/// against the reference (`None` on the reference frame itself), then [`smooth_points`]
+/// (which also notes every exported point in the state for the next frame).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn polish_and_smooth(
+    mesh: &crate::mesh::Mesh,
+    reference: Option<&crate::mesh::Mesh>,
+    prev: Option<&crate::mesh::Mesh>,
+    prev_matches: &[Match],
+    state: &mut TrackState,
+    out: &FrameTracks,
+    point_of: &mut [usize],
+    located: &mut [(u64, usize, f64)],
+) {
+    let p = state.params;
+    let polishing = p.polish_radius > 0.0 && reference.is_some();
+    let smoothing = p.smooth_weight > 0.0 && prev.is_some() && !prev_matches.is_empty();
+    let adj = if polishing || smoothing {
+        crate::mesh::topology::vertex_neighbors(mesh)
+    } else {
+        Default::default()
+    };
+    if let (true, Some(r)) = (polishing, reference) {
+        polish_points(mesh, &adj, r, state, out, point_of, located);
+    }
+    smooth_points(
+        mesh,
+        &adj,
+        prev,
+        prev_matches,
+        state,
+        out,
+        point_of,
+        located,
+    );
+}
+
 /// Polish the exported points ([`crate::tracks::TrackParams::polish_radius`]): each
 /// track's point on this frame may move to the vertex nearby whose straight-line
 /// distances to the points of the tracks nearest it agree best with those of the tracks'
@@ -208,8 +245,9 @@ pub(super) fn place_tracks<P: FrameProcessor>(
 /// match ends ([`crate::hkt::polish`]), so the same gates (a point its neighbours already
 /// agree with stays; a move must cut the disagreement by 30 %). Points are the
 /// assignments' (`point_of`) and the located tracks' (`located`).
-pub(super) fn polish_points(
+fn polish_points(
     mesh: &crate::mesh::Mesh,
+    adj: &crate::mesh::topology::Adjacency,
     reference: &crate::mesh::Mesh,
     state: &TrackState,
     out: &FrameTracks,
@@ -239,7 +277,7 @@ pub(super) fn polish_points(
         radius,
         ..Default::default()
     };
-    crate::hkt::polish::polish_one_side(mesh, reference, &mut ends, &p);
+    crate::hkt::polish::polish_one_side(mesh, adj, reference, &mut ends, &p);
     for (&(v, _), s) in ends.iter().zip(slot) {
         *s = v;
     }
@@ -257,8 +295,9 @@ pub(super) fn polish_points(
 /// errors of a track near the 5 % scoring radius then cross it less often. Every
 /// exported point is noted in the state for the next frame.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn smooth_points(
+fn smooth_points(
     mesh: &crate::mesh::Mesh,
+    adj: &crate::mesh::topology::Adjacency,
     prev: Option<&crate::mesh::Mesh>,
     prev_matches: &[Match],
     state: &mut TrackState,
@@ -269,8 +308,7 @@ pub(super) fn smooth_points(
     let p = state.params;
     let unit = mesh.total_area().sqrt();
     let d = crate::mesh::dist;
-    let adj = (p.smooth_weight > 0.0 && prev.is_some() && !prev_matches.is_empty())
-        .then(|| crate::mesh::topology::vertex_neighbors(mesh));
+    let on = p.smooth_weight > 0.0 && !prev_matches.is_empty();
     let mut near: Vec<(f64, usize)> = Vec::with_capacity(prev_matches.len());
     let mut points: Vec<(u64, &mut usize)> = out
         .assignments
@@ -280,7 +318,7 @@ pub(super) fn smooth_points(
         .chain(located.iter_mut().map(|l| (l.0, &mut l.1)))
         .collect();
     for (track, v) in points.iter_mut() {
-        if let (Some(adj), Some(pm), Some(was)) = (&adj, prev, state.exported_on_previous(*track)) {
+        if let (true, Some(pm), Some(was)) = (on, prev, state.exported_on_previous(*track)) {
             near.clear();
             near.extend(
                 prev_matches
@@ -391,8 +429,9 @@ mod tests {
             stats: Default::default(),
         };
         let mut point_of = vec![found];
-        smooth_points(
+        polish_and_smooth(
             &cur,
+            None,
             Some(&prev),
             &matches,
             &mut st,
@@ -456,13 +495,23 @@ mod tests {
         let run = |radius: f64| -> (usize, Vec<usize>) {
             let mut st = TrackState::new(TrackParams {
                 polish_radius: radius,
+                smooth_weight: 0.0,
                 ..TrackParams::default()
             });
             let out = st.update(&FrameInput::reference(0, &anchors));
             let mut point_of: Vec<usize> = out.assignments.iter().map(|a| a.vertex).collect();
             let k = anchors.iter().position(|&v| v == id(10, 10)).unwrap();
             point_of[k] = id(12, 10);
-            polish_points(&mesh, &mesh, &st, &out, &mut point_of, &mut []);
+            polish_and_smooth(
+                &mesh,
+                Some(&mesh),
+                None,
+                &[],
+                &mut st,
+                &out,
+                &mut point_of,
+                &mut [],
+            );
             (k, point_of)
         };
         let (k, polished) = run(3.0);

@@ -99,10 +99,12 @@ pub fn polish(a: &Mesh, b: &Mesh, matches: &mut [Match], p: &PolishParams) -> us
 }
 
 /// Polish only the first end of each pair `(moving, fixed)`: `moving` on the mesh
-/// `mesh`, the fixed ends on `other` stay where they are (for points whose other end is
+/// `mesh` (`adj`: its [`topology::vertex_neighbors`]), the fixed ends on `other` stay
+/// where they are (for points whose other end is
 /// an identity, such as a track's point on the reference). Returns the number of moves.
 pub fn polish_one_side(
     mesh: &Mesh,
+    adj: &topology::Adjacency,
     other: &Mesh,
     ends: &mut [(usize, usize)],
     p: &PolishParams,
@@ -110,10 +112,9 @@ pub fn polish_one_side(
     if p.radius <= 0.0 || p.neighbours == 0 || ends.len() <= p.neighbours {
         return 0;
     }
-    let adj = topology::vertex_neighbors(mesh);
     let mut moves = 0;
     for _ in 0..p.rounds {
-        let m = polish_side(mesh, &adj, other, ends, p);
+        let m = polish_side(mesh, adj, other, ends, p);
         moves += m;
         if m == 0 {
             break;
