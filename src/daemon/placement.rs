@@ -202,8 +202,9 @@ pub(super) fn place_tracks<P: FrameProcessor>(
 }
 
 /// The exported points' last two steps, on one adjacency of `mesh`: [`polish_points`]
-/// against the reference (`None` on the reference frame itself), then [`smooth_points`]
-/// (which also notes every exported point in the state for the next frame).
+/// against the reference (`None` on the reference frame itself), then [`smooth_points`];
+/// last, every exported point is noted in the state for the next frame. The points are
+/// the assignments' (`point_of`) and the located tracks' (`located`).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn polish_and_smooth(
     mesh: &crate::mesh::Mesh,
@@ -216,26 +217,27 @@ pub(super) fn polish_and_smooth(
     located: &mut [(u64, usize, f64)],
 ) {
     let p = state.params;
-    let polishing = p.polish_radius > 0.0 && reference.is_some();
-    let smoothing = p.smooth_weight > 0.0 && prev.is_some() && !prev_matches.is_empty();
-    let adj = if polishing || smoothing {
-        crate::mesh::topology::vertex_neighbors(mesh)
-    } else {
-        Default::default()
-    };
-    if let (true, Some(r)) = (polishing, reference) {
-        polish_points(mesh, &adj, r, state, out, point_of, located);
+    let mut points: Vec<(u64, &mut usize)> = out
+        .assignments
+        .iter()
+        .map(|a| a.track)
+        .zip(point_of.iter_mut())
+        .chain(located.iter_mut().map(|l| (l.0, &mut l.1)))
+        .collect();
+    let reference = reference.filter(|_| p.polish_radius > 0.0);
+    let prev = prev.filter(|_| p.smooth_weight > 0.0 && !prev_matches.is_empty());
+    if reference.is_some() || prev.is_some() {
+        let adj = crate::mesh::topology::vertex_neighbors(mesh);
+        if let Some(r) = reference {
+            polish_points(mesh, &adj, r, state, &mut points);
+        }
+        if let Some(pm) = prev {
+            smooth_points(mesh, &adj, pm, prev_matches, state, &mut points);
+        }
     }
-    smooth_points(
-        mesh,
-        &adj,
-        prev,
-        prev_matches,
-        state,
-        out,
-        point_of,
-        located,
-    );
+    for (track, v) in points {
+        state.note_exported(track, mesh.positions[*v]);
+    }
 }
 
 /// Polish the exported points ([`crate::tracks::TrackParams::polish_radius`]): each
@@ -243,43 +245,31 @@ pub(super) fn polish_and_smooth(
 /// distances to the points of the tracks nearest it agree best with those of the tracks'
 /// reference points on the reference (`reference`), which stay; as the matcher polishes
 /// match ends ([`crate::hkt::polish`]), so the same gates (a point its neighbours already
-/// agree with stays; a move must cut the disagreement by 30 %). Points are the
-/// assignments' (`point_of`) and the located tracks' (`located`).
+/// agree with stays; a move must cut the disagreement by 30 %). `points`: (track, its
+/// vertex of `mesh`).
 fn polish_points(
     mesh: &crate::mesh::Mesh,
     adj: &crate::mesh::topology::Adjacency,
     reference: &crate::mesh::Mesh,
     state: &TrackState,
-    out: &FrameTracks,
-    point_of: &mut [usize],
-    located: &mut [(u64, usize, f64)],
+    points: &mut [(u64, &mut usize)],
 ) {
-    let radius = state.params.polish_radius;
-    if radius <= 0.0 {
-        return;
-    }
     let ref_point = |t: u64| state.tracks.get(&t).and_then(|x| x.ref_point);
     let mut ends: Vec<(usize, usize)> = Vec::new();
-    let mut slot: Vec<&mut usize> = Vec::new();
-    let points = out
-        .assignments
-        .iter()
-        .map(|a| a.track)
-        .zip(point_of.iter_mut())
-        .chain(located.iter_mut().map(|l| (l.0, &mut l.1)));
-    for (track, v) in points {
-        if let Some(rp) = ref_point(track) {
-            ends.push((*v, rp));
-            slot.push(v);
+    let mut slot: Vec<usize> = Vec::new();
+    for (k, (track, v)) in points.iter().enumerate() {
+        if let Some(rp) = ref_point(*track) {
+            ends.push((**v, rp));
+            slot.push(k);
         }
     }
     let p = crate::hkt::polish::PolishParams {
-        radius,
+        radius: state.params.polish_radius,
         ..Default::default()
     };
     crate::hkt::polish::polish_one_side(mesh, adj, reference, &mut ends, &p);
-    for (&(v, _), s) in ends.iter().zip(slot) {
-        *s = v;
+    for (&(v, _), &k) in ends.iter().zip(&slot) {
+        *points[k].1 = v;
     }
 }
 
@@ -292,91 +282,54 @@ fn polish_points(
 /// than the gate apart. Why: the point found each frame (located from the reference, or
 /// the detected feature) errs by a few per cent of `sqrt(area)` afresh every frame, the
 /// carried one by the motion estimate's error, and the mean of the two errs less; the
-/// errors of a track near the 5 % scoring radius then cross it less often. Every
-/// exported point is noted in the state for the next frame.
-#[allow(clippy::too_many_arguments)]
+/// errors of a track near the 5 % scoring radius then cross it less often.
 fn smooth_points(
     mesh: &crate::mesh::Mesh,
     adj: &crate::mesh::topology::Adjacency,
-    prev: Option<&crate::mesh::Mesh>,
+    prev: &crate::mesh::Mesh,
     prev_matches: &[Match],
-    state: &mut TrackState,
-    out: &FrameTracks,
-    point_of: &mut [usize],
-    located: &mut [(u64, usize, f64)],
+    state: &TrackState,
+    points: &mut [(u64, &mut usize)],
 ) {
     let p = state.params;
     let unit = mesh.total_area().sqrt();
     let d = crate::mesh::dist;
-    let on = p.smooth_weight > 0.0 && !prev_matches.is_empty();
     let mut near: Vec<(f64, usize)> = Vec::with_capacity(prev_matches.len());
-    let mut points: Vec<(u64, &mut usize)> = out
-        .assignments
-        .iter()
-        .map(|a| a.track)
-        .zip(point_of.iter_mut())
-        .chain(located.iter_mut().map(|l| (l.0, &mut l.1)))
-        .collect();
     for (track, v) in points.iter_mut() {
-        if let (true, Some(pm), Some(was)) = (on, prev, state.exported_on_previous(*track)) {
-            near.clear();
-            near.extend(
-                prev_matches
-                    .iter()
-                    .enumerate()
-                    .map(|(i, m)| (d(pm.positions[m.b], was), i)),
-            );
-            near.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-            near.truncate(p.smooth_neighbours.max(1));
-            let mut motion = [0.0; 3];
-            for &(_, i) in near.iter() {
-                let m = &prev_matches[i];
-                for (c, x) in motion.iter_mut().enumerate() {
-                    *x += mesh.positions[m.a][c] - pm.positions[m.b][c];
-                }
-            }
-            let carried: [f64; 3] = std::array::from_fn(|c| was[c] + motion[c] / near.len() as f64);
-            let found = mesh.positions[**v];
-            if d(carried, found) <= p.smooth_gate * unit {
-                let w = p.smooth_weight;
-                let target: [f64; 3] =
-                    std::array::from_fn(|c| (found[c] + w * carried[c]) / (1.0 + w));
-                **v = nearest_on_surface(mesh, adj, **v, target, 1.5 * d(target, found));
+        let Some(was) = state.exported_on_previous(*track) else {
+            continue;
+        };
+        near.clear();
+        near.extend(
+            prev_matches
+                .iter()
+                .enumerate()
+                .map(|(i, m)| (d(prev.positions[m.b], was), i)),
+        );
+        near.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        near.truncate(p.smooth_neighbours.max(1));
+        let mut motion = [0.0; 3];
+        for &(_, i) in near.iter() {
+            let m = &prev_matches[i];
+            for (c, x) in motion.iter_mut().enumerate() {
+                *x += mesh.positions[m.a][c] - prev.positions[m.b][c];
             }
         }
-    }
-    for (track, v) in points {
-        state.note_exported(track, mesh.positions[*v]);
-    }
-}
-
-/// The vertex nearest `target` among those connected to `start` over edges within
-/// `reach` of it (`start` itself if none is nearer).
-fn nearest_on_surface(
-    mesh: &crate::mesh::Mesh,
-    adj: &crate::mesh::topology::Adjacency,
-    start: usize,
-    target: [f64; 3],
-    reach: f64,
-) -> usize {
-    let d = crate::mesh::dist;
-    let c = mesh.positions[start];
-    let mut best = (d(c, target), start);
-    let mut seen = std::collections::BTreeSet::from([start]);
-    let mut queue = std::collections::VecDeque::from([start]);
-    while let Some(v) = queue.pop_front() {
-        for &w in adj.of(v) {
-            let w = w as usize;
-            if d(mesh.positions[w], c) <= reach && seen.insert(w) {
-                let e = d(mesh.positions[w], target);
-                if e < best.0 || (e == best.0 && w < best.1) {
-                    best = (e, w);
-                }
-                queue.push_back(w);
-            }
+        let carried: [f64; 3] = std::array::from_fn(|c| was[c] + motion[c] / near.len() as f64);
+        let found = mesh.positions[**v];
+        if d(carried, found) <= p.smooth_gate * unit {
+            let w = p.smooth_weight;
+            let target: [f64; 3] = std::array::from_fn(|c| (found[c] + w * carried[c]) / (1.0 + w));
+            // The vertex nearest the mean among those connected to the found one within
+            // reach (ties: the lower vertex number).
+            let reach = 1.5 * d(target, found);
+            **v = std::iter::once(**v)
+                .chain(crate::hkt::polish::ball(adj, &mesh.positions, **v, reach))
+                .map(|u| (d(mesh.positions[u], target), u))
+                .min_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)))
+                .map_or(**v, |x| x.1);
         }
     }
-    best.1
 }
 
 #[cfg(test)]

@@ -99,9 +99,9 @@ pub fn polish(a: &Mesh, b: &Mesh, matches: &mut [Match], p: &PolishParams) -> us
 }
 
 /// Polish only the first end of each pair `(moving, fixed)`: `moving` on the mesh
-/// `mesh` (`adj`: its [`topology::vertex_neighbors`]), the fixed ends on `other` stay
-/// where they are (for points whose other end is
-/// an identity, such as a track's point on the reference). Returns the number of moves.
+/// `mesh` (`adj`: its [`topology::vertex_neighbors`]); the fixed ends on `other` stay
+/// where they are (for points whose other end is an identity, such as a track's point on
+/// the reference). Returns the number of moves.
 pub fn polish_one_side(
     mesh: &Mesh,
     adj: &topology::Adjacency,
@@ -212,7 +212,12 @@ fn polish_side(
 
 /// Vertices reachable from `start` over edges without leaving the ball of `radius`
 /// around it (so a search does not jump a gap to another limb), `start` excluded.
-fn ball(adj: &topology::Adjacency, pos: &[[f64; 3]], start: usize, radius: f64) -> Vec<usize> {
+pub(crate) fn ball(
+    adj: &topology::Adjacency,
+    pos: &[[f64; 3]],
+    start: usize,
+    radius: f64,
+) -> Vec<usize> {
     let mut out = Vec::new();
     let mut seen = BTreeSet::from([start]);
     let mut queue = VecDeque::from([start]);
