@@ -255,6 +255,9 @@ pub struct TracksSection {
     pub smooth_neighbours: usize,
     /// Polishing radius of the exported points, mean edge lengths (0 = off).
     pub polish_radius: f64,
+    /// The exported point becomes the track's last position for the next frame's
+    /// position evidence.
+    pub position_from_export: bool,
 }
 
 impl Default for TracksSection {
@@ -274,6 +277,7 @@ impl Default for TracksSection {
             smooth_gate: t.smooth_gate,
             smooth_neighbours: t.smooth_neighbours,
             polish_radius: t.polish_radius,
+            position_from_export: t.position_from_export,
         }
     }
 }
@@ -294,6 +298,7 @@ impl TracksSection {
             smooth_gate: self.smooth_gate,
             smooth_neighbours: self.smooth_neighbours,
             polish_radius: self.polish_radius,
+            position_from_export: self.position_from_export,
         }
     }
 }

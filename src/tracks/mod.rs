@@ -107,6 +107,11 @@ pub struct TrackParams {
     /// 0 = off.
     #[serde(default = "default_polish_radius")]
     pub polish_radius: f64,
+    /// The exported (polished, smoothed) point becomes the track's last position, which
+    /// the next frame's position evidence compares features with; off, the point found
+    /// on the frame (matched feature or located point) stays the last position.
+    #[serde(default = "default_position_from_export")]
+    pub position_from_export: bool,
 }
 
 fn default_prev_weight() -> f64 {
@@ -139,6 +144,9 @@ fn default_smooth_neighbours() -> usize {
 fn default_polish_radius() -> f64 {
     TrackParams::default().polish_radius
 }
+fn default_position_from_export() -> bool {
+    TrackParams::default().position_from_export
+}
 
 impl Default for TrackParams {
     fn default() -> Self {
@@ -170,6 +178,10 @@ impl Default for TrackParams {
             smooth_gate: 0.15,
             smooth_neighbours: 4,
             polish_radius: 3.0,
+            // Measured (README, Tracker, session 18): +0.9 points of mean accuracy at
+            // 30 frames/s (six runs, SE 0.45), +0.0 at 10 frames/s (four runs, SE 0.17);
+            // not enough to change the default.
+            position_from_export: false,
         }
     }
 }
@@ -762,6 +774,9 @@ impl TrackState {
     pub fn note_exported(&mut self, track: u64, position: [f64; 3]) {
         if let Some(t) = self.tracks.get_mut(&track) {
             t.exported = Some((position.map(f64::to_bits), self.good_frames));
+            if self.params.position_from_export {
+                t.position = Some(position.map(f64::to_bits));
+            }
         }
     }
 
@@ -1252,5 +1267,25 @@ mod tests {
         let old: TrackState = serde_json::from_value(v).unwrap();
         assert_eq!(old.params, a.params);
         assert!(old.tracks.values().all(|t| t.position.is_none()));
+    }
+
+    #[test]
+    fn the_exported_point_becomes_the_last_position_only_when_asked() {
+        for on in [false, true] {
+            let mut st = TrackState::new(TrackParams {
+                position_from_export: on,
+                ..TrackParams::default()
+            });
+            let found = [[1.0, 0.0, 0.0]];
+            let out = st.update(&FrameInput::reference(0, &[5]).with_positions(&found));
+            let t = out.assignments[0].track;
+            st.note_exported(t, [1.5, 0.0, 0.0]);
+            let want = if on { [1.5, 0.0, 0.0] } else { [1.0, 0.0, 0.0] };
+            assert_eq!(st.tracks[&t].last_position(), Some(want), "on = {on}");
+            assert_eq!(
+                st.tracks[&t].exported.map(|e| e.0[0]),
+                Some(1.5f64.to_bits())
+            );
+        }
     }
 }
