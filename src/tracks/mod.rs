@@ -174,14 +174,21 @@ impl Default for TrackParams {
             // 79.4 -> 81.9 %, switches 20.9 -> 10.0 and 10.8 -> 8.1 per 100 object-frames,
             // drift -4.6 -> -6.9 and +1.2 -> -3.0 points (40 / 30 frames, seeds 0 / 1).
             ref_min_share: 0.2,
-            smooth_weight: 3.0,
+            // Weight 6 with the exported point as the last position (below), against 3
+            // without (session 18, README, Tracker; paired track_spread runs): six 100-frame
+            // dances at 30 frames/s mean accuracy median 89.8 -> 92.2 %, frames at >= 80 %
+            // >= 90 % in 6 of 6 runs (4 of 6), drift within 5 points in 6 of 6 (3 of 6);
+            // four at 10 frames/s +1.0 accuracy (SE 0.3, better in 4 of 4). Weight 9
+            // drifted on the demo (session 17).
+            smooth_weight: 6.0,
             smooth_gate: 0.15,
             smooth_neighbours: 4,
             polish_radius: 3.0,
-            // Measured (README, Tracker, session 18): +0.9 points of mean accuracy at
-            // 30 frames/s (six runs, SE 0.45), +0.0 at 10 frames/s (four runs, SE 0.17);
-            // not enough to change the default.
-            position_from_export: false,
+            // Alone (weight 3): +0.9 points of mean accuracy at 30 frames/s (six runs,
+            // SE 0.45), +0.0 at 10 frames/s (four runs, SE 0.17); on top of weight 6:
+            // +1.1 (SE 0.5) at 30 and +0.5 (SE 0.2) at 10 frames/s, drift +2.1 points at
+            // 30 frames/s (SE 0.3, better in 6 of 6).
+            position_from_export: true,
         }
     }
 }
