@@ -186,7 +186,7 @@ impl Default for TrackParams {
             polish_radius: 3.0,
             // Alone (weight 3): +0.9 points of mean accuracy at 30 frames/s (six runs,
             // SE 0.45), +0.0 at 10 frames/s (four runs, SE 0.17); on top of weight 6:
-            // +1.1 (SE 0.5) at 30 and +0.5 (SE 0.2) at 10 frames/s, drift +2.1 points at
+            // +1.1 (SE 0.5) at 30 and +0.5 (SE 0.4) at 10 frames/s, drift +2.1 points at
             // 30 frames/s (SE 0.3, better in 6 of 6).
             position_from_export: true,
         }
