@@ -175,11 +175,12 @@ impl Default for TrackParams {
             // drift -4.6 -> -6.9 and +1.2 -> -3.0 points (40 / 30 frames, seeds 0 / 1).
             ref_min_share: 0.2,
             // Weight 6 with the exported point as the last position (below), against 3
-            // without (session 18, README, Tracker; paired track_spread runs): six 100-frame
-            // dances at 30 frames/s mean accuracy median 89.8 -> 92.2 %, frames at >= 80 %
-            // >= 90 % in 6 of 6 runs (4 of 6), drift within 5 points in 6 of 6 (3 of 6);
-            // four at 10 frames/s +1.0 accuracy (SE 0.3, better in 4 of 4). Weight 9
-            // drifted on the demo (session 17).
+            // without (session 18, README, Tracker; track_spread): six 100-frame dances at
+            // 30 frames/s mean accuracy median 89.8 -> 92.2 % (89.8 from session 17's runs
+            // of the same dances and seeds), frames at >= 80 % >= 90 % in 6 of 6 runs (4 of
+            // 6), drift within 5 points in 6 of 6 (3 of 6); four at 10 frames/s, paired,
+            // +1.0 accuracy (SE 0.3, better in 4 of 4). Weight 9 was worse at 10 frames/s
+            // (-1.2, worse in 4 of 4).
             smooth_weight: 6.0,
             smooth_gate: 0.15,
             smooth_neighbours: 4,
