@@ -111,7 +111,8 @@ fn capture_pair_meets_precision_with_enough_matches() {
 /// reaches its back, which the capture never saw); through virtual scans of the complete
 /// body (`hkt::views`) each becomes a partial-partial match. Measured 2026-12-15: direct
 /// 5 / 4 matches; through views partial 44 at P@5 1.00, partial-pose 41 at 0.98, none
-/// hallucinated (41 at 1.00 with the polishing).
+/// hallucinated (41 at 1.00 with the polishing); with the matches other directions agree
+/// on (2026-12-24) 48 and 47 at 1.00, Eq. 8 0.50 and 0.68.
 #[test]
 fn complete_vs_capture_through_virtual_scans() {
     let mut lib = Library::new(std::path::Path::new("/nonexistent: the body is embedded"));
@@ -149,10 +150,12 @@ fn complete_vs_capture_through_virtual_scans() {
         );
         let used = v.views.as_ref().expect("virtual scans used");
         assert!(
-            used.tried >= 8 && used.best.matches == s.matches,
+            used.tried >= 8 && used.best.matches + used.added == s.matches,
             "{used:?}"
         );
         assert!(d.views.is_none());
+        // Matches the neighbouring directions agree on (2026-12-24: 4 and 6).
+        assert!(used.added >= 1, "{name}: {used:?}");
         assert!(s.matches >= 40, "{name}: {}", s.matches);
         assert!(s.precision_5 >= 0.9, "{name}: {}", s.precision_5);
         assert!(

@@ -109,6 +109,8 @@ pub struct ViewsUsed {
     pub best: hkt::views::ViewTry,
     /// Directions tried.
     pub tried: usize,
+    /// Matches other directions agreed on, added to the best one's.
+    pub added: usize,
     /// Milliseconds for all of them.
     pub ms: f64,
     /// Summed scores of the direct match it replaced.
@@ -362,6 +364,7 @@ impl Evaluator {
             ViewsUsed {
                 best: v.best.clone(),
                 tried: v.tried.len(),
+                added: v.added,
                 ms: v.ms,
                 direct_score: pm.direct_score,
                 eigen_ms: v.tried.iter().map(|t| t.eigen_ms).sum(),
@@ -468,11 +471,12 @@ pub fn format_table(report: &EvalReport) -> String {
             if let Some(v) = &r.views {
                 let _ = writeln!(
                     s,
-                    "{:<16} {:>6} {:>6} {:>5}  via virtual scans of the complete shape: best at azimuth {:.1}, elevation {:.0} degrees ({} vertices), {} tried in {:.1} s (summed: eigensolves {:.1} s{}, HKS + HKT {:.2} s); direct match scored {:.1}",
+                    "{:<16} {:>6} {:>6} {:>5}  via virtual scans of the complete shape: best at azimuth {:.1}, elevation {:.0} degrees ({} vertices, {} matches added from the others), {} tried in {:.1} s (summed: eigensolves {:.1} s{}, HKS + HKT {:.2} s); direct match scored {:.1}",
                     "", "", "", "",
                     v.best.azimuth_deg,
                     v.best.elevation_deg,
                     v.best.vertices,
+                    v.added,
                     v.tried,
                     v.ms / 1e3,
                     v.eigen_ms / 1e3,

@@ -60,6 +60,7 @@
 //! assert!(p.tau_two < p.tau_one && p.relax == 0.8);
 //! ```
 
+pub mod agree;
 pub mod grow;
 pub mod hierarchy;
 pub mod locate;
@@ -434,6 +435,8 @@ fn check_params(p: &MatchParams) -> Result<(), MatchError> {
         ("polish.radius", pl.radius),
         ("polish.min_rms", pl.min_rms),
         ("views.polish_radius", p.views.polish_radius),
+        ("views.agree_share", p.views.agree_share),
+        ("views.agree_gate", p.views.agree_gate),
     ] {
         if !(x.is_finite() && x >= 0.0) {
             return Err(MatchError::BadParam(name, format!("{x} must be >= 0")));

@@ -41,6 +41,7 @@
 
 use std::time::Instant;
 
+use super::agree::add_agreed;
 use super::polish::{polish, PolishParams};
 use super::{
     match_shapes, prepare_shape_mixed, Match, MatchError, MatchParams, MatchStats, Matching,
@@ -95,6 +96,12 @@ pub struct ViewParams {
     /// features' scale; at 1e-4 instead of 1e-8 six complete-vs-capture pairs gave the
     /// same matches and scores with ~20 % less eigensolve time per scan.
     pub eigen_tol: f64,
+    /// Directions scoring at least this share of the best one's may add the matches that
+    /// two of them agree on and the best lacks ([`super::agree`]); above 1, none do.
+    pub agree_share: f64,
+    /// ... when the match's straight-line distances to the 6 nearest best matches agree
+    /// with the other side's within this median relative difference.
+    pub agree_gate: f64,
 }
 
 impl Default for ViewParams {
@@ -110,6 +117,8 @@ impl Default for ViewParams {
             open_boundary: 3.0,
             polish_radius: 3.0,
             eigen_tol: 1e-4,
+            agree_share: 0.7,
+            agree_gate: 0.1,
         }
     }
 }
@@ -254,6 +263,8 @@ pub struct ViewMatching {
     pub stats: MatchStats,
     /// The best direction (an entry of `tried`).
     pub best: ViewTry,
+    /// Matches other directions agreed on, added to the best one's ([`super::agree`]).
+    pub added: usize,
     /// Every direction tried, in order.
     pub tried: Vec<ViewTry>,
     /// The matches of every direction tried (same order, empty where it failed, before
@@ -444,6 +455,40 @@ pub fn match_through_views_cached(
         .map(|s| s.result.as_ref().map(|r| r.0.clone()).unwrap_or_default())
         .collect();
     let (mut matches, complete_features, mut stats) = tried[best].result.take().unwrap_or_default();
+    // Matches two other well-scoring directions agree on, where the best one has none.
+    let floor = vp.agree_share * best_try.score;
+    let others: Vec<&[Match]> = tried
+        .iter()
+        .enumerate()
+        .filter(|&(i, s)| i != best && s.tried.score >= floor && s.result.is_some())
+        .map(|(_, s)| s.result.as_ref().map_or(&[][..], |r| &r.0[..]))
+        .collect();
+    let agreed = match side {
+        Complete::A => add_agreed(complete, &partial.mesh, &matches, &others, vp.agree_gate),
+        Complete::B => {
+            // The helper takes `a` on the complete shape.
+            let flip = |ms: &[Match]| -> Vec<Match> {
+                ms.iter()
+                    .map(|m| Match {
+                        a: m.b,
+                        b: m.a,
+                        score: m.score,
+                    })
+                    .collect()
+            };
+            let others: Vec<Vec<Match>> = others.iter().map(|o| flip(o)).collect();
+            let others: Vec<&[Match]> = others.iter().map(|o| &o[..]).collect();
+            flip(&add_agreed(
+                complete,
+                &partial.mesh,
+                &flip(&matches),
+                &others,
+                vp.agree_gate,
+            ))
+        }
+    };
+    let added = agreed.len();
+    matches.extend(agreed);
     // The best direction's matches are polished on the complete shape itself, from
     // farther (the nearest-vertex map adds up to half an edge of the complete shape to
     // each end's error). The view matches are not (their scores, which rank the
@@ -469,6 +514,7 @@ pub fn match_through_views_cached(
         complete_features,
         stats,
         best: best_try,
+        added,
         tried: tried.into_iter().map(|s| s.tried).collect(),
         tried_matches,
         ms: t0.elapsed().as_secs_f64() * 1e3,
