@@ -106,3 +106,44 @@ fn eval_table_runs_and_guards_the_easy_pairs() {
     assert!(hkt.precision_5 >= 0.8, "pose hkt {hkt:?}");
     assert!(hkt.precision_5 > nn.precision_5);
 }
+
+/// Complete CGAL meshes against depth captures of them, through virtual scans
+/// (`hkt::views`, `hkt::agree`). Measured 2026-12-24 at the default seed: the elephant's
+/// best direction held 13 matches from legs of the capture to the other side's legs
+/// (32 at P@5 0.59); the consistency step drops 12 of them, 25 at 0.96. Homer gains two
+/// matches the neighbouring directions agree on: 38 -> 40 at 1.00.
+#[test]
+#[ignore = "real-data suite: needs ../shared/data, virtual scans (about 30 s)"]
+fn captures_of_cgal_meshes_through_virtual_scans() {
+    use hkt_track::eval::runner::MethodSpec;
+    use hkt_track::hkt::MatchParams;
+    let mut lib = Library::new(data());
+    let p = PairParams::default();
+    let pairs: Vec<_> = ["capture:cgal/elephant.off", "capture:cgal/homer.off"]
+        .iter()
+        .map(|n| build_pair(n, &mut lib, &p).unwrap())
+        .collect();
+    let params = EvalParams {
+        methods: vec![MethodSpec {
+            label: "hkt".into(),
+            params: MatchParams::default(),
+        }],
+        ..EvalParams::default()
+    };
+    let report = evaluate_all(&pairs, &params);
+    println!("{}", format_table(&report));
+    for pr in &report.pairs {
+        assert!(pr.error.is_none(), "{}: {:?}", pr.pair, pr.error);
+        let r = &pr.results[0];
+        assert!(r.error.is_none(), "{}: {:?}", pr.pair, r.error);
+        let v = r.views.as_ref().expect("virtual scans used");
+        let s = &r.score;
+        assert!(s.precision_5 >= 0.9, "{}: {s:?}", pr.pair);
+        assert!(s.hallucinated_share <= 0.05, "{}: {s:?}", pr.pair);
+        if pr.pair.contains("elephant") {
+            assert!(v.dropped >= 5 && s.matches >= 20, "{v:?} {s:?}");
+        } else {
+            assert!(v.added >= 1 && s.matches >= 40, "{v:?} {s:?}");
+        }
+    }
+}

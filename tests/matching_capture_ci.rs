@@ -150,7 +150,7 @@ fn complete_vs_capture_through_virtual_scans() {
         );
         let used = v.views.as_ref().expect("virtual scans used");
         assert!(
-            used.tried >= 8 && used.best.matches + used.added == s.matches,
+            used.tried >= 8 && used.best.matches - used.dropped + used.added == s.matches,
             "{used:?}"
         );
         assert!(d.views.is_none());

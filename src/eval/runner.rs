@@ -109,6 +109,8 @@ pub struct ViewsUsed {
     pub best: hkt::views::ViewTry,
     /// Directions tried.
     pub tried: usize,
+    /// The best direction's matches dropped as inconsistent with the others.
+    pub dropped: usize,
     /// Matches other directions agreed on, added to the best one's.
     pub added: usize,
     /// Milliseconds for all of them.
@@ -364,6 +366,7 @@ impl Evaluator {
             ViewsUsed {
                 best: v.best.clone(),
                 tried: v.tried.len(),
+                dropped: v.dropped,
                 added: v.added,
                 ms: v.ms,
                 direct_score: pm.direct_score,
@@ -471,11 +474,12 @@ pub fn format_table(report: &EvalReport) -> String {
             if let Some(v) = &r.views {
                 let _ = writeln!(
                     s,
-                    "{:<16} {:>6} {:>6} {:>5}  via virtual scans of the complete shape: best at azimuth {:.1}, elevation {:.0} degrees ({} vertices, {} matches added from the others), {} tried in {:.1} s (summed: eigensolves {:.1} s{}, HKS + HKT {:.2} s); direct match scored {:.1}",
+                    "{:<16} {:>6} {:>6} {:>5}  via virtual scans of the complete shape: best at azimuth {:.1}, elevation {:.0} degrees ({} vertices; {} matches dropped, {} added from the others), {} tried in {:.1} s (summed: eigensolves {:.1} s{}, HKS + HKT {:.2} s); direct match scored {:.1}",
                     "", "", "", "",
                     v.best.azimuth_deg,
                     v.best.elevation_deg,
                     v.best.vertices,
+                    v.dropped,
                     v.added,
                     v.tried,
                     v.ms / 1e3,

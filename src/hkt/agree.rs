@@ -1,25 +1,34 @@
-//! Matches that other virtual scans agree on, added to the best scan's.
+//! The best virtual scan's matches, checked against each other and completed from the
+//! other scans.
 //!
 //! The view search ([`super::views`]) keeps the matches of the best-scoring virtual scan.
-//! A neighbouring direction sees part of the surface the best one saw badly or not at
-//! all, and its matches there are mostly right: on twelve complete-vs-capture pairs
-//! (`hkt-track eval`, 2026-12-24), of the matches that two other directions scoring at
-//! least 70 % of the best agreed on and the best direction lacked, 208 of 219 were within
-//! 5 % of `sqrt(area)` and all within 6.7 %; the gate below at 0.1 keeps 25 of them over
-//! the twelve pairs, 24 within 5 %. A match is added when
+//! Two steps on them, both on straight-line distances between match ends (for the
+//! polishing's reason, [`super::polish`]: they are the same on the complete shape and on
+//! the partial scan, where diffusion distances are not, and change little under
+//! articulated motion):
 //!
-//! * its partial-scan end is farther than [`PARTIAL_RADIUS`] `sqrt(area)` from every kept
-//!   match's, and its complete-shape end farther than [`COMPLETE_TAKEN`] `sqrt(area)`
-//!   from every kept match's (one match per place);
-//! * another of the agreeing directions has a match within [`PARTIAL_RADIUS`] on the
-//!   partial scan and [`COMPLETE_RADIUS`] on the complete shape (two directions found it
-//!   independently);
-//! * its straight-line distances to the 6 nearest best-scan matches agree with the other
-//!   side's: the median relative difference, after the median length ratio of the best
-//!   scan's nearest-neighbour pairs, is at most `gate`. Straight lines, for the
-//!   polishing's reason ([`super::polish`]): at a few per cent of the shape's size they
-//!   are the same on the complete shape and on the partial scan, and change little under
-//!   articulated motion.
+//! 1. [`drop_inconsistent`]: a match whose distances to all the other matches disagree
+//!    with the other side's is dropped, worst first. On the elephant's capture the best
+//!    direction's 32 matches held 13 from legs of the capture to legs of the other side
+//!    (x mirrored); at the default 0.12, 12 of them go and no right one (then 5 are
+//!    added: 25 matches, P@5 0.59 -> 0.96). At 0.1 a right match of `man-partial` went
+//!    too; at 0.15 three more wrong ones stayed on the elephant.
+//! 2. [`add_agreed`]: a neighbouring direction sees part of the surface the best one saw
+//!    badly or not at all, and its matches there are mostly right. On twelve
+//!    complete-vs-capture pairs (`hkt-track eval`, 2026-12-24), of the matches that two
+//!    other directions scoring at least 70 % of the best agreed on and the best direction
+//!    lacked, 208 of 219 were within 5 % of `sqrt(area)` and all within 6.7 %; the gate
+//!    below at 0.1 kept 25 of them over the twelve pairs, 24 within 5 %. A match is added
+//!    when
+//!    * its partial-scan end is farther than [`PARTIAL_RADIUS`] `sqrt(area)` from every
+//!      kept match's, and its complete-shape end farther than [`COMPLETE_TAKEN`]
+//!      `sqrt(area)` from every kept match's (one match per place);
+//!    * another of the agreeing directions has a match within [`PARTIAL_RADIUS`] on the
+//!      partial scan and [`COMPLETE_RADIUS`] on the complete shape (two directions found
+//!      it independently);
+//!    * its straight-line distances to the 6 nearest best-scan matches agree with the
+//!      other side's: the median relative difference, after the median length ratio of
+//!      the best scan's nearest-neighbour pairs, is at most `gate`.
 //!
 //! ```
 //! use hkt_track::hkt::agree::add_agreed;
@@ -118,6 +127,93 @@ pub fn add_agreed(
     added
 }
 
+/// Drops, one at a time, the match of `matches` (`a` on `complete`, `b` on `partial`)
+/// whose straight-line distances to all the others disagree most with the other side's
+/// (median relative difference, after the median length ratio of all pairs), while that
+/// median is above `tau` and more than 3 matches are left. Returns how many it dropped. The order of the kept
+/// matches is unchanged; 0 (or below) turns it off.
+///
+/// Why all the others and not the nearest: a group of wrong matches that agree among
+/// themselves (on the elephant, capture legs matched to the other side's, x mirrored:
+/// a mirror keeps the group's own distances) passes a local test, but not its distances
+/// to the rest of the shape.
+pub fn drop_inconsistent(
+    complete: &Mesh,
+    partial: &Mesh,
+    matches: &mut Vec<Match>,
+    tau: f64,
+) -> usize {
+    if tau <= 0.0 || matches.len() <= 3 {
+        return 0;
+    }
+    let (pc, pp) = (&complete.positions, &partial.positions);
+    let n = matches.len();
+    // The shapes' relative scale: the median length ratio over all pairs (nearest pairs
+    // alone are biased up by the ends' half-edge noise: on the bull's capture by 20 %).
+    let mut lengths: Vec<(f64, f64)> = Vec::with_capacity(n * (n - 1) / 2);
+    for i in 0..n {
+        for j in i + 1..n {
+            let want = dist(pp[matches[i].b], pp[matches[j].b]);
+            let got = dist(pc[matches[i].a], pc[matches[j].a]);
+            lengths.push((want, got));
+        }
+    }
+    let mut ratios: Vec<f64> = lengths
+        .iter()
+        .filter(|l| l.0 > 0.0)
+        .map(|l| l.1 / l.0)
+        .collect();
+    if ratios.is_empty() {
+        return 0;
+    }
+    ratios.sort_by(f64::total_cmp);
+    let scale = ratios[ratios.len() / 2];
+    if !(scale.is_finite() && scale > 0.0) {
+        return 0;
+    }
+    // Relative differences of every pair, once.
+    let mut rel = vec![0.0f64; n * n];
+    let mut k = 0;
+    for i in 0..n {
+        for j in i + 1..n {
+            let (want, got) = (scale * lengths[k].0, lengths[k].1);
+            k += 1;
+            let r = if want > 0.0 {
+                (got - want).abs() / want
+            } else {
+                f64::INFINITY
+            };
+            rel[i * n + j] = r;
+            rel[j * n + i] = r;
+        }
+    }
+    let mut keep: Vec<usize> = (0..n).collect();
+    let mut row: Vec<f64> = Vec::with_capacity(n);
+    while keep.len() > 3 {
+        let mut worst: Option<(f64, usize)> = None;
+        for (k, &i) in keep.iter().enumerate() {
+            row.clear();
+            row.extend(keep.iter().filter(|&&j| j != i).map(|&j| rel[i * n + j]));
+            row.sort_by(f64::total_cmp);
+            let med = row[row.len() / 2];
+            // Ties keep the earlier match.
+            if worst.is_none_or(|(w, _)| med > w) {
+                worst = Some((med, k));
+            }
+        }
+        match worst {
+            Some((w, k)) if w > tau => {
+                keep.remove(k);
+            }
+            _ => break,
+        }
+    }
+    let dropped = n - keep.len();
+    let kept: Vec<Match> = keep.iter().map(|&i| matches[i]).collect();
+    *matches = kept;
+    dropped
+}
+
 /// Median of complete over partial straight-line length between each best match and its
 /// nearest other (on the partial scan): the two shapes' relative scale.
 fn length_ratio(complete: &Mesh, partial: &Mesh, best: &[Match]) -> Option<f64> {
@@ -177,6 +273,41 @@ mod tests {
         for dup in [m(0, 40), m(40, 4)] {
             assert!(add_agreed(&g, &g, &best, &[&[dup][..], &[dup][..]], 0.3).is_empty());
         }
+    }
+
+    #[test]
+    fn a_mirrored_group_is_dropped_and_the_rest_kept() {
+        // A 12 x 12 grid against itself: 9 right matches spread over it, and 3 from its
+        // right-hand edge to the left-hand edge (a mirror: among themselves the three
+        // keep their distances).
+        let g = grid(12, 12);
+        let v = |i: usize, j: usize| j * 13 + i;
+        let mut ms: Vec<Match> = Vec::new();
+        for (i, j) in [
+            (2, 2),
+            (6, 2),
+            (10, 2),
+            (2, 6),
+            (6, 6),
+            (2, 10),
+            (6, 10),
+            (4, 4),
+            (4, 8),
+        ] {
+            ms.push(m(v(i, j), v(i, j)));
+        }
+        for j in [4, 6, 8] {
+            ms.push(m(v(0, j), v(12, j)));
+        }
+        let right = ms[..9].to_vec();
+        let mut got = ms.clone();
+        assert_eq!(drop_inconsistent(&g, &g, &mut got, 0.1), 3);
+        assert_eq!(got, right);
+        // Right matches alone lose nothing; tau 0 is off.
+        let mut same = right.clone();
+        assert_eq!(drop_inconsistent(&g, &g, &mut same, 0.1), 0);
+        let mut off = ms.clone();
+        assert_eq!(drop_inconsistent(&g, &g, &mut off, 0.0), 0);
     }
 
     #[test]

@@ -435,6 +435,7 @@ fn check_params(p: &MatchParams) -> Result<(), MatchError> {
         ("polish.radius", pl.radius),
         ("polish.min_rms", pl.min_rms),
         ("views.polish_radius", p.views.polish_radius),
+        ("views.consistency", p.views.consistency),
         ("views.agree_share", p.views.agree_share),
         ("views.agree_gate", p.views.agree_gate),
     ] {

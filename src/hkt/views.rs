@@ -41,7 +41,7 @@
 
 use std::time::Instant;
 
-use super::agree::add_agreed;
+use super::agree::{add_agreed, drop_inconsistent};
 use super::polish::{polish, PolishParams};
 use super::{
     match_shapes, prepare_shape_mixed, Match, MatchError, MatchParams, MatchStats, Matching,
@@ -96,6 +96,10 @@ pub struct ViewParams {
     /// features' scale; at 1e-4 instead of 1e-8 six complete-vs-capture pairs gave the
     /// same matches and scores with ~20 % less eigensolve time per scan.
     pub eigen_tol: f64,
+    /// The best direction's matches whose straight-line distances to all the others
+    /// disagree with the other side's by a median relative difference above this are
+    /// dropped, worst first ([`super::agree::drop_inconsistent`]); 0 turns it off.
+    pub consistency: f64,
     /// Directions scoring at least this share of the best one's may add the matches that
     /// two of them agree on and the best lacks ([`super::agree`]); above 1, none do.
     pub agree_share: f64,
@@ -117,6 +121,7 @@ impl Default for ViewParams {
             open_boundary: 3.0,
             polish_radius: 3.0,
             eigen_tol: 1e-4,
+            consistency: 0.12,
             agree_share: 0.7,
             agree_gate: 0.1,
         }
@@ -263,6 +268,9 @@ pub struct ViewMatching {
     pub stats: MatchStats,
     /// The best direction (an entry of `tried`).
     pub best: ViewTry,
+    /// The best direction's matches dropped as inconsistent with the others
+    /// ([`super::agree::drop_inconsistent`]).
+    pub dropped: usize,
     /// Matches other directions agreed on, added to the best one's ([`super::agree`]).
     pub added: usize,
     /// Every direction tried, in order.
@@ -455,6 +463,26 @@ pub fn match_through_views_cached(
         .map(|s| s.result.as_ref().map(|r| r.0.clone()).unwrap_or_default())
         .collect();
     let (mut matches, complete_features, mut stats) = tried[best].result.take().unwrap_or_default();
+    // The helpers take `a` on the complete shape.
+    let flip = |ms: &[Match]| -> Vec<Match> {
+        ms.iter()
+            .map(|m| Match {
+                a: m.b,
+                b: m.a,
+                score: m.score,
+            })
+            .collect()
+    };
+    // Matches that disagree with the rest of the best direction's go first.
+    let dropped = match side {
+        Complete::A => drop_inconsistent(complete, &partial.mesh, &mut matches, vp.consistency),
+        Complete::B => {
+            let mut f = flip(&matches);
+            let n = drop_inconsistent(complete, &partial.mesh, &mut f, vp.consistency);
+            matches = flip(&f);
+            n
+        }
+    };
     // Matches two other well-scoring directions agree on, where the best one has none.
     let floor = vp.agree_share * best_try.score;
     let others: Vec<&[Match]> = tried
@@ -466,16 +494,6 @@ pub fn match_through_views_cached(
     let agreed = match side {
         Complete::A => add_agreed(complete, &partial.mesh, &matches, &others, vp.agree_gate),
         Complete::B => {
-            // The helper takes `a` on the complete shape.
-            let flip = |ms: &[Match]| -> Vec<Match> {
-                ms.iter()
-                    .map(|m| Match {
-                        a: m.b,
-                        b: m.a,
-                        score: m.score,
-                    })
-                    .collect()
-            };
             let others: Vec<Vec<Match>> = others.iter().map(|o| flip(o)).collect();
             let others: Vec<&[Match]> = others.iter().map(|o| &o[..]).collect();
             flip(&add_agreed(
@@ -514,6 +532,7 @@ pub fn match_through_views_cached(
         complete_features,
         stats,
         best: best_try,
+        dropped,
         added,
         tried: tried.into_iter().map(|s| s.tried).collect(),
         tried_matches,
