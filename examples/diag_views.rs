@@ -5,10 +5,11 @@
 //! `show-matches` prints every final match (both ends' positions, score, error in mean
 //! edge lengths); `until=tensor` stops each match after the tensor's verified matches,
 //! `until=growth` after growth (no relocation), to see which stage a wrong match
-//! comes from.
+//! comes from. `seed=N` sets the pair's seed (capture noise) and the matcher's, as
+//! `hkt-track eval --seed N` does.
 //!
 //! ```text
-//! cargo run --release --example diag_views -- partial partial-pose man-partial [ring=12 refine=3 seeds=2] [show-matches] [until=tensor|growth]
+//! cargo run --release --example diag_views -- partial partial-pose man-partial [ring=12 refine=3 seeds=2 seed=7] [show-matches] [until=tensor|growth]
 //! ```
 
 use hkt_track::eval::geodesic::GeodesicSolver;
@@ -40,6 +41,8 @@ fn main() -> anyhow::Result<()> {
             p.views.ring = v.parse()?;
         } else if let Some(v) = a.strip_prefix("refine=") {
             p.views.refine_steps = v.parse()?;
+        } else if let Some(v) = a.strip_prefix("seed=") {
+            p.seed = v.parse()?;
         } else if let Some(v) = a.strip_prefix("seeds=") {
             p.views.seeds = v.parse()?;
         } else {
@@ -49,7 +52,14 @@ fn main() -> anyhow::Result<()> {
     let mut lib = Library::new(std::path::Path::new("../shared/data"));
     let ep = EigenParams::default();
     for name in names {
-        let pair = build_pair(&name, &mut lib, &PairParams::default())?;
+        let pair = build_pair(
+            &name,
+            &mut lib,
+            &PairParams {
+                seed: p.seed,
+                ..PairParams::default()
+            },
+        )?;
         let solver = GeodesicSolver::new(&pair.target.mesh)?;
         let prep = |m: &hkt_track::mesh::Mesh| -> anyhow::Result<Shape> {
             let (s, d) = spectra_for(m, &ep, &p.features)?;

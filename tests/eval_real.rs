@@ -110,8 +110,9 @@ fn eval_table_runs_and_guards_the_easy_pairs() {
 /// Complete CGAL meshes against depth captures of them, through virtual scans
 /// (`hkt::views`, `hkt::agree`). Measured 2026-12-24 at the default seed: the elephant's
 /// best direction held 13 matches from legs of the capture to the other side's legs
-/// (32 at P@5 0.59); the consistency step drops 12 of them, 25 at 0.96. Homer gains two
-/// matches the neighbouring directions agree on: 38 -> 40 at 1.00.
+/// (32 at P@5 0.59); the consistency step drops 12 of them, 25 at 0.96. On homer the
+/// direction the matches face scores higher, and the neighbouring directions agree on 3
+/// more: 38 -> 45 at 1.00.
 #[test]
 #[ignore = "real-data suite: needs ../shared/data, virtual scans (about 30 s)"]
 fn captures_of_cgal_meshes_through_virtual_scans() {

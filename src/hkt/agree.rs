@@ -18,7 +18,8 @@
 //!    complete-vs-capture pairs (`hkt-track eval`, 2026-12-24), of the matches that two
 //!    other directions scoring at least 70 % of the best agreed on and the best direction
 //!    lacked, 208 of 219 were within 5 % of `sqrt(area)` and all within 6.7 %; the gate
-//!    below at 0.1 kept 25 of them over the twelve pairs, 24 within 5 %. A match is added
+//!    below at 0.1 kept 25 of them over the twelve pairs, 24 within 5 % (measured before
+//!    the facing direction and the consistency step were added). A match is added
 //!    when
 //!    * its partial-scan end is farther than [`PARTIAL_RADIUS`] `sqrt(area)` from every
 //!      kept match's, and its complete-shape end farther than [`COMPLETE_TAKEN`]

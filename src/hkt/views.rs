@@ -27,9 +27,17 @@
 //! A ring of 12 directions with 3 seeds searched more and was worse: more tries, more
 //! chances for a mirror-like wrong view to score highest (hand, bull, man failed).
 //!
+//! Last, the direction the best matches face is scanned too (against their mean outward
+//! normal on the complete shape: the camera that saw them looked that way), and kept when
+//! it scores higher (`from_matches`; on twelve complete-vs-capture pairs, 2026-12-24, it
+//! won on 3-4 of them at each of two seeds: homer 40 -> 45 matches, bull 47 -> 56, the
+//! man's Eq. 8 0.82 -> 0.65 at seed 7; man-partial, a vertex subset rather than a range
+//! scan, fell from P@5 0.96 to 0.89). Then the best matches are checked against each
+//! other and completed from the other directions ([`super::agree`]).
+//!
 //! The cost is one eigensolve pair (Neumann and Dirichlet) and `seeds` matches per
-//! direction tried: `ring + 2 refine_steps + 2` of them (14 by default, about a second
-//! each at 10k vertices). The directions of a stage are scanned in parallel: 5-20 s per
+//! direction tried: `ring + 2 refine_steps + 2`, and the facing one, of them (15 by
+//! default, about a second each at 10k vertices). The directions of a stage are scanned in parallel: 5-20 s per
 //! pair on the 2-core machine (20 s: a 20k-vertex capture).
 //!
 //! ```
@@ -100,6 +108,9 @@ pub struct ViewParams {
     /// disagree with the other side's by a median relative difference above this are
     /// dropped, worst first ([`super::agree::drop_inconsistent`]); 0 turns it off.
     pub consistency: f64,
+    /// After the search, also scan from the direction the best matches face (against
+    /// their mean outward normal on the complete shape), kept when it scores higher.
+    pub from_matches: bool,
     /// Directions scoring at least this share of the best one's may add the matches that
     /// two of them agree on and the best lacks ([`super::agree`]); above 1, none do.
     pub agree_share: f64,
@@ -122,6 +133,7 @@ impl Default for ViewParams {
             polish_radius: 3.0,
             eigen_tol: 1e-4,
             consistency: 0.12,
+            from_matches: true,
             agree_share: 0.7,
             agree_gate: 0.1,
         }
@@ -457,6 +469,24 @@ pub fn match_through_views_cached(
         tried.extend(stage(vec![(az, -vp.elevation_deg), (az, vp.elevation_deg)]));
         best = best_index(&tried, best);
     }
+    // Last, the direction the best matches face: the camera that saw them looked
+    // against their mean outward normal on the complete shape.
+    if vp.from_matches {
+        if let Some((az, el)) = tried[best]
+            .result
+            .as_ref()
+            .and_then(|r| facing_direction(complete, side, &r.0, axis))
+        {
+            let near = tried.iter().any(|t| {
+                let daz = (t.tried.azimuth_deg - az).rem_euclid(360.0);
+                daz.min(360.0 - daz) < 2.0 && (t.tried.elevation_deg - el).abs() < 2.0
+            });
+            if !near {
+                tried.extend(stage(vec![(az, el)]));
+                best = best_index(&tried, best);
+            }
+        }
+    }
     let best_try = tried[best].tried.clone();
     let tried_matches = tried
         .iter()
@@ -554,6 +584,50 @@ fn best_index(tried: &[Scanned], start: usize) -> usize {
         }
     }
     best
+}
+
+/// Azimuth and elevation (degrees about `axis`, as [`direction`] takes them) of the view
+/// against the mean outward normal of `matches`' ends on the complete shape; `None` with
+/// fewer than 6 matches or normals too spread to point anywhere (mean length below 0.3).
+fn facing_direction(
+    complete: &Mesh,
+    side: Complete,
+    matches: &[Match],
+    axis: usize,
+) -> Option<(f64, f64)> {
+    if matches.len() < 6 {
+        return None;
+    }
+    // Outward: a closed, consistently oriented mesh has positive signed volume.
+    let vol: f64 = (0..complete.face_count())
+        .map(|f| {
+            let [a, b, c] = complete.corners(f);
+            a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+                + a[2] * (b[0] * c[1] - b[1] * c[0])
+        })
+        .sum();
+    let sign = if vol < 0.0 { -1.0 } else { 1.0 };
+    let normals = complete.vertex_normals();
+    let mut m = [0.0f64; 3];
+    for x in matches {
+        let v = match side {
+            Complete::A => x.a,
+            Complete::B => x.b,
+        };
+        for k in 0..3 {
+            m[k] += sign * normals[v][k];
+        }
+    }
+    let len = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
+    // (NaN normals fail the test too.)
+    if len.is_nan() || len <= 0.3 * matches.len() as f64 {
+        return None;
+    }
+    let d = [-m[0] / len, -m[1] / len, -m[2] / len];
+    let (i, j) = ((axis + 1) % 3, (axis + 2) % 3);
+    let el = (-d[axis]).clamp(-1.0, 1.0).asin().to_degrees();
+    let az = d[i].atan2(-d[j]).to_degrees().rem_euclid(360.0);
+    Some((az, el))
 }
 
 /// Unit view direction at `az`, `el` degrees about `axis`.
@@ -724,6 +798,52 @@ mod tests {
     use crate::simulate::{capture, CaptureParams};
 
     #[test]
+    fn the_facing_direction_looks_against_the_matched_ends_normals() {
+        // Matches on the +x cap of a sphere: a camera that saw them looked along -x.
+        let s = icosphere(2);
+        let cap: Vec<Match> = (0..s.vertex_count())
+            .filter(|&v| s.positions[v][0] > 0.8)
+            .map(|v| Match {
+                a: v,
+                b: 0,
+                score: 1.0,
+            })
+            .collect();
+        assert!(cap.len() >= 6);
+        // Either orientation of the faces gives the same answer.
+        let mut flipped = s.clone();
+        for f in &mut flipped.faces {
+            f.swap(1, 2);
+        }
+        for (mesh, side) in [(&s, Complete::A), (&flipped, Complete::A)] {
+            for axis in 0..3 {
+                let (az, el) = facing_direction(mesh, side, &cap, axis).unwrap();
+                let d = direction(axis, az, el);
+                assert!(d[0] < -0.99, "axis {axis}: {d:?}");
+            }
+        }
+        let swapped: Vec<Match> = cap
+            .iter()
+            .map(|m| Match {
+                a: m.b,
+                b: m.a,
+                score: 1.0,
+            })
+            .collect();
+        let (az, el) = facing_direction(&s, Complete::B, &swapped, 1).unwrap();
+        assert!(direction(1, az, el)[0] < -0.99);
+        // Matches all round the sphere face nowhere.
+        let all: Vec<Match> = (0..s.vertex_count())
+            .map(|v| Match {
+                a: v,
+                b: 0,
+                score: 1.0,
+            })
+            .collect();
+        assert!(facing_direction(&s, Complete::A, &all, 1).is_none());
+    }
+
+    #[test]
     fn directions_are_unit_and_turn_about_the_axis() {
         for axis in 0..3 {
             for az in [0.0, 45.0, 200.0] {
@@ -774,7 +894,8 @@ mod tests {
         let cache = ViewCache::new();
         let first = run(Some(&cache));
         let second = run(Some(&cache));
-        assert_eq!(plain.tried.len(), 6);
+        // 4 on the ring, 2 refined, and the direction the best matches face.
+        assert_eq!(plain.tried.len(), 7, "{:?}", plain.tried);
         assert!(first.tried.iter().all(|t| !t.cached));
         assert!(second.tried.iter().all(|t| t.cached), "{:?}", second.tried);
         assert_eq!(cache.len(), first.tried.len());
