@@ -12,7 +12,7 @@
 //!    direction's 32 matches held 13 from legs of the capture to legs of the other side
 //!    (x mirrored); at the default 0.12, 12 of them go and no right one (then 5 are
 //!    added: 25 matches, P@5 0.59 -> 0.96). At 0.1 a right match of `man-partial` went
-//!    too; at 0.15 three more wrong ones stayed on the elephant.
+//!    too; at 0.15 two more wrong ones stayed on the elephant.
 //! 2. [`add_agreed`]: a neighbouring direction sees part of the surface the best one saw
 //!    badly or not at all, and its matches there are mostly right. On twelve
 //!    complete-vs-capture pairs (`hkt-track eval`, 2026-12-24), of the matches that two
@@ -46,7 +46,7 @@
 //! ```
 
 use super::Match;
-use crate::mesh::Mesh;
+use crate::mesh::{dist, Mesh};
 
 /// Two matches name the same place of the partial scan within this share of its
 /// `sqrt(area)`.
@@ -58,10 +58,6 @@ pub const COMPLETE_RADIUS: f64 = 0.05;
 pub const COMPLETE_TAKEN: f64 = 0.03;
 /// Best-scan matches whose distances gate an addition.
 const GATE_NEIGHBOURS: usize = 6;
-
-fn dist(p: [f64; 3], q: [f64; 3]) -> f64 {
-    ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
-}
 
 /// Matches (`a` on `complete`, `b` on `partial`) of `others` (the agreeing directions'
 /// matches, in a fixed order) to add to `best`: see the module notes. The result holds
@@ -80,6 +76,8 @@ pub fn add_agreed(
     let ra = COMPLETE_RADIUS * complete.total_area().sqrt();
     let taken = COMPLETE_TAKEN * complete.total_area().sqrt();
     let (pc, pp) = (&complete.positions, &partial.positions);
+    // The nearest pairs' ratio (biased up a little by the ends' noise, see
+    // `drop_inconsistent`): the gate's 0.1 was chosen with it.
     let Some(scale) = length_ratio(complete, partial, best) else {
         return Vec::new();
     };

@@ -56,7 +56,7 @@ use super::{
     Method, Shape,
 };
 use crate::features::boundary::spectra_for;
-use crate::mesh::Mesh;
+use crate::mesh::{add, cross, dot, norm, scale, Mesh};
 use crate::render::raster::Camera;
 use crate::simulate::{capture, CaptureParams};
 use crate::spectrum::EigenParams;
@@ -602,23 +602,19 @@ fn facing_direction(
     let vol: f64 = (0..complete.face_count())
         .map(|f| {
             let [a, b, c] = complete.corners(f);
-            a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
-                + a[2] * (b[0] * c[1] - b[1] * c[0])
+            dot(a, cross(b, c))
         })
         .sum();
     let sign = if vol < 0.0 { -1.0 } else { 1.0 };
     let normals = complete.vertex_normals();
-    let mut m = [0.0f64; 3];
-    for x in matches {
+    let m = matches.iter().fold([0.0f64; 3], |m, x| {
         let v = match side {
             Complete::A => x.a,
             Complete::B => x.b,
         };
-        for k in 0..3 {
-            m[k] += sign * normals[v][k];
-        }
-    }
-    let len = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
+        add(m, scale(normals[v], sign))
+    });
+    let len = norm(m);
     // (NaN normals fail the test too.)
     if len.is_nan() || len <= 0.3 * matches.len() as f64 {
         return None;
