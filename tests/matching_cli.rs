@@ -45,6 +45,14 @@ fn complete_body_against_a_capture_goes_through_virtual_scans() {
     assert_eq!(views["used"], true, "{views}");
     assert!(views["tried"].as_array().unwrap().len() >= 8);
     let matches = v["matches"].as_array().unwrap();
+    // The best direction's matches, less those dropped as inconsistent, plus those the
+    // other directions agree on.
+    let count = |k: &str| views[k].as_u64().unwrap_or_else(|| panic!("{k}: {views}"));
+    assert_eq!(
+        views["best"]["matches"].as_u64().unwrap() - count("dropped") + count("added"),
+        matches.len() as u64,
+        "{views}"
+    );
     let features: Vec<u64> = v["a"]["features"]
         .as_array()
         .unwrap()

@@ -12,7 +12,8 @@
 //!                 "features_a", "features_b", "kernels_a", "kernels_b", "hkt", "total",
 //!                 "views" (only when virtual scans were searched)},
 //!  "views": null or {"complete": "a"|"b", "used", "best": {...}, "tried": [...],
-//!                    "direct_score"},
+//!                    "dropped", "added" (the best direction's matches dropped as
+//!                    inconsistent, and added from the others), "direct_score"},
 //!  "params": {"match": {...}, "eigen": {...}},
 //!  "stats": {...}, "solve": {"a": {...}, "b": {...}}}
 //! ```
@@ -198,6 +199,8 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             "used": pm.used_views,
             "best": v.best,
             "tried": v.tried,
+            "dropped": v.dropped,
+            "added": v.added,
             "direct_score": pm.direct_score,
         })
     });
@@ -230,10 +233,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         };
         if pm.used_views {
             eprintln!(
-                "(through virtual scans of the complete {complete}: best of {} directions at azimuth {:.1}, elevation {:.0} degrees)",
+                "(through virtual scans of the complete {complete}: best of {} directions at azimuth {:.1}, elevation {:.0} degrees; {} of its matches dropped as inconsistent, {} added that other directions agree on)",
                 v.tried.len(),
                 v.best.azimuth_deg,
-                v.best.elevation_deg
+                v.best.elevation_deg,
+                v.dropped,
+                v.added
             );
         } else {
             eprintln!(
