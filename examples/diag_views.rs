@@ -128,140 +128,6 @@ fn main() -> anyhow::Result<()> {
                     .unwrap_or_default()
             );
         }
-        {
-            // Prototype: each final match's straight-line consistency with the others.
-            let s0 = score(if std::env::var("RAW").is_ok() {
-                let bi = v
-                    .tried
-                    .iter()
-                    .position(|t| {
-                        t.azimuth_deg == v.best.azimuth_deg
-                            && t.elevation_deg == v.best.elevation_deg
-                    })
-                    .unwrap();
-                &v.tried_matches[bi]
-            } else {
-                &v.matches
-            });
-            let ends = |m: &Match| match side {
-                Complete::A => (m.a, m.b),
-                Complete::B => (m.b, m.a),
-            };
-            let (pc, pp) = (&complete.mesh.positions, &partial.mesh.positions);
-            let d = |p: [f64; 3], q: [f64; 3]| {
-                ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
-            };
-            let bi = v
-                .tried
-                .iter()
-                .position(|t| {
-                    t.azimuth_deg == v.best.azimuth_deg && t.elevation_deg == v.best.elevation_deg
-                })
-                .unwrap();
-            let ms = if std::env::var("RAW").is_ok() {
-                &v.tried_matches[bi]
-            } else {
-                &v.matches
-            };
-            let mut ratios = Vec::new();
-            for (i, m) in ms.iter().enumerate() {
-                let (ca, pb) = ends(m);
-                if let Some((dp, j)) = ms
-                    .iter()
-                    .enumerate()
-                    .filter(|&(j, _)| j != i)
-                    .map(|(j, y)| (d(pp[ends(y).1], pp[pb]), j))
-                    .min_by(|a, b| a.0.total_cmp(&b.0))
-                {
-                    if dp > 0.0 {
-                        ratios.push(d(pc[ends(&ms[j]).0], pc[ca]) / dp);
-                    }
-                }
-            }
-            ratios.sort_by(f64::total_cmp);
-            let g = ratios[ratios.len() / 2];
-            let mut rows = Vec::new();
-            for (i, m) in ms.iter().enumerate() {
-                let (ca, pb) = ends(m);
-                let mut nb: Vec<(f64, usize)> = ms
-                    .iter()
-                    .enumerate()
-                    .filter(|&(j, _)| j != i)
-                    .map(|(j, y)| (d(pp[ends(y).1], pp[pb]), j))
-                    .collect();
-                nb.sort_by(|a, b| a.0.total_cmp(&b.0));
-                let mut dev: Vec<f64> = nb
-                    .iter()
-                    .take(6)
-                    .map(|&(dp, j)| {
-                        (d(pc[ends(&ms[j]).0], pc[ca]) - g * dp).abs() / (g * dp).max(1e-12)
-                    })
-                    .collect();
-                dev.sort_by(f64::total_cmp);
-                let far: Vec<f64> = nb
-                    .iter()
-                    .map(|&(dp, j)| {
-                        (d(pc[ends(&ms[j]).0], pc[ca]) - g * dp).abs() / (g * dp).max(1e-12)
-                    })
-                    .collect();
-                let mut far2 = far.clone();
-                far2.sort_by(f64::total_cmp);
-                rows.push((
-                    dev[dev.len() / 2],
-                    far2[far2.len() / 2],
-                    s0.per_match_error[i],
-                ));
-            }
-            // Iterative: drop the match with the largest global median deviation while it
-            // exceeds tau.
-            for tau in [0.1, 0.15, 0.2] {
-                let mut keep: Vec<usize> = (0..ms.len()).collect();
-                loop {
-                    let mut worst: Option<(f64, usize)> = None;
-                    for (ki, &i) in keep.iter().enumerate() {
-                        let (ca, pb) = ends(&ms[i]);
-                        let mut dv: Vec<f64> = keep
-                            .iter()
-                            .filter(|&&j| j != i)
-                            .map(|&j| {
-                                let (cj, pj) = ends(&ms[j]);
-                                let dp = d(pp[pj], pp[pb]);
-                                (d(pc[cj], pc[ca]) - g * dp).abs() / (g * dp).max(1e-12)
-                            })
-                            .collect();
-                        dv.sort_by(f64::total_cmp);
-                        let md = dv[dv.len() / 2];
-                        if worst.is_none_or(|(w, _)| md > w) {
-                            worst = Some((md, ki));
-                        }
-                    }
-                    match worst {
-                        Some((w, ki)) if w > tau && keep.len() > 3 => {
-                            keep.remove(ki);
-                        }
-                        _ => break,
-                    }
-                }
-                let kept: Vec<Match> = keep.iter().map(|&i| ms[i]).collect();
-                let sk = score(&kept);
-                println!(
-                    "  ITER tau {tau}: {} -> {} at P@5 {:.2} (was {:.2}), Eq. 8 {:.2}",
-                    ms.len(),
-                    sk.matches,
-                    sk.precision_5,
-                    s0.precision_5,
-                    sk.eq8_mean
-                );
-            }
-            rows.sort_by(|a, b| a.0.total_cmp(&b.0));
-            println!(
-                "  SELF med6/medall:err {}",
-                rows.iter()
-                    .map(|r| format!("{:.2}/{:.2}:{:.3}", r.0, r.1, r.2))
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            );
-        }
         let s = score(&v.matches);
         // The worst ends, in the target's mean edge lengths (what dominates Eq. 8).
         let edge = pair.target.mesh.mean_edge_length() / pair.target.mesh.total_area().sqrt();
@@ -287,8 +153,10 @@ fn main() -> anyhow::Result<()> {
             }
         }
         println!(
-            "  through views: {} matches, P@5 {:.2}, P@10 {:.2}, hallucinated {}, Eq. 8 {:.2}, {:.1} s",
+            "  through views: {} matches ({} of the best direction's dropped as inconsistent, {} added that others agree on), P@5 {:.2}, P@10 {:.2}, hallucinated {}, Eq. 8 {:.2}, {:.1} s",
             s.matches,
+            v.dropped,
+            v.added,
             s.precision_5,
             s.precision_10,
             s.hallucinated,

@@ -30,9 +30,9 @@
 //! Last, the direction the best matches face is scanned too (against their mean outward
 //! normal on the complete shape: the camera that saw them looked that way), and kept when
 //! it scores higher (`from_matches`; on twelve complete-vs-capture pairs, 2026-12-24, it
-//! won on 3-4 of them at each of two seeds: homer 40 -> 45 matches, bull 47 -> 56, the
-//! man's Eq. 8 0.82 -> 0.65 at seed 7; man-partial, a vertex subset rather than a range
-//! scan, fell from P@5 0.96 to 0.89). Then the best matches are checked against each
+//! won on 4 of them at the default seed and 2 at seed 7: homer 40 -> 45 matches, bull
+//! 47 -> 56, the man's Eq. 8 0.82 -> 0.65 at seed 7; man-partial, a vertex subset rather
+//! than a range scan, fell from P@5 0.96 to 0.89). Then the best matches are checked against each
 //! other and completed from the other directions ([`super::agree`]).
 //!
 //! The cost is one eigensolve pair (Neumann and Dirichlet) and `seeds` matches per
@@ -493,50 +493,37 @@ pub fn match_through_views_cached(
         .map(|s| s.result.as_ref().map(|r| r.0.clone()).unwrap_or_default())
         .collect();
     let (mut matches, complete_features, mut stats) = tried[best].result.take().unwrap_or_default();
-    // The helpers take `a` on the complete shape.
-    let flip = |ms: &[Match]| -> Vec<Match> {
-        ms.iter()
-            .map(|m| Match {
-                a: m.b,
-                b: m.a,
-                score: m.score,
-            })
-            .collect()
+    // The two steps below take `a` on the complete shape: turn the matches that way once
+    // (an involution, so the same call turns them back).
+    let complete_first = |ms: &[Match]| -> Vec<Match> {
+        match side {
+            Complete::A => ms.to_vec(),
+            Complete::B => ms
+                .iter()
+                .map(|m| Match {
+                    a: m.b,
+                    b: m.a,
+                    score: m.score,
+                })
+                .collect(),
+        }
     };
+    let mut kept = complete_first(&matches);
     // Matches that disagree with the rest of the best direction's go first.
-    let dropped = match side {
-        Complete::A => drop_inconsistent(complete, &partial.mesh, &mut matches, vp.consistency),
-        Complete::B => {
-            let mut f = flip(&matches);
-            let n = drop_inconsistent(complete, &partial.mesh, &mut f, vp.consistency);
-            matches = flip(&f);
-            n
-        }
-    };
-    // Matches two other well-scoring directions agree on, where the best one has none.
+    let dropped = drop_inconsistent(complete, &partial.mesh, &mut kept, vp.consistency);
+    // Matches two other well-scoring directions agree on, where the best one has none
+    // (the best one's result was taken above).
     let floor = vp.agree_share * best_try.score;
-    let others: Vec<&[Match]> = tried
+    let others: Vec<Vec<Match>> = tried
         .iter()
-        .enumerate()
-        .filter(|&(i, s)| i != best && s.tried.score >= floor && s.result.is_some())
-        .map(|(_, s)| s.result.as_ref().map_or(&[][..], |r| &r.0[..]))
+        .filter(|s| s.tried.score >= floor)
+        .filter_map(|s| s.result.as_ref().map(|r| complete_first(&r.0)))
         .collect();
-    let agreed = match side {
-        Complete::A => add_agreed(complete, &partial.mesh, &matches, &others, vp.agree_gate),
-        Complete::B => {
-            let others: Vec<Vec<Match>> = others.iter().map(|o| flip(o)).collect();
-            let others: Vec<&[Match]> = others.iter().map(|o| &o[..]).collect();
-            flip(&add_agreed(
-                complete,
-                &partial.mesh,
-                &flip(&matches),
-                &others,
-                vp.agree_gate,
-            ))
-        }
-    };
+    let others: Vec<&[Match]> = others.iter().map(|o| &o[..]).collect();
+    let agreed = add_agreed(complete, &partial.mesh, &kept, &others, vp.agree_gate);
     let added = agreed.len();
-    matches.extend(agreed);
+    kept.extend(agreed);
+    matches = complete_first(&kept);
     // The best direction's matches are polished on the complete shape itself, from
     // farther (the nearest-vertex map adds up to half an edge of the complete shape to
     // each end's error). The view matches are not (their scores, which rank the
