@@ -36,15 +36,18 @@
 //! other and completed from the other directions ([`super::agree`]).
 //!
 //! The cost is one eigensolve pair (Neumann and Dirichlet) and `seeds` matches per
-//! direction tried: `ring + 2 refine_steps + 2`, and the facing one, of them (15 by
-//! default, about a second each at 10k vertices). The directions of a stage are scanned in parallel: 5-20 s per
+//! direction tried: `ring + 2 refine_first + 2 (refine_steps - 1) + 2`, and the facing
+//! one, of them (17 by default, about a second each at 10k vertices; the first halving
+//! looks around the two best ring directions since 2026-12-24: on the armadillo's
+//! capture at seed 7 the true one lay between 315 degrees, second, and 270, and 225
+//! degrees, with none of its matches right, won). The directions of a stage are scanned in parallel: 5-20 s per
 //! pair on the 2-core machine (20 s: a 20k-vertex capture).
 //!
 //! ```
 //! use hkt_track::hkt::views::{ViewMode, ViewParams};
 //! let p = ViewParams::default();
 //! assert_eq!(p.mode, ViewMode::Auto);
-//! assert_eq!(p.ring + 2 * p.refine_steps + 2, 14);
+//! assert_eq!(p.ring + 2 * p.refine_first + 2 * (p.refine_steps - 1) + 2, 16);
 //! ```
 
 use std::time::Instant;
@@ -83,6 +86,9 @@ pub struct ViewParams {
     pub ring: usize,
     /// Times the azimuth step is halved around the best direction.
     pub refine_steps: usize,
+    /// Ring directions (the best-scoring ones) the first halving looks around; later
+    /// halvings look around the best direction only. 0 counts as 1.
+    pub refine_first: usize,
     /// Elevation tried above and below the best direction, degrees (0 = none).
     pub elevation_deg: f64,
     /// Seeds of the triangle sampling tried on each virtual scan (the best-scoring match
@@ -125,6 +131,7 @@ impl Default for ViewParams {
             mode: ViewMode::Auto,
             ring: 8,
             refine_steps: 2,
+            refine_first: 2,
             elevation_deg: 20.0,
             seeds: 3,
             fov_deg: 30.0,
@@ -452,16 +459,36 @@ pub fn match_through_views_cached(
     let mut tried = stage((0..vp.ring).map(|k| (k as f64 * step0, 0.0)).collect());
     let mut best = best_index(&tried, 0);
     let mut step = step0;
-    for _ in 0..vp.refine_steps {
+    for level in 0..vp.refine_steps {
         step *= 0.5;
-        let (az, el) = (
-            tried[best].tried.azimuth_deg,
-            tried[best].tried.elevation_deg,
-        );
-        tried.extend(stage(vec![
-            ((az - step).rem_euclid(360.0), el),
-            ((az + step).rem_euclid(360.0), el),
-        ]));
+        // The first halving looks around the `refine_first` best ring directions: the
+        // true direction may fall between two of them, each scoring less than a wrong
+        // one (the armadillo's capture at seed 7: 315 degrees 22.8, 225 degrees 28.1
+        // with none right, 292.5 degrees 43.5 once looked at).
+        let around = if level == 0 {
+            top_indices(&tried, vp.refine_first.max(1))
+        } else {
+            vec![best]
+        };
+        let mut dirs: Vec<(f64, f64)> = Vec::with_capacity(2 * around.len());
+        for i in around {
+            let (az, el) = (tried[i].tried.azimuth_deg, tried[i].tried.elevation_deg);
+            for d in [
+                ((az - step).rem_euclid(360.0), el),
+                ((az + step).rem_euclid(360.0), el),
+            ] {
+                // Two neighbouring ring directions share the one between them.
+                let seen = |&(a, e): &(f64, f64)| same_direction(a, e, d.0, d.1, 1e-6);
+                if !dirs.iter().any(seen)
+                    && !tried
+                        .iter()
+                        .any(|t| seen(&(t.tried.azimuth_deg, t.tried.elevation_deg)))
+                {
+                    dirs.push(d);
+                }
+            }
+        }
+        tried.extend(stage(dirs));
         best = best_index(&tried, best);
     }
     if vp.elevation_deg > 0.0 {
@@ -477,10 +504,9 @@ pub fn match_through_views_cached(
             .as_ref()
             .and_then(|r| facing_direction(complete, side, &r.0, axis))
         {
-            let near = tried.iter().any(|t| {
-                let daz = (t.tried.azimuth_deg - az).rem_euclid(360.0);
-                daz.min(360.0 - daz) < 2.0 && (t.tried.elevation_deg - el).abs() < 2.0
-            });
+            let near = tried
+                .iter()
+                .any(|t| same_direction(t.tried.azimuth_deg, t.tried.elevation_deg, az, el, 2.0));
             if !near {
                 tried.extend(stage(vec![(az, el)]));
                 best = best_index(&tried, best);
@@ -563,6 +589,27 @@ fn ms_since(t: Instant) -> f64 {
 
 /// The entry scoring highest; ties keep the earliest (`start` = the current best, so a
 /// later stage must beat it strictly).
+/// Whether azimuths `a1`, `a2` (degrees, any turn) and elevations `e1`, `e2` are each
+/// within `tol` degrees.
+fn same_direction(a1: f64, e1: f64, a2: f64, e2: f64, tol: f64) -> bool {
+    let daz = (a1 - a2).rem_euclid(360.0);
+    daz.min(360.0 - daz) < tol && (e1 - e2).abs() < tol
+}
+
+/// Indices of the `n` highest-scoring entries of `tried`, best first (ties: the earlier).
+fn top_indices(tried: &[Scanned], n: usize) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..tried.len()).collect();
+    idx.sort_by(|&x, &y| {
+        tried[y]
+            .tried
+            .score
+            .total_cmp(&tried[x].tried.score)
+            .then(x.cmp(&y))
+    });
+    idx.truncate(n);
+    idx
+}
+
 fn best_index(tried: &[Scanned], start: usize) -> usize {
     let mut best = start;
     for (i, s) in tried.iter().enumerate() {
@@ -877,8 +924,18 @@ mod tests {
         let cache = ViewCache::new();
         let first = run(Some(&cache));
         let second = run(Some(&cache));
-        // 4 on the ring, 2 refined, and the direction the best matches face.
-        assert_eq!(plain.tried.len(), 7, "{:?}", plain.tried);
+        // 4 on the ring (0, 90, 180, 270), 3 around the two best (0 and 90: 315, 45,
+        // 135; the 45 they share once), and the direction the best matches face.
+        assert_eq!(plain.tried.len(), 8, "{:?}", plain.tried);
+        for (i, x) in plain.tried.iter().enumerate() {
+            assert!(plain.tried[i + 1..].iter().all(|y| !same_direction(
+                x.azimuth_deg,
+                x.elevation_deg,
+                y.azimuth_deg,
+                y.elevation_deg,
+                1e-6
+            )));
+        }
         assert!(first.tried.iter().all(|t| !t.cached));
         assert!(second.tried.iter().all(|t| t.cached), "{:?}", second.tried);
         assert_eq!(cache.len(), first.tried.len());
