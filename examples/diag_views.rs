@@ -1,6 +1,7 @@
 //! Diagnosis of matching a complete shape to a partial scan through virtual scans
 //! (`hkt::views`): for every evaluation pair named, the boundary ratios that decide
-//! whether virtual scans apply, every direction tried (vertices, matches, summed score),
+//! whether virtual scans apply, every direction tried (vertices, matches, summed score,
+//! the distortion of its matches and the rank the search orders directions by),
 //! and the best one's matches scored against the ground truth, next to the direct match.
 //! `show-matches` prints every final match (both ends' positions, score, error in mean
 //! edge lengths); `until=tensor` stops each match after the tensor's verified matches,
@@ -112,7 +113,7 @@ fn main() -> anyhow::Result<()> {
         for (t, tm) in v.tried.iter().zip(&v.tried_matches) {
             let st = score(tm);
             println!(
-                "  azimuth {:6.1} elevation {:4.0}: {:5} vertices, {:3} matches (P@5 {:.2}, hallucinated {:2}), score {:5.1}, eigen {:4.0} ms, HKS + HKT {:4.0} ms{}",
+                "  azimuth {:6.1} elevation {:4.0}: {:5} vertices, {:3} matches (P@5 {:.2}, hallucinated {:2}), score {:5.1}, distortion {}, rank {:5.1}, eigen {:4.0} ms, HKS + HKT {:4.0} ms{}",
                 t.azimuth_deg,
                 t.elevation_deg,
                 t.vertices,
@@ -120,6 +121,8 @@ fn main() -> anyhow::Result<()> {
                 st.precision_5,
                 st.hallucinated,
                 t.score,
+                t.distortion.map_or("-    ".into(), |d| format!("{d:.3}")),
+                views::rank(t, p.views.distortion_scale),
                 t.eigen_ms,
                 t.match_ms,
                 t.error

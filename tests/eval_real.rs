@@ -108,11 +108,12 @@ fn eval_table_runs_and_guards_the_easy_pairs() {
 }
 
 /// Complete CGAL meshes against depth captures of them, through virtual scans
-/// (`hkt::views`, `hkt::agree`). Measured 2026-12-24 at the default seed: the elephant's
-/// best direction held 13 matches from legs of the capture to the other side's legs
-/// (32 at P@5 0.59); the consistency step drops 12 of them, 25 at 0.96. On homer the
-/// direction the matches face scores higher, and the neighbouring directions agree on 3
-/// more: 38 -> 45 at 1.00.
+/// (`hkt::views`, `hkt::agree`). Measured 2026-12-24 at the default seed: ranked by
+/// score alone, the elephant's best direction held 13 matches from legs of the capture
+/// to the other side's legs (32 at P@5 0.59; the consistency step dropped 12 of them, 25
+/// at 0.96); ranked with the distortion of its matches, 258.8 degrees, 32 at 1.00. On
+/// homer the direction the matches face scores higher, and the neighbouring directions
+/// agree on 3 more: 38 -> 45 at 1.00.
 #[test]
 #[ignore = "real-data suite: needs ../shared/data, virtual scans (about 30 s)"]
 fn captures_of_cgal_meshes_through_virtual_scans() {
@@ -142,7 +143,11 @@ fn captures_of_cgal_meshes_through_virtual_scans() {
         assert!(s.precision_5 >= 0.9, "{}: {s:?}", pr.pair);
         assert!(s.hallucinated_share <= 0.05, "{}: {s:?}", pr.pair);
         if pr.pair.contains("elephant") {
-            assert!(v.dropped >= 5 && s.matches >= 20, "{v:?} {s:?}");
+            // Ranked by score alone, 292.5 degrees won with 13 of its 32 matches on
+            // mirrored legs (distortion 0.139, P@5 0.59); ranked with its distortion, a
+            // direction whose matches agree with each other (258.8 degrees, 0.045).
+            let d = v.best.distortion.expect("a distortion");
+            assert!(d < 0.1 && s.matches >= 30, "{v:?} {s:?}");
         } else {
             assert!(v.added >= 1 && s.matches >= 40, "{v:?} {s:?}");
         }

@@ -145,47 +145,10 @@ pub fn drop_inconsistent(
     if tau <= 0.0 || matches.len() <= 3 {
         return 0;
     }
-    let (pc, pp) = (&complete.positions, &partial.positions);
     let n = matches.len();
-    // The shapes' relative scale: the median length ratio over all pairs (nearest pairs
-    // alone are biased up by the ends' half-edge noise: on the bull's capture by 20 %).
-    let mut lengths: Vec<(f64, f64)> = Vec::with_capacity(n * (n - 1) / 2);
-    for i in 0..n {
-        for j in i + 1..n {
-            let want = dist(pp[matches[i].b], pp[matches[j].b]);
-            let got = dist(pc[matches[i].a], pc[matches[j].a]);
-            lengths.push((want, got));
-        }
-    }
-    let mut ratios: Vec<f64> = lengths
-        .iter()
-        .filter(|l| l.0 > 0.0)
-        .map(|l| l.1 / l.0)
-        .collect();
-    if ratios.is_empty() {
+    let Some(rel) = pair_disagreement(complete, partial, matches) else {
         return 0;
-    }
-    ratios.sort_by(f64::total_cmp);
-    let scale = ratios[ratios.len() / 2];
-    if !(scale.is_finite() && scale > 0.0) {
-        return 0;
-    }
-    // Relative differences of every pair, once.
-    let mut rel = vec![0.0f64; n * n];
-    let mut k = 0;
-    for i in 0..n {
-        for j in i + 1..n {
-            let (want, got) = (scale * lengths[k].0, lengths[k].1);
-            k += 1;
-            let r = if want > 0.0 {
-                (got - want).abs() / want
-            } else {
-                f64::INFINITY
-            };
-            rel[i * n + j] = r;
-            rel[j * n + i] = r;
-        }
-    }
+    };
     let mut keep: Vec<usize> = (0..n).collect();
     let mut row: Vec<f64> = Vec::with_capacity(n);
     while keep.len() > 3 {
@@ -211,6 +174,80 @@ pub fn drop_inconsistent(
     let kept: Vec<Match> = keep.iter().map(|&i| matches[i]).collect();
     *matches = kept;
     dropped
+}
+
+/// How far the straight-line distances between `matches`' ends (`a` on `complete`, `b`
+/// on `partial`) disagree between the two shapes: the median, over all pairs of matches,
+/// of the relative difference after the median length ratio ([`drop_inconsistent`]'s
+/// measure, over all pairs at once). `None` with fewer than 3 matches.
+///
+/// The view search ranks directions by it as well as by score: near the true camera
+/// direction several virtual scans score within a few percent of each other, and the
+/// matches of the highest may be shifted or partly mirrored (on `partial` at seed 7,
+/// 292.5 degrees scored 33.3 at P@5 0.69 and distortion 0.029 against 270 degrees' 32.4 at
+/// 0.97 and 0.023; the elephant's best, 32 matches with 13 legs mirrored, 0.139 against
+/// 0.055-0.063 for its neighbours at P@5 0.96-1.00).
+pub fn distortion(complete: &Mesh, partial: &Mesh, matches: &[Match]) -> Option<f64> {
+    let n = matches.len();
+    if n < 3 {
+        return None;
+    }
+    let rel = pair_disagreement(complete, partial, matches)?;
+    let mut upper: Vec<f64> = (0..n)
+        .flat_map(|i| (i + 1..n).map(move |j| (i, j)))
+        .map(|(i, j)| rel[i * n + j])
+        .collect();
+    upper.sort_by(f64::total_cmp);
+    Some(upper[upper.len() / 2])
+}
+
+/// Relative differences (`n x n`, row-major, symmetric, 0 on the diagonal) of the
+/// straight-line distance between every two of `matches`' ends on `complete` against
+/// that on `partial` times the shapes' relative scale, the median length ratio of all
+/// pairs. `None` when no pair has a length on `partial`.
+fn pair_disagreement(complete: &Mesh, partial: &Mesh, matches: &[Match]) -> Option<Vec<f64>> {
+    let (pc, pp) = (&complete.positions, &partial.positions);
+    let n = matches.len();
+    // The shapes' relative scale: the median length ratio over all pairs (nearest pairs
+    // alone are biased up by the ends' half-edge noise: on the bull's capture by 20 %).
+    let mut lengths: Vec<(f64, f64)> = Vec::with_capacity(n * n.saturating_sub(1) / 2);
+    for i in 0..n {
+        for j in i + 1..n {
+            let want = dist(pp[matches[i].b], pp[matches[j].b]);
+            let got = dist(pc[matches[i].a], pc[matches[j].a]);
+            lengths.push((want, got));
+        }
+    }
+    let mut ratios: Vec<f64> = lengths
+        .iter()
+        .filter(|l| l.0 > 0.0)
+        .map(|l| l.1 / l.0)
+        .collect();
+    if ratios.is_empty() {
+        return None;
+    }
+    ratios.sort_by(f64::total_cmp);
+    let scale = ratios[ratios.len() / 2];
+    if !(scale.is_finite() && scale > 0.0) {
+        return None;
+    }
+    // Relative differences of every pair, once.
+    let mut rel = vec![0.0f64; n * n];
+    let mut k = 0;
+    for i in 0..n {
+        for j in i + 1..n {
+            let (want, got) = (scale * lengths[k].0, lengths[k].1);
+            k += 1;
+            let r = if want > 0.0 {
+                (got - want).abs() / want
+            } else {
+                f64::INFINITY
+            };
+            rel[i * n + j] = r;
+            rel[j * n + i] = r;
+        }
+    }
+    Some(rel)
 }
 
 /// Median of complete over partial straight-line length between each best match and its
@@ -322,5 +359,31 @@ mod tests {
             add_agreed(&big, &g, &best, &[&other[..], &other[..]], 0.3).len(),
             1
         );
+    }
+
+    #[test]
+    fn distortion_is_zero_for_true_matches_at_any_scale_and_grows_with_wrong_ones() {
+        let g = grid(8, 8);
+        let mut big = g.clone();
+        for p in &mut big.positions {
+            *p = [p[0] * 3.0, p[1] * 3.0, p[2] * 3.0];
+        }
+        let right: Vec<Match> = [0, 8, 40, 72, 80, 20, 60]
+            .iter()
+            .map(|&v| m(v, v))
+            .collect();
+        assert_eq!(distortion(&g, &g, &right), Some(0.0));
+        let d = distortion(&big, &g, &right).unwrap();
+        assert!(d < 1e-12, "{d}");
+        // Four of seven complete-shape ends moved elsewhere (not by a symmetry of the
+        // grid, which would keep every distance): most pairs now disagree.
+        let mut wrong = right.clone();
+        wrong[0].a = 5;
+        wrong[4].a = 38;
+        wrong[5].a = 62;
+        wrong[6].a = 27;
+        let d = distortion(&g, &g, &wrong).unwrap();
+        assert!(d > 0.1, "{d}");
+        assert_eq!(distortion(&g, &g, &right[..2]), None);
     }
 }

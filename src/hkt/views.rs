@@ -8,8 +8,17 @@
 //! within 5 %). So when one shape is closed and the other open, the closed one is
 //! *scanned* by the simulator's depth camera ([`crate::simulate::capture`]) from a ring
 //! of directions about its longest axis; each virtual scan is matched to the partial
-//! scan, the direction whose matches score highest is refined by halving the azimuth
-//! step, and then tried a little above and below. The best virtual scan's matches are
+//! scan, the direction whose matches rank highest is refined by halving the azimuth
+//! step, and then tried a little above and below. Directions rank by their matches'
+//! summed score over `1 + distortion / 0.05` ([`rank`]; the distortion is how far the
+//! straight-line distances between the matches' ends disagree between the two shapes,
+//! [`super::agree::distortion`]): near the true direction several scans score within a
+//! few percent of each other, and the highest may be one whose matches are shifted or
+//! partly mirrored (on twelve complete-vs-capture pairs at two seeds, 2026-12-24:
+//! correct matches 1,202 -> 1,224 (of 1,222 -> 1,235), hallucinated 4 -> 2, `partial` at
+//! seed 7 P@5 0.72 -> 1.00, the elephant 25 -> 32 matches at 1.00; man-partial's Eq. 8
+//! rose, 0.67 -> 0.87 and 0.52 -> 0.78, and the elephant at seed 7 fell from 37 matches
+//! at 1.00 to 28 at 0.93; the scale 0.1 gave the same on 22 of the 24). The best virtual scan's matches are
 //! mapped to the complete shape's vertices (every virtual vertex knows the surface point
 //! it was captured from). The virtual scans are sampled at the partial scan's vertex
 //! density (vertices per area, so scale does not matter). Last, those matches are
@@ -52,7 +61,7 @@
 
 use std::time::Instant;
 
-use super::agree::{add_agreed, drop_inconsistent};
+use super::agree::{add_agreed, distortion, drop_inconsistent};
 use super::polish::{polish, PolishParams};
 use super::{
     match_shapes, prepare_shape_mixed, Match, MatchError, MatchParams, MatchStats, Matching,
@@ -86,7 +95,10 @@ pub struct ViewParams {
     pub ring: usize,
     /// Times the azimuth step is halved around the best direction.
     pub refine_steps: usize,
-    /// Ring directions (the best-scoring ones) the first halving looks around; later
+    /// Directions rank by their summed score over `1 + distortion / distortion_scale`
+    /// ([`rank`]); 0 ranks by score alone.
+    pub distortion_scale: f64,
+    /// Ring directions (the best-ranking ones) the first halving looks around; later
     /// halvings look around the best direction only. 0 counts as 1.
     pub refine_first: usize,
     /// Elevation tried above and below the best direction, degrees (0 = none).
@@ -132,6 +144,7 @@ impl Default for ViewParams {
             ring: 8,
             refine_steps: 2,
             refine_first: 2,
+            distortion_scale: 0.05,
             elevation_deg: 20.0,
             seeds: 3,
             fov_deg: 30.0,
@@ -192,8 +205,12 @@ pub struct ViewTry {
     pub vertices: usize,
     /// Its matches to the partial scan.
     pub matches: usize,
-    /// Their summed scores (the ranking).
+    /// Their summed scores.
     pub score: f64,
+    /// How far the straight-line distances between their ends disagree between the
+    /// complete shape and the partial scan ([`super::agree::distortion`]); none with
+    /// fewer than 3 matches. Directions rank by both ([`rank`]).
+    pub distortion: Option<f64>,
     /// Milliseconds: capture and both eigensolves of the virtual scan (with `cached`, the
     /// capture and the look-up only).
     pub eigen_ms: f64,
@@ -457,7 +474,7 @@ pub fn match_through_views_cached(
     };
     let step0 = 360.0 / vp.ring as f64;
     let mut tried = stage((0..vp.ring).map(|k| (k as f64 * step0, 0.0)).collect());
-    let mut best = best_index(&tried, 0);
+    let mut best = best_index(&tried, 0, vp.distortion_scale);
     let mut step = step0;
     for level in 0..vp.refine_steps {
         step *= 0.5;
@@ -466,7 +483,7 @@ pub fn match_through_views_cached(
         // one (the armadillo's capture at seed 7: 315 degrees 22.8, 225 degrees 28.1
         // with none right, 292.5 degrees 43.5 once looked at).
         let around = if level == 0 {
-            top_indices(&tried, vp.refine_first.max(1))
+            top_indices(&tried, vp.refine_first.max(1), vp.distortion_scale)
         } else {
             vec![best]
         };
@@ -489,12 +506,12 @@ pub fn match_through_views_cached(
             }
         }
         tried.extend(stage(dirs));
-        best = best_index(&tried, best);
+        best = best_index(&tried, best, vp.distortion_scale);
     }
     if vp.elevation_deg > 0.0 {
         let az = tried[best].tried.azimuth_deg;
         tried.extend(stage(vec![(az, -vp.elevation_deg), (az, vp.elevation_deg)]));
-        best = best_index(&tried, best);
+        best = best_index(&tried, best, vp.distortion_scale);
     }
     // Last, the direction the best matches face: the camera that saw them looked
     // against their mean outward normal on the complete shape.
@@ -509,7 +526,7 @@ pub fn match_through_views_cached(
                 .any(|t| same_direction(t.tried.azimuth_deg, t.tried.elevation_deg, az, el, 2.0));
             if !near {
                 tried.extend(stage(vec![(az, el)]));
-                best = best_index(&tried, best);
+                best = best_index(&tried, best, vp.distortion_scale);
             }
         }
     }
@@ -587,8 +604,6 @@ fn ms_since(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
-/// The entry scoring highest; ties keep the earliest (`start` = the current best, so a
-/// later stage must beat it strictly).
 /// Whether azimuths `a1`, `a2` (degrees, any turn) and elevations `e1`, `e2` are each
 /// within `tol` degrees.
 fn same_direction(a1: f64, e1: f64, a2: f64, e2: f64, tol: f64) -> bool {
@@ -596,24 +611,36 @@ fn same_direction(a1: f64, e1: f64, a2: f64, e2: f64, tol: f64) -> bool {
     daz.min(360.0 - daz) < tol && (e1 - e2).abs() < tol
 }
 
-/// Indices of the `n` highest-scoring entries of `tried`, best first (ties: the earlier).
-fn top_indices(tried: &[Scanned], n: usize) -> Vec<usize> {
+/// What directions are ranked by: the summed score over `1 + distortion / scale` (a
+/// direction with fewer than 3 matches has no distortion and counts as 1); `scale` 0
+/// ranks by score alone.
+pub fn rank(t: &ViewTry, scale: f64) -> f64 {
+    if scale > 0.0 {
+        t.score / (1.0 + t.distortion.unwrap_or(1.0) / scale)
+    } else {
+        t.score
+    }
+}
+
+/// Indices of the `n` highest-ranking entries of `tried` ([`rank`]), best first (ties:
+/// the earlier).
+fn top_indices(tried: &[Scanned], n: usize, scale: f64) -> Vec<usize> {
     let mut idx: Vec<usize> = (0..tried.len()).collect();
     idx.sort_by(|&x, &y| {
-        tried[y]
-            .tried
-            .score
-            .total_cmp(&tried[x].tried.score)
+        rank(&tried[y].tried, scale)
+            .total_cmp(&rank(&tried[x].tried, scale))
             .then(x.cmp(&y))
     });
     idx.truncate(n);
     idx
 }
 
-fn best_index(tried: &[Scanned], start: usize) -> usize {
+/// The entry ranking highest ([`rank`]); ties keep the earliest (`start` = the current
+/// best, so a later stage must beat it strictly).
+fn best_index(tried: &[Scanned], start: usize, scale: f64) -> usize {
     let mut best = start;
     for (i, s) in tried.iter().enumerate() {
-        if s.tried.score > tried[best].tried.score {
+        if rank(&s.tried, scale) > rank(&tried[best].tried, scale) {
             best = i;
         }
     }
@@ -691,6 +718,7 @@ fn scan_one(
         vertices: 0,
         matches: 0,
         score: 0.0,
+        distortion: None,
         eigen_ms: 0.0,
         cached: false,
         match_ms: 0.0,
@@ -814,6 +842,20 @@ fn scan_one(
     features.dedup();
     tried.matches = matches.len();
     tried.score = score_sum(&matches);
+    tried.distortion = match side {
+        Complete::A => distortion(complete, &partial.mesh, &matches),
+        Complete::B => {
+            let turned: Vec<Match> = matches
+                .iter()
+                .map(|m| Match {
+                    a: m.b,
+                    b: m.a,
+                    score: m.score,
+                })
+                .collect();
+            distortion(complete, &partial.mesh, &turned)
+        }
+    };
     tried.match_ms = ms_since(t1);
     Scanned {
         tried,
@@ -891,6 +933,29 @@ mod tests {
     }
 
     #[test]
+    fn a_direction_scoring_a_little_higher_with_distorted_matches_ranks_lower() {
+        let t = |score: f64, distortion: Option<f64>| ViewTry {
+            azimuth_deg: 0.0,
+            elevation_deg: 0.0,
+            vertices: 100,
+            matches: 40,
+            score,
+            distortion,
+            eigen_ms: 0.0,
+            cached: false,
+            match_ms: 0.0,
+            error: None,
+        };
+        // `partial` at seed 7: 292.5 degrees against 270.
+        let (shifted, right) = (t(33.3, Some(0.029)), t(32.4, Some(0.023)));
+        assert!(rank(&shifted, 0.05) < rank(&right, 0.05));
+        // Scale 0: the score alone.
+        assert!(rank(&shifted, 0.0) > rank(&right, 0.0));
+        // Too few matches for a distortion: counted as 1.
+        assert!(rank(&t(5.0, None), 0.05) < rank(&t(1.0, Some(0.05)), 0.05));
+    }
+
+    #[test]
     fn a_cached_search_gives_the_same_matches_and_solves_nothing_twice() {
         // A closed, elongated shape and a capture of it from one side.
         let mut complete = icosphere(3);
@@ -924,9 +989,10 @@ mod tests {
         let cache = ViewCache::new();
         let first = run(Some(&cache));
         let second = run(Some(&cache));
-        // 4 on the ring (0, 90, 180, 270), 3 around the two best (0 and 90: 315, 45,
-        // 135; the 45 they share once), and the direction the best matches face.
-        assert_eq!(plain.tried.len(), 8, "{:?}", plain.tried);
+        // 4 on the ring (0, 90, 180, 270), 4 around the two best (3 when they are
+        // neighbours: the direction between them once), and the direction the best
+        // matches face.
+        assert!((8..=9).contains(&plain.tried.len()), "{:?}", plain.tried);
         for (i, x) in plain.tried.iter().enumerate() {
             assert!(plain.tried[i + 1..].iter().all(|y| !same_direction(
                 x.azimuth_deg,
