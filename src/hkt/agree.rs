@@ -186,7 +186,7 @@ pub fn drop_inconsistent(
 /// matches of the highest may be shifted or partly mirrored (on `partial` at seed 7,
 /// 292.5 degrees scored 33.3 at P@5 0.69 and distortion 0.029 against 270 degrees' 32.4 at
 /// 0.97 and 0.023; the elephant's best, 32 matches with 13 legs mirrored, 0.139 against
-/// 0.055-0.063 for its neighbours at P@5 0.96-1.00).
+/// 0.045-0.063 for its neighbours at P@5 0.96-1.00).
 pub fn distortion(complete: &Mesh, partial: &Mesh, matches: &[Match]) -> Option<f64> {
     let n = matches.len();
     if n < 3 {

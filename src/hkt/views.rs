@@ -8,9 +8,11 @@
 //! within 5 %). So when one shape is closed and the other open, the closed one is
 //! *scanned* by the simulator's depth camera ([`crate::simulate::capture`]) from a ring
 //! of directions about its longest axis; each virtual scan is matched to the partial
-//! scan, the direction whose matches rank highest is refined by halving the azimuth
-//! step, and then tried a little above and below. Directions rank by their matches'
-//! summed score over `1 + distortion / 0.05` ([`rank`]; the distortion is how far the
+//! scan, the directions whose matches rank highest are refined by halving the azimuth
+//! step (around the two best ring directions first, `refine_first`, then around the best
+//! one), and the best is then tried a little above and below. Directions rank by their
+//! matches' summed score over `1 + distortion / distortion_scale` (default 0.05;
+//! [`rank`]; the distortion is how far the
 //! straight-line distances between the matches' ends disagree between the two shapes,
 //! [`super::agree::distortion`]): near the true direction several scans score within a
 //! few percent of each other, and the highest may be one whose matches are shifted or
@@ -38,15 +40,17 @@
 //!
 //! Last, the direction the best matches face is scanned too (against their mean outward
 //! normal on the complete shape: the camera that saw them looked that way), and kept when
-//! it scores higher (`from_matches`; on twelve complete-vs-capture pairs, 2026-12-24, it
+//! it ranks higher (`from_matches`; on twelve complete-vs-capture pairs, 2026-12-24, it
 //! won on 4 of them at the default seed and 2 at seed 7: homer 40 -> 45 matches, bull
 //! 47 -> 56, the man's Eq. 8 0.82 -> 0.65 at seed 7; man-partial, a vertex subset rather
 //! than a range scan, fell from P@5 0.96 to 0.89). Then the best matches are checked against each
 //! other and completed from the other directions ([`super::agree`]).
 //!
 //! The cost is one eigensolve pair (Neumann and Dirichlet) and `seeds` matches per
-//! direction tried: `ring + 2 refine_first + 2 (refine_steps - 1) + 2`, and the facing
-//! one, of them (17 by default, about a second each at 10k vertices; the first halving
+//! direction tried: at most `ring + 2 refine_first + 2 (refine_steps - 1) + 2`, and the
+//! facing one, of them (15-17 by default: two neighbouring ring directions share the one
+//! between them, and the facing one is skipped when it was tried; about a second each at
+//! 10k vertices; before 2026-12-24, 14-15; the first halving
 //! looks around the two best ring directions since 2026-12-24: on the armadillo's
 //! capture at seed 7 the true one lay between 315 degrees, second, and 270, and 225
 //! degrees, with none of its matches right, won). The directions of a stage are scanned in parallel: 5-20 s per
@@ -93,7 +97,8 @@ pub struct ViewParams {
     pub mode: ViewMode,
     /// Directions in the first ring about the longest bounding-box axis.
     pub ring: usize,
-    /// Times the azimuth step is halved around the best direction.
+    /// Times the azimuth step is halved around the best directions (the first time
+    /// around `refine_first` of them, then around the best one).
     pub refine_steps: usize,
     /// Directions rank by their summed score over `1 + distortion / distortion_scale`
     /// ([`rank`]); 0 ranks by score alone.
@@ -127,7 +132,7 @@ pub struct ViewParams {
     /// dropped, worst first ([`super::agree::drop_inconsistent`]); 0 turns it off.
     pub consistency: f64,
     /// After the search, also scan from the direction the best matches face (against
-    /// their mean outward normal on the complete shape), kept when it scores higher.
+    /// their mean outward normal on the complete shape), kept when it ranks higher.
     pub from_matches: bool,
     /// Directions scoring at least this share of the best one's may add the matches that
     /// two of them agree on and the best lacks ([`super::agree`]); above 1, none do.
@@ -640,7 +645,10 @@ fn top_indices(tried: &[Scanned], n: usize, scale: f64) -> Vec<usize> {
 fn best_index(tried: &[Scanned], start: usize, scale: f64) -> usize {
     let mut best = start;
     for (i, s) in tried.iter().enumerate() {
-        if rank(&s.tried, scale) > rank(&tried[best].tried, scale) {
+        // The comparison `top_indices` sorts by, so the two agree on every value.
+        if rank(&s.tried, scale).total_cmp(&rank(&tried[best].tried, scale))
+            == std::cmp::Ordering::Greater
+        {
             best = i;
         }
     }
@@ -992,7 +1000,8 @@ mod tests {
         // 4 on the ring (0, 90, 180, 270), 4 around the two best (3 when they are
         // neighbours: the direction between them once), and the direction the best
         // matches face.
-        assert!((8..=9).contains(&plain.tried.len()), "{:?}", plain.tried);
+        // (7: neighbours, and the facing direction within 2 degrees of one tried.)
+        assert!((7..=9).contains(&plain.tried.len()), "{:?}", plain.tried);
         for (i, x) in plain.tried.iter().enumerate() {
             assert!(plain.tried[i + 1..].iter().all(|y| !same_direction(
                 x.azimuth_deg,
