@@ -170,14 +170,7 @@ pub(super) fn place_tracks<P: FrameProcessor>(
     }
     let ref_pos = &proc.mesh(r).positions;
     if !born.is_empty() {
-        let swapped: Vec<Match> = landmarks
-            .iter()
-            .map(|m| Match {
-                a: m.b,
-                b: m.a,
-                score: m.score,
-            })
-            .collect();
+        let swapped: Vec<Match> = landmarks.iter().map(|m| m.swapped()).collect();
         let q: Vec<usize> = born.iter().map(|&k| out.assignments[k].vertex).collect();
         let near: Vec<([f64; 3], f64)> = q
             .iter()

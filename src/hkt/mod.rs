@@ -313,6 +313,17 @@ pub struct Match {
     pub score: f64,
 }
 
+impl Match {
+    /// The same correspondence from B to A.
+    pub fn swapped(self) -> Match {
+        Match {
+            a: self.b,
+            b: self.a,
+            score: self.score,
+        }
+    }
+}
+
 /// What one matching did.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct MatchStats {

@@ -546,14 +546,7 @@ pub fn match_through_views_cached(
     let complete_first = |ms: &[Match]| -> Vec<Match> {
         match side {
             Complete::A => ms.to_vec(),
-            Complete::B => ms
-                .iter()
-                .map(|m| Match {
-                    a: m.b,
-                    b: m.a,
-                    score: m.score,
-                })
-                .collect(),
+            Complete::B => ms.iter().map(|m| m.swapped()).collect(),
         }
     };
     let mut kept = complete_first(&matches);
@@ -853,14 +846,7 @@ fn scan_one(
     tried.distortion = match side {
         Complete::A => distortion(complete, &partial.mesh, &matches),
         Complete::B => {
-            let turned: Vec<Match> = matches
-                .iter()
-                .map(|m| Match {
-                    a: m.b,
-                    b: m.a,
-                    score: m.score,
-                })
-                .collect();
+            let turned: Vec<Match> = matches.iter().map(|m| m.swapped()).collect();
             distortion(complete, &partial.mesh, &turned)
         }
     };
