@@ -48,9 +48,10 @@
 //!
 //! The cost is one eigensolve pair (Neumann and Dirichlet) and `seeds` matches per
 //! direction tried: at most `ring + 2 refine_first + 2 (refine_steps - 1) + 2`, and the
-//! facing one, of them (15-17 by default: two neighbouring ring directions share the one
-//! between them, and the facing one is skipped when it was tried; about a second each at
-//! 10k vertices; before 2026-12-24, 14-15; the first halving
+//! facing one, of them (at most 17 by default, fewer when two neighbouring ring
+//! directions share the one between them or the facing one was tried: 16-17 on twelve
+//! complete-vs-capture pairs at two seeds, 15 before 2026-12-24; about a second each at
+//! 10k vertices; the first halving
 //! looks around the two best ring directions since 2026-12-24: on the armadillo's
 //! capture at seed 7 the true one lay between 315 degrees, second, and 270, and 225
 //! degrees, with none of its matches right, won). The directions of a stage are scanned in parallel: 5-20 s per
@@ -543,13 +544,7 @@ pub fn match_through_views_cached(
     let (mut matches, complete_features, mut stats) = tried[best].result.take().unwrap_or_default();
     // The two steps below take `a` on the complete shape: turn the matches that way once
     // (an involution, so the same call turns them back).
-    let complete_first = |ms: &[Match]| -> Vec<Match> {
-        match side {
-            Complete::A => ms.to_vec(),
-            Complete::B => ms.iter().map(|m| m.swapped()).collect(),
-        }
-    };
-    let mut kept = complete_first(&matches);
+    let mut kept = complete_first(side, &matches);
     // Matches that disagree with the rest of the best direction's go first.
     let dropped = drop_inconsistent(complete, &partial.mesh, &mut kept, vp.consistency);
     // Matches two other well-scoring directions agree on, where the best one has none
@@ -558,13 +553,13 @@ pub fn match_through_views_cached(
     let others: Vec<Vec<Match>> = tried
         .iter()
         .filter(|s| s.tried.score >= floor)
-        .filter_map(|s| s.result.as_ref().map(|r| complete_first(&r.0)))
+        .filter_map(|s| s.result.as_ref().map(|r| complete_first(side, &r.0)))
         .collect();
     let others: Vec<&[Match]> = others.iter().map(|o| &o[..]).collect();
     let agreed = add_agreed(complete, &partial.mesh, &kept, &others, vp.agree_gate);
     let added = agreed.len();
     kept.extend(agreed);
-    matches = complete_first(&kept);
+    matches = complete_first(side, &kept);
     // The best direction's matches are polished on the complete shape itself, from
     // farther (the nearest-vertex map adds up to half an edge of the complete shape to
     // each end's error). The view matches are not (their scores, which rank the
@@ -600,6 +595,15 @@ pub fn match_through_views_cached(
 
 fn ms_since(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
+}
+
+/// `matches` (`a -> b` of the pair) turned so that `a` is on the complete shape (`side`);
+/// its own inverse.
+fn complete_first(side: Complete, matches: &[Match]) -> Vec<Match> {
+    match side {
+        Complete::A => matches.to_vec(),
+        Complete::B => matches.iter().map(|m| m.swapped()).collect(),
+    }
 }
 
 /// Whether azimuths `a1`, `a2` (degrees, any turn) and elevations `e1`, `e2` are each
@@ -843,13 +847,7 @@ fn scan_one(
     features.dedup();
     tried.matches = matches.len();
     tried.score = score_sum(&matches);
-    tried.distortion = match side {
-        Complete::A => distortion(complete, &partial.mesh, &matches),
-        Complete::B => {
-            let turned: Vec<Match> = matches.iter().map(|m| m.swapped()).collect();
-            distortion(complete, &partial.mesh, &turned)
-        }
-    };
+    tried.distortion = distortion(complete, &partial.mesh, &complete_first(side, &matches));
     tried.match_ms = ms_since(t1);
     Scanned {
         tried,
@@ -888,14 +886,7 @@ mod tests {
                 assert!(d[0] < -0.99, "axis {axis}: {d:?}");
             }
         }
-        let swapped: Vec<Match> = cap
-            .iter()
-            .map(|m| Match {
-                a: m.b,
-                b: m.a,
-                score: 1.0,
-            })
-            .collect();
+        let swapped: Vec<Match> = cap.iter().map(|m| m.swapped()).collect();
         let (az, el) = facing_direction(&s, Complete::B, &swapped, 1).unwrap();
         assert!(direction(1, az, el)[0] < -0.99);
         // Matches all round the sphere face nowhere.
@@ -985,8 +976,7 @@ mod tests {
         let second = run(Some(&cache));
         // 4 on the ring (0, 90, 180, 270), 4 around the two best (3 when they are
         // neighbours: the direction between them once), and the direction the best
-        // matches face.
-        // (7: neighbours, and the facing direction within 2 degrees of one tried.)
+        // matches face (none when within 2 degrees of one tried): 7 to 9, none twice.
         assert!((7..=9).contains(&plain.tried.len()), "{:?}", plain.tried);
         for (i, x) in plain.tried.iter().enumerate() {
             assert!(plain.tried[i + 1..].iter().all(|y| !same_direction(
