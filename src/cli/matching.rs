@@ -11,7 +11,8 @@
 //!  "timings_ms": {"load_a", "load_b", "eigs_a", "eigs_b", "hks_a", "hks_b",
 //!                 "features_a", "features_b", "kernels_a", "kernels_b", "hkt", "total",
 //!                 "views" (only when virtual scans were searched)},
-//!  "views": null or {"complete": "a"|"b", "used", "best": {...}, "tried": [...],
+//!  "views": null or {"complete": "a"|"b", "used", "best": {...}, "tried": [...] (each
+//!                    direction's matches, score and distortion, which rank it),
 //!                    "dropped", "added" (the best direction's matches dropped as
 //!                    inconsistent, and added from the others), "direct_score"},
 //!  "params": {"match": {...}, "eigen": {...}},

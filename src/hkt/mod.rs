@@ -449,6 +449,7 @@ fn check_params(p: &MatchParams) -> Result<(), MatchError> {
         ("views.consistency", p.views.consistency),
         ("views.agree_share", p.views.agree_share),
         ("views.agree_gate", p.views.agree_gate),
+        ("views.distortion_scale", p.views.distortion_scale),
     ] {
         if !(x.is_finite() && x >= 0.0) {
             return Err(MatchError::BadParam(name, format!("{x} must be >= 0")));

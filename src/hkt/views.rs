@@ -918,6 +918,19 @@ mod tests {
     }
 
     #[test]
+    fn a_negative_or_nan_distortion_scale_is_a_named_error() {
+        let mut p = MatchParams::default();
+        assert!(crate::hkt::check_params(&p).is_ok());
+        for bad in [-0.05, f64::NAN] {
+            p.views.distortion_scale = bad;
+            match crate::hkt::check_params(&p) {
+                Err(MatchError::BadParam(name, _)) => assert_eq!(name, "views.distortion_scale"),
+                other => panic!("{bad}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
     fn a_direction_scoring_a_little_higher_with_distorted_matches_ranks_lower() {
         let t = |score: f64, distortion: Option<f64>| ViewTry {
             azimuth_deg: 0.0,
