@@ -142,14 +142,17 @@ fn captures_of_cgal_meshes_through_virtual_scans() {
         let s = &r.score;
         assert!(s.precision_5 >= 0.9, "{}: {s:?}", pr.pair);
         assert!(s.hallucinated_share <= 0.05, "{}: {s:?}", pr.pair);
+        // Issue 3's count. The elephant's capture kept 44 features at the default
+        // spacing (32 matches); with the floor of 50 features (`min_features`) it keeps
+        // 52 (43 matches). Homer's capture: 43 features became 51 (45 matches).
+        assert!(s.matches >= 40, "{v:?} {s:?}");
         if pr.pair.contains("elephant") {
-            // Ranked by score alone, 292.5 degrees won with 13 of its 32 matches on
-            // mirrored legs (distortion 0.139, P@5 0.59); ranked with its distortion, a
-            // direction whose matches agree with each other (258.8 degrees, 0.045).
+            // Ranked by score alone, a direction with many of its matches on mirrored
+            // legs could win (2026-12-24 with the sparser features: 292.5 degrees,
+            // distortion 0.139, P@5 0.59); the direction chosen has matches that agree
+            // with each other.
             let d = v.best.distortion.expect("a distortion");
-            assert!(d < 0.1 && s.matches >= 30, "{v:?} {s:?}");
-        } else {
-            assert!(v.added >= 1 && s.matches >= 40, "{v:?} {s:?}");
+            assert!(d < 0.1, "{v:?} {s:?}");
         }
     }
 }

@@ -70,6 +70,14 @@ pub struct FeatureParams {
     pub min_strength: f64,
     /// At most this many features (strongest first).
     pub max_features: usize,
+    /// When fewer than this many features survive `min_separation`, the separation
+    /// shrinks (steps of 0.8x) towards `min_separation_floor` until this many do: a
+    /// small or coarse shape (the CGAL elephant's capture kept 44) then still offers
+    /// enough features to match, while shapes with plenty keep their spacing. 0 = off.
+    pub min_features: usize,
+    /// The smallest separation [`FeatureParams::min_features`] may shrink to (units of
+    /// `sqrt(A)`).
+    pub min_separation_floor: f64,
     /// HKS times added on each side of `[tau_min, tau_max]` (same log spacing), so the
     /// matcher can compare descriptors of scans whose areas differ (a partial scan and a
     /// full one) under a log-time shift of up to this many steps.
@@ -109,6 +117,8 @@ impl Default for FeatureParams {
             boundary_margin: 1.5,
             min_strength: 0.002,
             max_features: 160,
+            min_features: 50,
+            min_separation_floor: 0.015,
             shift_steps: 3,
             trusted_maxima: false,
             mixed_boundary_margin: 0.6,
@@ -668,17 +678,57 @@ pub fn detect(
             .then(a.vertex.cmp(&b.vertex))
             .then(a.scale.cmp(&b.scale))
     });
-    let sep = p.min_separation * len_unit;
+    let mut sep = p.min_separation;
+    let floor = p.min_separation_floor.min(sep);
     let mut blocked = vec![false; n];
+    // At most a few steps: 0.8^8 is below the floor of any sensible setting.
+    for _ in 0..8 {
+        let out = suppress(
+            g,
+            &cands,
+            sep * len_unit,
+            p.max_features,
+            &mut dj,
+            &mut blocked,
+        );
+        // Stop when enough survive, or at the floor.
+        let next = (sep * 0.8).max(floor);
+        if out.len() >= p.min_features.min(p.max_features) || next >= sep {
+            return out;
+        }
+        sep = next;
+    }
+    suppress(
+        g,
+        &cands,
+        sep * len_unit,
+        p.max_features,
+        &mut dj,
+        &mut blocked,
+    )
+}
+
+/// Greedy suppression: each candidate in turn (strongest first) is kept unless a kept
+/// one lies within `sep` (graph geodesic); at most `max` are kept. `blocked` is
+/// scratch of the vertex count.
+fn suppress(
+    g: &Graph,
+    cands: &[Feature],
+    sep: f64,
+    max: usize,
+    dj: &mut Dijkstra,
+    blocked: &mut [bool],
+) -> Vec<Feature> {
+    blocked.fill(false);
     let mut out = Vec::new();
     for c in cands {
-        if out.len() >= p.max_features {
+        if out.len() >= max {
             break;
         }
         if blocked[c.vertex] {
             continue;
         }
-        out.push(c);
+        out.push(*c);
         dj.run(g, &[c.vertex], sep, |u, _| {
             blocked[u] = true;
             true
@@ -776,5 +826,66 @@ mod tests {
         assert!(at_bump(&on), "{on:?}");
         let margin = 2.0 * tau.sqrt() * len;
         assert!(on.iter().all(|f| bd[f.vertex] >= margin));
+    }
+
+    #[test]
+    fn separation_shrinks_only_when_too_few_features_survive() {
+        // 49 bumps 5 cells apart on a 40 x 40 grid (sqrt(A) = 39 cells): a separation of
+        // 0.2 sqrt(A) (7.8 cells) keeps a fraction of them.
+        let m = shapes::grid(40, 40);
+        let g = Graph::new(&m);
+        let bd = boundary_distance(&m, &g);
+        let bumps: Vec<[f64; 3]> = (1..8)
+            .flat_map(|i| (1..8).map(move |j| [5.0 * i as f64, 5.0 * j as f64, 0.0]))
+            .collect();
+        let hks: Vec<f64> = (0..m.vertex_count())
+            .map(|v| {
+                let p = m.positions[v];
+                1.0 + bumps
+                    .iter()
+                    .enumerate()
+                    .map(|(k, b)| (0.5 + 0.01 * k as f64) * (-dist(p, *b).powi(2)).exp())
+                    .sum::<f64>()
+            })
+            .collect();
+        let len = m.total_area().sqrt();
+        let tau = (2.0 / len).powi(2); // a ball of 2 cells
+        let fixed = FeatureParams {
+            radius: 1.0,
+            min_separation: 0.2,
+            min_separation_floor: 0.1,
+            min_features: 0,
+            ..FeatureParams::default()
+        };
+        let few = detect(&m, &g, &hks, &[tau], 0..1, &bd, &fixed);
+        assert!(few.len() < 30, "{}", few.len());
+        // Asking for no more than that changes nothing.
+        let enough = FeatureParams {
+            min_features: few.len(),
+            ..fixed.clone()
+        };
+        assert_eq!(detect(&m, &g, &hks, &[tau], 0..1, &bd, &enough), few);
+        // Asking for 40: the separation shrinks (0.16, then 0.128 sqrt(A) < 5 cells)
+        // until every bump is kept, and never below the floor.
+        let more = FeatureParams {
+            min_features: 40,
+            ..fixed.clone()
+        };
+        let many = detect(&m, &g, &hks, &[tau], 0..1, &bd, &more);
+        assert_eq!(many.len(), 49);
+        for (i, a) in many.iter().enumerate() {
+            for b in &many[..i] {
+                let d = dist(m.positions[a.vertex], m.positions[b.vertex]);
+                assert!(d >= 0.1 * len, "{d}");
+            }
+        }
+        // A floor above the needed spacing stops the shrinking there.
+        let floored = FeatureParams {
+            min_features: 40,
+            min_separation_floor: 0.15,
+            ..fixed
+        };
+        let some = detect(&m, &g, &hks, &[tau], 0..1, &bd, &floored);
+        assert!(some.len() > few.len() && some.len() < 49, "{}", some.len());
     }
 }

@@ -450,6 +450,8 @@ fn check_params(p: &MatchParams) -> Result<(), MatchError> {
         ("views.agree_share", p.views.agree_share),
         ("views.agree_gate", p.views.agree_gate),
         ("views.distortion_scale", p.views.distortion_scale),
+        ("features.min_separation", f.min_separation),
+        ("features.min_separation_floor", f.min_separation_floor),
     ] {
         if !(x.is_finite() && x >= 0.0) {
             return Err(MatchError::BadParam(name, format!("{x} must be >= 0")));

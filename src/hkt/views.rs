@@ -918,14 +918,27 @@ mod tests {
     }
 
     #[test]
-    fn a_negative_or_nan_distortion_scale_is_a_named_error() {
-        let mut p = MatchParams::default();
-        assert!(crate::hkt::check_params(&p).is_ok());
-        for bad in [-0.05, f64::NAN] {
-            p.views.distortion_scale = bad;
-            match crate::hkt::check_params(&p) {
-                Err(MatchError::BadParam(name, _)) => assert_eq!(name, "views.distortion_scale"),
-                other => panic!("{bad}: {other:?}"),
+    fn a_negative_or_nan_scale_or_separation_is_a_named_error() {
+        assert!(crate::hkt::check_params(&MatchParams::default()).is_ok());
+        let setters: [(&str, fn(&mut MatchParams, f64)); 3] = [
+            ("views.distortion_scale", |p, x| {
+                p.views.distortion_scale = x
+            }),
+            ("features.min_separation", |p, x| {
+                p.features.min_separation = x
+            }),
+            ("features.min_separation_floor", |p, x| {
+                p.features.min_separation_floor = x
+            }),
+        ];
+        for (field, set) in setters {
+            for bad in [-0.05, f64::NAN] {
+                let mut p = MatchParams::default();
+                set(&mut p, bad);
+                match crate::hkt::check_params(&p) {
+                    Err(MatchError::BadParam(name, _)) => assert_eq!(name, field),
+                    other => panic!("{field} = {bad}: {other:?}"),
+                }
             }
         }
     }
