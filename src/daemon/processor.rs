@@ -180,11 +180,15 @@ pub struct HktProcessor {
 impl HktProcessor {
     /// The processor a configuration asks for.
     pub fn from_config(cfg: &crate::config::Config) -> Self {
+        let mut matching = cfg.matching.params();
+        // A fixed spacing from frame to frame unless the configuration asks for a floor
+        // (see `FeatureParams::min_features`).
+        matching.features.min_features.get_or_insert(0);
         Self {
             smooth: cfg.mesh.smooth,
             eigen: cfg.eigen.params(),
             warm_start: cfg.eigen.warm_start,
-            matching: cfg.matching.params(),
+            matching,
             locating: cfg.tracks.locate.then(hkt::locate::LocateParams::default),
         }
     }
@@ -622,6 +626,17 @@ pub fn read_spectrum(r: &mut dyn Read) -> io::Result<Spectrum> {
 mod tests {
     use super::*;
     use crate::mesh::shapes;
+
+    #[test]
+    fn the_tracker_keeps_a_fixed_feature_spacing_unless_configured() {
+        use crate::config::Config;
+        let p = HktProcessor::from_config(&Config::default());
+        assert_eq!(p.matching.features.min_features, Some(0));
+        let text = "[match.features]\nmin_features = 50\n";
+        let cfg = Config::from_toml_str(text, "test").unwrap();
+        let p = HktProcessor::from_config(&cfg);
+        assert_eq!(p.matching.features.min_features, Some(50));
+    }
 
     #[test]
     fn mesh_and_spectrum_round_trip_bit_exactly() {

@@ -74,7 +74,14 @@ pub struct FeatureParams {
     /// shrinks (steps of 0.8x) towards `min_separation_floor` until this many do: a
     /// small or coarse shape (the CGAL elephant's capture kept 44) then still offers
     /// enough features to match, while shapes with plenty keep their spacing. 0 = off.
-    pub min_features: usize,
+    ///
+    /// Unset (`None`): [`PAIR_MIN_FEATURES`] when two scans are matched (`match`,
+    /// `eval`, the virtual scans), 0 in the tracker (`daemon::processor::HktProcessor`). In a
+    /// sequence the frames' counts hover around 50, so the spacing would change from
+    /// frame to frame as a count crosses it, and the features with it: on four
+    /// simulated dances at two matcher seeds the floor cost the tracker 1.2 points of
+    /// mean accuracy (SE 0.4) and 2.4 of drift (SE 0.7).
+    pub min_features: Option<usize>,
     /// The smallest separation [`FeatureParams::min_features`] may shrink to (units of
     /// `sqrt(A)`).
     pub min_separation_floor: f64,
@@ -117,7 +124,7 @@ impl Default for FeatureParams {
             boundary_margin: 1.5,
             min_strength: 0.002,
             max_features: 160,
-            min_features: 50,
+            min_features: None,
             min_separation_floor: 0.015,
             shift_steps: 3,
             trusted_maxima: false,
@@ -126,6 +133,9 @@ impl Default for FeatureParams {
         }
     }
 }
+
+/// [`FeatureParams::min_features`] when unset, outside the tracker.
+pub const PAIR_MIN_FEATURES: usize = 50;
 
 /// `n` log-spaced values from `lo` to `hi` inclusive.
 pub fn log_times(lo: f64, hi: f64, n: usize) -> Vec<f64> {
@@ -693,7 +703,8 @@ pub fn detect(
         );
         // Stop when enough survive, or at the floor.
         let next = (sep * 0.8).max(floor);
-        if out.len() >= p.min_features.min(p.max_features) || next >= sep {
+        let wanted = p.min_features.unwrap_or(PAIR_MIN_FEATURES);
+        if out.len() >= wanted.min(p.max_features) || next >= sep {
             return out;
         }
         sep = next;
@@ -854,21 +865,21 @@ mod tests {
             radius: 1.0,
             min_separation: 0.2,
             min_separation_floor: 0.1,
-            min_features: 0,
+            min_features: Some(0),
             ..FeatureParams::default()
         };
         let few = detect(&m, &g, &hks, &[tau], 0..1, &bd, &fixed);
         assert!(few.len() < 30, "{}", few.len());
         // Asking for no more than that changes nothing.
         let enough = FeatureParams {
-            min_features: few.len(),
+            min_features: Some(few.len()),
             ..fixed.clone()
         };
         assert_eq!(detect(&m, &g, &hks, &[tau], 0..1, &bd, &enough), few);
         // Asking for 40: the separation shrinks (0.16, then 0.128 sqrt(A) < 5 cells)
         // until every bump is kept, and never below the floor.
         let more = FeatureParams {
-            min_features: 40,
+            min_features: Some(40),
             ..fixed.clone()
         };
         let many = detect(&m, &g, &hks, &[tau], 0..1, &bd, &more);
@@ -881,7 +892,7 @@ mod tests {
         }
         // A floor above the needed spacing stops the shrinking there.
         let floored = FeatureParams {
-            min_features: 40,
+            min_features: Some(40),
             min_separation_floor: 0.15,
             ..fixed
         };
