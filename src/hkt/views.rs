@@ -920,7 +920,8 @@ mod tests {
     #[test]
     fn a_negative_or_nan_scale_or_separation_is_a_named_error() {
         assert!(crate::hkt::check_params(&MatchParams::default()).is_ok());
-        let setters: [(&str, fn(&mut MatchParams, f64)); 3] = [
+        type Set = fn(&mut MatchParams, f64);
+        let setters: [(&str, Set); 3] = [
             ("views.distortion_scale", |p, x| {
                 p.views.distortion_scale = x
             }),
