@@ -24,7 +24,9 @@
 //! Local maxima of `hks(., tau_i)` at every time `tau_i` over a geodesic ball of radius
 //! `radius * sqrt(tau_i)` (in units of `sqrt(A)`, at least the 2-ring), with strength
 //! `ln(hks(x) / mean_ball(hks))` (how much the point stands out at its own scale). The
-//! scales are merged greedily by strength with a minimum geodesic separation.
+//! scales are merged greedily by strength with a minimum geodesic separation, which
+//! shrinks on a shape where too few would survive it (`min_features`; not in the
+//! tracker, whose frames keep one spacing).
 //!
 //! On partial scans the Neumann boundary reflects heat, so the HKS near the scan
 //! boundary is inflated: at distance `d` from the boundary the distortion decays roughly
@@ -688,11 +690,15 @@ pub fn detect(
             .then(a.vertex.cmp(&b.vertex))
             .then(a.scale.cmp(&b.scale))
     });
+    let wanted = p
+        .min_features
+        .unwrap_or(PAIR_MIN_FEATURES)
+        .min(p.max_features);
+    let floor = p.min_separation_floor.min(p.min_separation);
     let mut sep = p.min_separation;
-    let floor = p.min_separation_floor.min(sep);
     let mut blocked = vec![false; n];
-    // At most a few steps: 0.8^8 is below the floor of any sensible setting.
-    for _ in 0..8 {
+    let mut steps = 0;
+    loop {
         let out = suppress(
             g,
             &cands,
@@ -701,22 +707,15 @@ pub fn detect(
             &mut dj,
             &mut blocked,
         );
-        // Stop when enough survive, or at the floor.
         let next = (sep * 0.8).max(floor);
-        let wanted = p.min_features.unwrap_or(PAIR_MIN_FEATURES);
-        if out.len() >= wanted.min(p.max_features) || next >= sep {
+        // Enough survive, the spacing is at the floor, or (a floor of 0) 8 steps shrank
+        // it to a sixth.
+        if out.len() >= wanted || next >= sep || steps == 8 {
             return out;
         }
         sep = next;
+        steps += 1;
     }
-    suppress(
-        g,
-        &cands,
-        sep * len_unit,
-        p.max_features,
-        &mut dj,
-        &mut blocked,
-    )
 }
 
 /// Greedy suppression: each candidate in turn (strongest first) is kept unless a kept
