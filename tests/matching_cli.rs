@@ -40,6 +40,12 @@ fn complete_body_against_a_capture_goes_through_virtual_scans() {
     let capture = frames.join("frame_0000.ply");
 
     let v = run_match(&body(), &capture, &dir.join("views.json"), &[]);
+    // The feature floor of a pairwise match is spelled out, not `null`.
+    assert_eq!(
+        v["params"]["match"]["features"]["min_features"], 50,
+        "{}",
+        v["params"]
+    );
     let views = &v["views"];
     assert_eq!(views["complete"], "a", "{views}");
     assert_eq!(views["used"], true, "{views}");
