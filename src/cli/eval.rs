@@ -67,19 +67,23 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         );
         built.push(p);
     }
+    let mut matching = match args.config.as_deref() {
+        Some(path) => crate::config::Config::load(path)?.matching.params(),
+        None => MatchParams::default(),
+    };
+    matching.seed = args.seed;
+    // The JSON's `params` show the feature floor used rather than `null`.
+    matching
+        .features
+        .min_features
+        .get_or_insert(crate::features::PAIR_MIN_FEATURES);
     let params = EvalParams {
         eigen: EigenParams {
             k: args.k,
             tol: args.tol,
             ..EigenParams::default()
         },
-        methods: MethodSpec::standard(&MatchParams {
-            seed: args.seed,
-            ..match args.config.as_deref() {
-                Some(path) => crate::config::Config::load(path)?.matching.params(),
-                None => MatchParams::default(),
-            }
-        }),
+        methods: MethodSpec::standard(&matching),
     };
     let report = runner::evaluate_all(&built, &params);
     print!("{}", runner::format_table(&report));
