@@ -112,8 +112,11 @@ fn eval_table_runs_and_guards_the_easy_pairs() {
 /// score alone, the elephant's best direction held 13 matches from legs of the capture
 /// to the other side's legs (32 at P@5 0.59; the consistency step dropped 12 of them, 25
 /// at 0.96); ranked with the distortion of its matches, 258.8 degrees, 32 at 1.00. On
-/// homer the direction the matches face scores higher, and the neighbouring directions
-/// agree on 3 more: 38 -> 45 at 1.00.
+/// homer the direction the matches face scored higher, and the neighbouring directions
+/// agreed on 3 more: 38 -> 45 at 1.00. With the floor of 50 features (session 21) the
+/// elephant gets 43 at 1.00 and homer 45 at 1.00 from its best direction alone (none
+/// added), so the agreement step is checked on the body pairs
+/// (`tests/matching_capture_ci.rs`) and in `hkt::agree`'s unit tests instead.
 #[test]
 #[ignore = "real-data suite: needs ../shared/data, virtual scans (about 30 s)"]
 fn captures_of_cgal_meshes_through_virtual_scans() {

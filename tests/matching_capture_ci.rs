@@ -155,7 +155,8 @@ fn complete_vs_capture_through_virtual_scans() {
             "{used:?}"
         );
         assert!(d.views.is_none());
-        // Matches the neighbouring directions agree on (2026-12-24: 4 and 6).
+        // Matches the neighbouring directions agree on (8 and 6 in session 20; 4 and 6
+        // with the feature floor of session 21).
         assert!(used.added >= 1, "{name}: {used:?}");
         assert!(s.matches >= 40, "{name}: {}", s.matches);
         assert!(s.precision_5 >= 0.9, "{name}: {}", s.precision_5);

@@ -708,9 +708,9 @@ pub fn detect(
             &mut blocked,
         );
         let next = (sep * 0.8).max(floor);
-        // Enough survive, the spacing is at the floor, or (a floor of 0) 8 steps shrank
-        // it to a sixth.
-        if out.len() >= wanted || next >= sep || steps == 8 {
+        // Enough survive, every candidate did (a smaller spacing keeps the same), the
+        // spacing is at the floor, or (a floor of 0) 8 steps shrank it to a sixth.
+        if out.len() >= wanted || out.len() == cands.len() || next >= sep || steps == 8 {
             return out;
         }
         sep = next;
@@ -840,8 +840,8 @@ mod tests {
 
     #[test]
     fn separation_shrinks_only_when_too_few_features_survive() {
-        // 49 bumps 5 cells apart on a 40 x 40 grid (sqrt(A) = 39 cells): a separation of
-        // 0.2 sqrt(A) (7.8 cells) keeps a fraction of them.
+        // 49 bumps 5 cells apart on a grid of 40 x 40 cells (sqrt(A) = 40 cells): a
+        // separation of 0.2 sqrt(A) (8 cells) keeps a fraction of them.
         let m = shapes::grid(40, 40);
         let g = Graph::new(&m);
         let bd = boundary_distance(&m, &g);
@@ -875,20 +875,19 @@ mod tests {
             ..fixed.clone()
         };
         assert_eq!(detect(&m, &g, &hks, &[tau], 0..1, &bd, &enough), few);
-        // Asking for 40: the separation shrinks (0.16, then 0.128 sqrt(A) < 5 cells)
-        // until every bump is kept, and never below the floor.
+        // Asking for 40: the separation shrinks (0.16, 0.128, then 0.1024 sqrt(A), 4.1
+        // cells < 5) until every bump is kept: the same as that spacing fixed.
         let more = FeatureParams {
             min_features: Some(40),
             ..fixed.clone()
         };
         let many = detect(&m, &g, &hks, &[tau], 0..1, &bd, &more);
         assert_eq!(many.len(), 49);
-        for (i, a) in many.iter().enumerate() {
-            for b in &many[..i] {
-                let d = dist(m.positions[a.vertex], m.positions[b.vertex]);
-                assert!(d >= 0.1 * len, "{d}");
-            }
-        }
+        let third_step = FeatureParams {
+            min_separation: 0.2 * 0.8 * 0.8 * 0.8,
+            ..fixed.clone()
+        };
+        assert_eq!(many, detect(&m, &g, &hks, &[tau], 0..1, &bd, &third_step));
         // A floor above the needed spacing stops the shrinking there.
         let floored = FeatureParams {
             min_features: Some(40),
