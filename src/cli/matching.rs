@@ -53,7 +53,7 @@ pub struct Args {
     /// Output JSON file.
     #[arg(long)]
     pub out: PathBuf,
-    /// Configuration file ([match], [eigen] and [mesh] tables).
+    /// Configuration file (its match, eigen and mesh tables).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Skip the upper (cluster) level of the matching hierarchy.

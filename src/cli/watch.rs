@@ -27,7 +27,7 @@ pub struct CommonArgs {
     /// Reference mesh that anchors track identity (default: the first good frame).
     #[arg(long)]
     pub reference: Option<PathBuf>,
-    /// Also write OUT/ply/<stem>.ply coloured by track id (config: export.ply).
+    /// Also write OUT/ply/STEM.ply coloured by track id (config: export.ply).
     #[arg(long)]
     pub export_ply: bool,
     /// Frame file-name pattern, repeatable (config: frames.patterns).

@@ -163,7 +163,7 @@ fn votes_for(
     (v, seen)
 }
 
-/// Drop the least consistent match (pairwise distance agreement, see [`consistency`])
+/// Drop the least consistent match (pairwise distance agreement, see `consistency`)
 /// until every match agrees with at least `min_fraction` of the `>= min_anchors` others
 /// it is seen with. Returns the survivors with their agreement share as score.
 pub fn prune_pairwise(

@@ -68,7 +68,7 @@ impl Candidates {
 
 /// For every point of `a`, the `k` nearest points of `b` in descriptor space (squared
 /// Euclidean distance of log-HKS rows, B shifted by `half` half-steps of log-time, see
-/// [`shifted_sqdist`]), each restricted by `allowed(a, b)`.
+/// [`super::points::shifted_sqdist`]), each restricted by `allowed(a, b)`.
 pub fn nearest_candidates(
     a: &PointSet,
     b: &PointSet,

@@ -6,7 +6,7 @@
 //! handful of matches (5 on the body against its depth capture). Two partial scans of
 //! the same kind, seen from directions 35 degrees apart, match well (42 matches, all
 //! within 5 %). So when one shape is closed and the other open, the closed one is
-//! *scanned* by the simulator's depth camera ([`crate::simulate::capture`]) from a ring
+//! *scanned* by the simulator's depth camera ([`crate::simulate::capture()`]) from a ring
 //! of directions about its longest axis; each virtual scan is matched to the partial
 //! scan, the directions whose matches rank highest are refined by halving the azimuth
 //! step (around the two best ring directions first, `refine_first`, then around the best

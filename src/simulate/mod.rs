@@ -3,7 +3,7 @@
 //! The body ([`Body`]: MakeHuman `notoes.obj`, its MPFB2 rig and skinning weights, shipped
 //! in `data/makehuman/` and embedded in the binary) is posed by a [`Motion`] (the shipped
 //! walk cycle or a seeded dance) with linear blend skinning, then seen by a single-view
-//! depth camera ([`capture`]): each frame is a fresh open triangle mesh with holes, and
+//! depth camera ([`capture()`]): each frame is a fresh open triangle mesh with holes, and
 //! every vertex carries its ground-truth surface point on the template ([`truth`]).
 //! [`write_sequence`] writes frames as `frame_NNNN.ply` + `frame_NNNN.truth` atomically,
 //! optionally at the frame rate, so it can feed `hkt-track watch` live.

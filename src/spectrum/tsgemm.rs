@@ -21,12 +21,12 @@
 //! four, six against four no faster than four; with AVX2, three columns of `V` 0.43-0.51
 //! against 0.58-0.77 ms at 11.6k x 100.
 //!
-//! The coefficient kernel works through the rows in chunks of [`CHUNK`]: without them every pair of `V`'s
+//! The coefficient kernel works through the rows in chunks of `CHUNK`: without them every pair of `V`'s
 //! columns streamed all of `X` again, which stays in cache at 10k rows (640 KB) but not
 //! at 104k (6.6 MB), and the kernel fell to 2.7 GB/s there, below faer (6.2 GB/s). With
 //! them, at n = 104k, c = 200: 23 ms against 62 ms before and faer's 27 ms (medians of 5,
 //! a helper's build running). The update kernel works the same way (chunks of
-//! [`UPDATE_CHUNK`] rows, two columns of `V` against four of `W`, `W`'s chunk in the
+//! `UPDATE_CHUNK` rows, two columns of `V` against four of `W`, `W`'s chunk in the
 //! first-level cache): 34 against faer's 59 ms at c = 200, 41 against 78 ms at c = 300.
 //! Both need AVX2 and FMA (or AVX-512F, used where present: the same code with 8 lanes,
 //! [`Isa`]) at run time and unit row stride; anything else goes to faer's product.
@@ -85,7 +85,7 @@ pub fn inner_products(out: MatMut<'_, f64>, v: MatRef<'_, f64>, x: MatRef<'_, f6
 /// `w <- w - V C` (`w` n x b, `v` n x c, `coef` c x b): the Gram–Schmidt update, in the
 /// two row halves of [`split`], each by faer's product or, with `HKT_TSGEMM_UPDATE=kernel`,
 /// by this module's chunked kernel (which was faster on one machine and slower on
-/// another: see [`update_kernel`]).
+/// another: see `update_kernel`).
 pub fn subtract_products(w: MatMut<'_, f64>, v: MatRef<'_, f64>, coef: MatRef<'_, f64>) {
     assert_eq!(v.nrows(), w.nrows(), "V and W need the same rows");
     assert_eq!(coef.nrows(), v.ncols(), "C needs one row per column of V");
