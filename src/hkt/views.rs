@@ -643,8 +643,9 @@ fn best_index(tried: &[Scanned], start: usize, scale: f64) -> usize {
     let mut best = start;
     for (i, s) in tried.iter().enumerate() {
         // The comparison `top_indices` sorts by, so the two agree on every value.
-        if rank(&s.tried, scale).total_cmp(&rank(&tried[best].tried, scale))
-            == std::cmp::Ordering::Greater
+        if rank(&s.tried, scale)
+            .total_cmp(&rank(&tried[best].tried, scale))
+            .is_gt()
         {
             best = i;
         }
