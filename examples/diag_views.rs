@@ -44,6 +44,10 @@ fn main() -> anyhow::Result<()> {
             p.views.refine_steps = v.parse()?;
         } else if let Some(v) = a.strip_prefix("seed=") {
             p.seed = v.parse()?;
+        } else if let Some(v) = a.strip_prefix("fit=") {
+            p.views.surface_fit.radius = v.parse()?;
+        } else if let Some(v) = a.strip_prefix("fit_move=") {
+            p.views.surface_fit.max_move = v.parse()?;
         } else if let Some(v) = a.strip_prefix("seeds=") {
             p.views.seeds = v.parse()?;
         } else {
@@ -156,7 +160,7 @@ fn main() -> anyhow::Result<()> {
             }
         }
         println!(
-            "  through views: {} matches ({} of the best direction's dropped as inconsistent, {} added that others agree on), P@5 {:.2}, P@10 {:.2}, hallucinated {}, Eq. 8 {:.2}, {:.1} s",
+            "  through views: {} matches ({} of the best direction's dropped as inconsistent, {} added that others agree on), P@5 {:.2}, P@10 {:.2}, hallucinated {}, Eq. 8 {:.2}, {:.1} s; surface fit moved {} ends, {:.1} ms with the polishing after it",
             s.matches,
             v.dropped,
             v.added,
@@ -164,7 +168,9 @@ fn main() -> anyhow::Result<()> {
             s.precision_10,
             s.hallucinated,
             s.eq8_mean,
-            v.ms / 1e3
+            v.ms / 1e3,
+            v.stats.surface_fitted,
+            v.stats.surface_fit_ms
         );
     }
     Ok(())

@@ -159,3 +159,49 @@ fn captures_of_cgal_meshes_through_virtual_scans() {
         }
     }
 }
+
+/// The CGAL man against the vertices of it that face a camera (`man-partial`), through
+/// virtual scans. The search's best direction is 15 degrees off the true one, and its
+/// matches carried a shift their neighbours share (a mean 1.9 mean edge lengths in one
+/// direction), which polishing by distances cannot see: Eq. 8 0.87 before the surface
+/// fit (2026-12-24), 0.18 with it, P@5 0.90 -> 0.98. Issue 3's targets are asserted.
+#[test]
+#[ignore = "real-data suite: needs ../shared/data, virtual scans (about 20 s)"]
+fn man_partial_meets_the_partial_targets_with_the_surface_fit() {
+    use hkt_track::eval::runner::MethodSpec;
+    use hkt_track::hkt::MatchParams;
+    let mut lib = Library::new(data());
+    let pair = build_pair("man-partial", &mut lib, &PairParams::default()).unwrap();
+    let mut off = MatchParams::default();
+    off.views.surface_fit.radius = 0.0;
+    let params = EvalParams {
+        methods: vec![
+            MethodSpec {
+                label: "hkt".into(),
+                params: MatchParams::default(),
+            },
+            MethodSpec {
+                label: "hkt-no-fit".into(),
+                params: off,
+            },
+        ],
+        ..EvalParams::default()
+    };
+    let report = evaluate_all(&[pair], &params);
+    println!("{}", format_table(&report));
+    let pr = &report.pairs[0];
+    assert!(pr.error.is_none(), "{:?}", pr.error);
+    let (on, off) = (&pr.results[0], &pr.results[1]);
+    assert!(on.views.is_some() && off.views.is_some());
+    let (s, s0) = (&on.score, &off.score);
+    assert!(s.matches >= 40, "{s:?}");
+    assert!(s.precision_5 >= 0.9, "{s:?}");
+    assert!(s.hallucinated_share <= 0.05, "{s:?}");
+    assert!(s.eq8_mean <= 0.7, "{s:?}");
+    // The fit moves ends only: the same matches, nearer their true points.
+    assert_eq!(s.matches, s0.matches);
+    assert!(
+        s.geodesic_error_mean < 0.5 * s0.geodesic_error_mean,
+        "{s:?} {s0:?}"
+    );
+}

@@ -78,14 +78,21 @@ fn complete_body_against_a_capture_goes_through_virtual_scans() {
         let s = m["score"].as_f64().unwrap();
         assert!((0.0..=1.0).contains(&s));
     }
-    // The complete side's ends are its vertices under the best scan's features, the few
-    // the polishing moved by a vertex or three aside (`hkt::polish`).
-    println!("{at_features} of {} A ends at features", matches.len());
-    assert!(
-        at_features * 2 >= matches.len(),
-        "{at_features} of {}",
+    // The complete side's ends are its vertices under the best scan's features, except
+    // those the polishing (`hkt::polish`) or the surface fit (`hkt::surface_fit`) moved:
+    // the JSON's stats count the moves (2026-12-24: 17 of 50 still at features).
+    let stats = &v["stats"];
+    let moves = stats["polished"].as_u64().unwrap() + stats["surface_fitted"].as_u64().unwrap();
+    println!(
+        "{at_features} of {} A ends at features, {moves} moves",
         matches.len()
     );
+    assert!(
+        at_features + moves as usize >= matches.len(),
+        "{at_features} of {}, {moves} moves",
+        matches.len()
+    );
+    assert!(stats["surface_fitted"].as_u64().unwrap() > 0, "{stats}");
     assert!(v["timings_ms"]["views"].as_f64().unwrap() > 0.0);
 
     let d = run_match(&body(), &capture, &dir.join("direct.json"), &["--no-views"]);

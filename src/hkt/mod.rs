@@ -66,6 +66,7 @@ pub mod hierarchy;
 pub mod locate;
 pub mod points;
 pub mod polish;
+pub mod surface_fit;
 pub mod tensor;
 pub mod views;
 
@@ -364,6 +365,11 @@ pub struct MatchStats {
     pub refine_ms: f64,
     /// Milliseconds: polishing.
     pub polish_ms: f64,
+    /// Complete-shape ends moved by the surface fit (virtual scans only,
+    /// [`surface_fit`]).
+    pub surface_fitted: usize,
+    /// Milliseconds: the surface fit and the polishing after it.
+    pub surface_fit_ms: f64,
     /// Milliseconds: relocation.
     pub relocate_ms: f64,
     /// Milliseconds: upper level.

@@ -44,7 +44,12 @@
 //! won on 4 of them at the default seed and 2 at seed 7: homer 40 -> 45 matches, bull
 //! 47 -> 56, the man's Eq. 8 0.82 -> 0.65 at seed 7; man-partial, a vertex subset rather
 //! than a range scan, fell from P@5 0.96 to 0.89). Then the best matches are checked against each
-//! other and completed from the other directions ([`super::agree`]).
+//! other and completed from the other directions ([`super::agree`]), polished, and each
+//! complete-shape end moved to where the partial scan's surface around its other end fits
+//! ([`super::surface_fit`], then polished once more; `surface_fit`): on man-partial, whose
+//! best direction is 15 degrees off, the matches' shared shift went (Eq. 8 0.87 -> 0.18),
+//! and over twelve complete-vs-capture pairs at two seeds the summed mean geodesic error
+//! fell 0.285 -> 0.183 with the same matches (2026-12-24).
 //!
 //! The cost is one eigensolve pair (Neumann and Dirichlet) and `seeds` matches per
 //! direction tried: at most `ring + 2 refine_first + 2 (refine_steps - 1) + 2`, and the
@@ -68,6 +73,7 @@ use std::time::Instant;
 
 use super::agree::{add_agreed, distortion, drop_inconsistent};
 use super::polish::{polish, PolishParams};
+use super::surface_fit::{fit_ends, SurfaceFitParams};
 use super::{
     match_shapes, prepare_shape_mixed, Match, MatchError, MatchParams, MatchStats, Matching,
     Method, Shape,
@@ -141,6 +147,9 @@ pub struct ViewParams {
     /// ... when the match's straight-line distances to the 6 nearest best matches agree
     /// with the other side's within this median relative difference.
     pub agree_gate: f64,
+    /// Last, the complete-shape ends move to where the partial scan's surface around
+    /// them fits ([`super::surface_fit`]); `radius` 0 turns it off.
+    pub surface_fit: SurfaceFitParams,
 }
 
 impl Default for ViewParams {
@@ -162,6 +171,7 @@ impl Default for ViewParams {
             from_matches: true,
             agree_share: 0.7,
             agree_gate: 0.1,
+            surface_fit: SurfaceFitParams::default(),
         }
     }
 }
@@ -578,6 +588,22 @@ pub fn match_through_views_cached(
         Complete::B => polish(&partial.mesh, complete, &mut matches, &pp),
     };
     stats.polish_ms = ms_since(tp);
+    // Then each complete end moves to where the partial scan's surface around its other
+    // end fits (polishing cannot remove a shift that neighbouring ends share). The ends
+    // move one by one, so the polishing runs once more to bring neighbours back into
+    // agreement (without it, on the twelve complete-vs-capture pairs, Eq. 8 rose on
+    // partial-pose from 0.68 to 1.02 while the mean error fell).
+    let tf = Instant::now();
+    let mut fitted = complete_first(side, &matches);
+    stats.surface_fitted = fit_ends(complete, &partial.mesh, &mut fitted, &vp.surface_fit);
+    matches = complete_first(side, &fitted);
+    if stats.surface_fitted > 0 {
+        stats.polished += match side {
+            Complete::A => polish(complete, &partial.mesh, &mut matches, &pp),
+            Complete::B => polish(&partial.mesh, complete, &mut matches, &pp),
+        };
+    }
+    stats.surface_fit_ms = ms_since(tf);
     matches.sort_by_key(|x| (x.a, x.b));
     Ok(ViewMatching {
         side,
