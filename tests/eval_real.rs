@@ -168,25 +168,12 @@ fn captures_of_cgal_meshes_through_virtual_scans() {
 #[test]
 #[ignore = "real-data suite: needs ../shared/data, virtual scans (about 20 s)"]
 fn man_partial_meets_the_partial_targets_with_the_surface_fit() {
-    use hkt_track::eval::runner::MethodSpec;
     use hkt_track::hkt::MatchParams;
     let mut lib = Library::new(data());
     let pair = build_pair("man-partial", &mut lib, &PairParams::default()).unwrap();
     let mut off = MatchParams::default();
     off.views.surface_fit.radius = 0.0;
-    let params = EvalParams {
-        methods: vec![
-            MethodSpec {
-                label: "hkt".into(),
-                params: MatchParams::default(),
-            },
-            MethodSpec {
-                label: "hkt-no-fit".into(),
-                params: off,
-            },
-        ],
-        ..EvalParams::default()
-    };
+    let params = EvalParams::hkt_against("hkt-no-fit", off);
     let report = evaluate_all(&[pair], &params);
     println!("{}", format_table(&report));
     let pr = &report.pairs[0];

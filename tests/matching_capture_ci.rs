@@ -124,19 +124,7 @@ fn complete_vs_capture_through_virtual_scans() {
         },
         ..MatchParams::default()
     };
-    let params = EvalParams {
-        methods: vec![
-            MethodSpec {
-                label: "hkt".into(),
-                params: MatchParams::default(),
-            },
-            MethodSpec {
-                label: "hkt-direct".into(),
-                params: direct,
-            },
-        ],
-        ..EvalParams::default()
-    };
+    let params = EvalParams::hkt_against("hkt-direct", direct);
     let mut ev = Evaluator::new();
     for name in ["partial", "partial-pose"] {
         let pair = build_pair(name, &mut lib, &PairParams::default()).unwrap();

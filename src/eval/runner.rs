@@ -80,6 +80,26 @@ impl Default for EvalParams {
     }
 }
 
+impl EvalParams {
+    /// The default matcher (`hkt`) beside one variant labelled `label`, for an A/B of
+    /// one setting on the same pairs.
+    pub fn hkt_against(label: &str, variant: MatchParams) -> Self {
+        Self {
+            methods: vec![
+                MethodSpec {
+                    label: "hkt".into(),
+                    params: MatchParams::default(),
+                },
+                MethodSpec {
+                    label: label.into(),
+                    params: variant,
+                },
+            ],
+            ..Self::default()
+        }
+    }
+}
+
 /// One method's result on one pair.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct MethodResult {

@@ -15,6 +15,7 @@
 
 pub mod clean;
 pub mod io;
+pub mod mat3;
 pub mod shapes;
 pub mod smooth;
 pub mod topology;

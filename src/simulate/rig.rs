@@ -9,71 +9,14 @@
 
 use serde::Deserialize;
 
-/// 3x3 matrix, row-major: `m[row][col]`. Columns of a bone frame are its X, Y, Z axes.
-pub type Mat3 = [[f64; 3]; 3];
+pub use crate::mesh::mat3::Mat3;
 /// A vector.
 pub type Vec3 = [f64; 3];
 
-pub(crate) const IDENTITY: Mat3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-
-pub(crate) fn mul(a: &Mat3, b: &Mat3) -> Mat3 {
-    let mut m = [[0.0; 3]; 3];
-    for (r, row) in m.iter_mut().enumerate() {
-        for (c, v) in row.iter_mut().enumerate() {
-            *v = a[r][0] * b[0][c] + a[r][1] * b[1][c] + a[r][2] * b[2][c];
-        }
-    }
-    m
-}
-
-pub(crate) fn transpose(a: &Mat3) -> Mat3 {
-    let mut m = [[0.0; 3]; 3];
-    for (r, row) in m.iter_mut().enumerate() {
-        for (c, v) in row.iter_mut().enumerate() {
-            *v = a[c][r];
-        }
-    }
-    m
-}
-
-pub(crate) fn apply(a: &Mat3, v: Vec3) -> Vec3 {
-    [
-        a[0][0] * v[0] + a[0][1] * v[1] + a[0][2] * v[2],
-        a[1][0] * v[0] + a[1][1] * v[1] + a[1][2] * v[2],
-        a[2][0] * v[0] + a[2][1] * v[1] + a[2][2] * v[2],
-    ]
-}
-
-pub(crate) fn column(a: &Mat3, c: usize) -> Vec3 {
-    [a[0][c], a[1][c], a[2][c]]
-}
-
-pub(crate) fn from_columns(x: Vec3, y: Vec3, z: Vec3) -> Mat3 {
-    [[x[0], y[0], z[0]], [x[1], y[1], z[1]], [x[2], y[2], z[2]]]
-}
-
+pub(crate) use crate::mesh::mat3::{
+    apply, axis_angle, column, from_columns, mul, normalize, transpose, IDENTITY,
+};
 use crate::mesh::{add, cross, dot, norm, scale, sub};
-
-pub(crate) fn normalize(v: Vec3) -> Vec3 {
-    let l = norm(v);
-    if l > 0.0 {
-        scale(v, 1.0 / l)
-    } else {
-        v
-    }
-}
-
-/// Rotation by `angle` (radians) about the unit `axis` (Rodrigues).
-pub(crate) fn axis_angle(axis: Vec3, angle: f64) -> Mat3 {
-    let [x, y, z] = axis;
-    let (s, c) = angle.sin_cos();
-    let t = 1.0 - c;
-    [
-        [c + x * x * t, x * y * t - z * s, x * z * t + y * s],
-        [y * x * t + z * s, c + y * y * t, y * z * t - x * s],
-        [z * x * t - y * s, z * y * t + x * s, c + z * z * t],
-    ]
-}
 
 /// Blender's Euler XYZ: X is applied first, so the matrix is `Rz * Ry * Rx`.
 pub(crate) fn euler_xyz(e: Vec3) -> Mat3 {
