@@ -78,21 +78,37 @@ fn complete_body_against_a_capture_goes_through_virtual_scans() {
         let s = m["score"].as_f64().unwrap();
         assert!((0.0..=1.0).contains(&s));
     }
-    // The complete side's ends are its vertices under the best scan's features, except
-    // those the polishing (`hkt::polish`) or the surface fit (`hkt::surface_fit`) moved:
-    // the JSON's stats count the moves (2026-12-24: 17 of 50 still at features).
-    let stats = &v["stats"];
-    let moves = stats["polished"].as_u64().unwrap() + stats["surface_fitted"].as_u64().unwrap();
+    // The complete side's ends are its vertices under the best scan's features, moved by
+    // the polishing (`hkt::polish`, up to 3 mean edge lengths, before and after the fit)
+    // and the surface fit (`hkt::surface_fit`, up to 12): every end lies within 18 mean
+    // edge lengths of a feature (2026-12-24: 16 of 50 still at one, all within 10.5).
+    let loaded = hkt_track::mesh::io::load(&body()).unwrap();
+    let at_file: std::collections::HashMap<u64, [f64; 3]> = loaded
+        .mesh
+        .source_index
+        .iter()
+        .zip(&loaded.mesh.positions)
+        .map(|(&f, &p)| (f as u64, p))
+        .collect();
+    let edge = loaded.mesh.mean_edge_length();
+    let farthest = matches
+        .iter()
+        .map(|m| {
+            let p = at_file[&m["a"].as_u64().unwrap()];
+            features
+                .iter()
+                .map(|f| hkt_track::mesh::dist(p, at_file[f]))
+                .fold(f64::INFINITY, f64::min)
+                / edge
+        })
+        .fold(0.0, f64::max);
+    let fitted = v["stats"]["surface_fitted"].as_u64().unwrap();
     println!(
-        "{at_features} of {} A ends at features, {moves} moves",
+        "{at_features} of {} A ends at features, all within {farthest:.1} edges of one; {fitted} moved by the surface fit",
         matches.len()
     );
-    assert!(
-        at_features + moves as usize >= matches.len(),
-        "{at_features} of {}, {moves} moves",
-        matches.len()
-    );
-    assert!(stats["surface_fitted"].as_u64().unwrap() > 0, "{stats}");
+    assert!(farthest <= 18.0, "{farthest}");
+    assert!(fitted > 0 && at_features < matches.len(), "{}", v["stats"]);
     assert!(v["timings_ms"]["views"].as_f64().unwrap() > 0.0);
 
     let d = run_match(&body(), &capture, &dir.join("direct.json"), &["--no-views"]);

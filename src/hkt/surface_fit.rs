@@ -46,6 +46,7 @@ use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
 use super::Match;
+use crate::mesh::mat3::{apply, axis_angle, mul, Mat3, IDENTITY};
 use crate::mesh::{add, cross, dist, dot, norm, scale, sub, topology, Mesh};
 
 /// Parameters of [`fit_ends`].
@@ -54,9 +55,10 @@ use crate::mesh::{add, cross, dist, dot, norm, scale, sub, topology, Mesh};
 pub struct SurfaceFitParams {
     /// Patch radius on the partial scan, its mean edge lengths; 0 turns the fit off.
     pub radius: f64,
-    /// Nearest other matches the starting transform is fitted to.
+    /// Nearest other matches the starting transform is fitted to (below 3 no rotation is
+    /// fixed, and nothing moves).
     pub neighbours: usize,
-    /// ICP iterations at most.
+    /// ICP iterations at most (0: the starting pose is only checked).
     pub iterations: usize,
     /// Damping of the ICP step, a share of the normal matrix's mean diagonal.
     pub damping: f64,
@@ -84,37 +86,24 @@ impl Default for SurfaceFitParams {
 #[derive(Clone, Copy, Debug)]
 struct Similarity {
     s: f64,
-    r: [[f64; 3]; 3],
+    r: Mat3,
     from: [f64; 3],
     to: [f64; 3],
 }
 
 impl Similarity {
     fn apply(&self, x: [f64; 3]) -> [f64; 3] {
-        add(scale(mat_vec(&self.r, sub(x, self.from)), self.s), self.to)
+        add(scale(apply(&self.r, sub(x, self.from)), self.s), self.to)
     }
     fn rotate(&self, v: [f64; 3]) -> [f64; 3] {
-        mat_vec(&self.r, v)
+        apply(&self.r, v)
     }
-}
-
-fn mat_vec(r: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
-    [dot(r[0], v), dot(r[1], v), dot(r[2], v)]
-}
-
-fn mat_mul(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    let mut c = [[0.0; 3]; 3];
-    for i in 0..3 {
-        for j in 0..3 {
-            c[i][j] = (0..3).map(|k| a[i][k] * b[k][j]).sum();
-        }
-    }
-    c
 }
 
 /// Move the complete-shape ends (`a`) of `matches` (`a` on `complete`, `b` on `partial`)
-/// to where the partial scan's surface around the `b` end fits (module docs). Returns the
-/// number of ends moved.
+/// to where the partial scan's surface around the `b` end fits (module docs). No two
+/// matches share a complete end afterwards if none did before. Returns the number of
+/// ends moved.
 pub fn fit_ends(
     complete: &Mesh,
     partial: &Mesh,
@@ -134,6 +123,15 @@ pub fn fit_ends(
     let n_partial = partial.vertex_normals();
     let adj = topology::vertex_neighbors(partial);
     let radius = p.radius * e_partial;
+    let surfaces = Surfaces {
+        tree: &tree,
+        complete,
+        n_complete: &n_complete,
+        partial,
+        n_partial: &n_partial,
+        e_complete,
+        radius,
+    };
     let ends: Vec<(usize, usize)> = matches.iter().map(|m| (m.a, m.b)).collect();
     // Where each match's partial end lands on the complete shape when its patch is fitted.
     // Independent per match, so in parallel (collected in order: the same result on
@@ -143,17 +141,7 @@ pub fn fit_ends(
         .map(|i| {
             let start = start_transform(complete, partial, &ends, i, p.neighbours)?;
             let patch = patch_around(partial, &adj, ends[i].1, radius);
-            let t = icp(
-                &tree,
-                complete,
-                &n_complete,
-                partial,
-                &n_partial,
-                &patch,
-                start,
-                e_complete,
-                p,
-            )?;
+            let t = surfaces.icp(&patch, start, p)?;
             Some(t.apply(partial.positions[ends[i].1]))
         })
         .collect();
@@ -214,7 +202,7 @@ fn start_transform(
 
 /// Scale and rotation of the similarity best mapping `xs` onto `ys` (Horn 1987, unit
 /// quaternions; the symmetric scale). `None` when degenerate.
-fn horn(xs: &[[f64; 3]], ys: &[[f64; 3]]) -> Option<(f64, [[f64; 3]; 3])> {
+fn horn(xs: &[[f64; 3]], ys: &[[f64; 3]]) -> Option<(f64, Mat3)> {
     let n = xs.len() as f64;
     let cx = scale(xs.iter().fold([0.0; 3], |a, &x| add(a, x)), 1.0 / n);
     let cy = scale(ys.iter().fold([0.0; 3], |a, &y| add(a, y)), 1.0 / n);
@@ -336,88 +324,107 @@ fn patch_around(mesh: &Mesh, adj: &topology::Adjacency, v: usize, radius: f64) -
     out
 }
 
-/// Damped point-to-plane ICP of `patch` (vertices of `partial`) onto `complete`, from
-/// `start`. `None` when the fit is not good enough (module docs).
-#[allow(clippy::too_many_arguments)]
-fn icp(
-    tree: &ImmutableKdTree<f64, 3>,
-    complete: &Mesh,
-    n_complete: &[[f64; 3]],
-    partial: &Mesh,
-    n_partial: &[[f64; 3]],
-    patch: &[usize],
-    start: Similarity,
+/// What a patch is fitted against, and at which scale.
+struct Surfaces<'a> {
+    tree: &'a ImmutableKdTree<f64, 3>,
+    complete: &'a Mesh,
+    n_complete: &'a [[f64; 3]],
+    partial: &'a Mesh,
+    n_partial: &'a [[f64; 3]],
+    /// Mean edge length of the complete shape.
     e_complete: f64,
-    p: &SurfaceFitParams,
-) -> Option<Similarity> {
-    if patch.len() < 10 {
-        return None;
+    /// Patch radius on the partial scan, its units.
+    radius: f64,
+}
+
+impl Surfaces<'_> {
+    /// Damped point-to-plane ICP of `patch` (vertices of the partial scan) onto the
+    /// complete shape, from `start`. `None` when the fit is not good enough (module docs),
+    /// judged at the pose returned.
+    fn icp(&self, patch: &[usize], start: Similarity, p: &SurfaceFitParams) -> Option<Similarity> {
+        if patch.len() < 10 {
+            return None;
+        }
+        // Rotations are scaled by the patch radius on the complete shape, so the six
+        // unknowns move points by comparable amounts.
+        let arm = (self.radius * start.s).max(self.e_complete);
+        let mut t = start;
+        for _ in 0..p.iterations {
+            let (mut h, g, _, paired) = self.normal_equations(patch, &t, arm);
+            if paired < 10 {
+                return None;
+            }
+            let mean_diag = (0..6).map(|a| h[a][a]).sum::<f64>() / 6.0;
+            for (a, row) in h.iter_mut().enumerate() {
+                row[a] += p.damping * mean_diag;
+            }
+            let x = solve6(h, g)?;
+            let omega = scale([x[0], x[1], x[2]], 1.0 / arm);
+            let delta = [x[3], x[4], x[5]];
+            // Turn by omega about the match's own end (`t.to`, where the partial end
+            // lands), then shift by delta: T(x) = s R (x - from) + to keeps `from`, so
+            // R becomes R_inc R and `to` moves by delta.
+            t = Similarity {
+                r: mul(&rotation_vector(omega), &t.r),
+                to: add(t.to, delta),
+                ..t
+            };
+            if norm(delta) < 0.01 * self.e_complete && norm(omega) * arm < 0.01 * self.e_complete {
+                break;
+            }
+        }
+        let (_, _, rms, paired) = self.normal_equations(patch, &t, arm);
+        if 2 * paired < patch.len() || rms.is_nan() || rms > p.max_rms * self.e_complete {
+            return None;
+        }
+        Some(t)
     }
-    let mut t = start;
-    // Rotations are scaled by the patch radius on the complete shape, so the six unknowns
-    // move points by comparable amounts.
-    let arm = (p.radius * partial.mean_edge_length() * t.s).max(e_complete);
-    let gate = 4.0 * e_complete;
-    let mut rms = f64::INFINITY;
-    let mut paired = 0usize;
-    for _ in 0..p.iterations.max(1) {
-        // Rotations turn about the match's own end (where the partial end lands).
+
+    /// The point-to-plane normal equations `(H, g)` of `patch` placed by `t` (unknowns:
+    /// the rotation vector times `arm`, then the shift), their root-mean-square residual
+    /// and the number of points paired. A point pairs with its nearest complete vertex
+    /// when that lies within 4 mean edge lengths and the two normals are within 60
+    /// degrees (outward normals: a thin part's other side faces away, so it is left out).
+    fn normal_equations(
+        &self,
+        patch: &[usize],
+        t: &Similarity,
+        arm: f64,
+    ) -> ([[f64; 6]; 6], [f64; 6], f64, usize) {
+        let gate = 4.0 * self.e_complete;
         let centre = t.to;
         let mut h = [[0.0f64; 6]; 6];
         let mut g = [0.0f64; 6];
         let mut sum_sq = 0.0;
-        paired = 0;
+        let mut paired = 0usize;
         for &u in patch {
-            let y = t.apply(partial.positions[u]);
-            let nn = tree.nearest_one::<SquaredEuclidean>(&y);
-            let q = complete.positions[nn.item as usize];
-            let nq = n_complete[nn.item as usize];
-            let nu = t.rotate(n_partial[u]);
-            if nn.distance.sqrt() > gate || dot(nq, nu).abs() < 0.5 {
+            let y = t.apply(self.partial.positions[u]);
+            let nn = self.tree.nearest_one::<SquaredEuclidean>(&y);
+            let q = self.complete.positions[nn.item as usize];
+            let nq = self.n_complete[nn.item as usize];
+            if nn.distance.sqrt() > gate || dot(nq, t.rotate(self.n_partial[u])) < 0.5 {
                 continue;
             }
             let r = dot(nq, sub(q, y));
-            let d = sub(y, centre);
-            let jr = scale(cross(d, nq), 1.0 / arm);
+            // d(n . y) / d omega = (y - centre) x n.
+            let jr = scale(cross(sub(y, centre), nq), 1.0 / arm);
             let j = [jr[0], jr[1], jr[2], nq[0], nq[1], nq[2]];
-            for a in 0..6 {
+            for (a, row) in h.iter_mut().enumerate() {
                 g[a] += j[a] * r;
-                for b in 0..6 {
-                    h[a][b] += j[a] * j[b];
+                for (b, v) in row.iter_mut().enumerate() {
+                    *v += j[a] * j[b];
                 }
             }
             sum_sq += r * r;
             paired += 1;
         }
-        if paired < 10 {
-            return None;
-        }
-        rms = (sum_sq / paired as f64).sqrt();
-        let mean_diag = (0..6).map(|a| h[a][a]).sum::<f64>() / 6.0;
-        for (a, row) in h.iter_mut().enumerate() {
-            row[a] += p.damping * mean_diag;
-        }
-        let x = solve6(h, g)?;
-        let omega = scale([x[0], x[1], x[2]], 1.0 / arm);
-        let delta = [x[3], x[4], x[5]];
-        // x -> R_inc (T(x) - centre) + centre + delta.
-        let r_inc = rodrigues(omega);
-        let new_r = mat_mul(&r_inc, &t.r);
-        // T(x) = s R (x - from) + to; the new map keeps `from` and moves `to`.
-        let new_to = add(add(mat_vec(&r_inc, sub(t.to, centre)), centre), delta);
-        t = Similarity {
-            r: new_r,
-            to: new_to,
-            ..t
+        let rms = if paired > 0 {
+            (sum_sq / paired as f64).sqrt()
+        } else {
+            f64::NAN
         };
-        if norm(delta) < 0.01 * e_complete && norm(omega) * arm < 0.01 * e_complete {
-            break;
-        }
+        (h, g, rms, paired)
     }
-    if 2 * paired < patch.len() || rms.is_nan() || rms > p.max_rms * e_complete {
-        return None;
-    }
-    Some(t)
 }
 
 /// `x > 0`, and false for NaN.
@@ -425,32 +432,13 @@ fn positive(x: f64) -> bool {
     x > 0.0
 }
 
-/// Rotation matrix of the rotation vector `w`.
-fn rodrigues(w: [f64; 3]) -> [[f64; 3]; 3] {
+/// Rotation matrix of the rotation vector `w` (its length is the angle).
+fn rotation_vector(w: [f64; 3]) -> Mat3 {
     let th = norm(w);
     if th < 1e-15 {
-        return [[1.0, -w[2], w[1]], [w[2], 1.0, -w[0]], [-w[1], w[0], 1.0]];
+        return IDENTITY;
     }
-    let k = scale(w, 1.0 / th);
-    let (s, c) = th.sin_cos();
-    let v = 1.0 - c;
-    [
-        [
-            c + k[0] * k[0] * v,
-            k[0] * k[1] * v - k[2] * s,
-            k[0] * k[2] * v + k[1] * s,
-        ],
-        [
-            k[1] * k[0] * v + k[2] * s,
-            c + k[1] * k[1] * v,
-            k[1] * k[2] * v - k[0] * s,
-        ],
-        [
-            k[2] * k[0] * v - k[1] * s,
-            k[2] * k[1] * v + k[0] * s,
-            c + k[2] * k[2] * v,
-        ],
-    ]
+    axis_angle(scale(w, 1.0 / th), th)
 }
 
 /// Solve the symmetric positive definite 6 x 6 system `h x = g` (Cholesky); `None` when
@@ -567,7 +555,7 @@ mod tests {
         let before = m.clone();
         assert_eq!(fit_ends(&complete, &complete, &mut m, &p), 0);
         assert_eq!(m, before);
-        // The same matches, all of them, are fixed: the gate above is the count.
+        // All 49 of the same matches: now the ends move (it was the count that stopped it).
         shifted(&mut m);
         assert!(fit_ends(&complete, &complete, &mut m, &p) > 0);
     }
@@ -582,10 +570,10 @@ mod tests {
             [0.0, 0.0, 3.0],
             [1.0, 1.0, 1.0],
         ];
-        let r = rodrigues([0.3, -0.2, 0.9]);
+        let r = rotation_vector([0.3, -0.2, 0.9]);
         let ys: Vec<[f64; 3]> = xs
             .iter()
-            .map(|&x| add(scale(mat_vec(&r, x), 1.7), [4.0, 5.0, 6.0]))
+            .map(|&x| add(scale(apply(&r, x), 1.7), [4.0, 5.0, 6.0]))
             .collect();
         let (s, rf) = horn(&xs, &ys).unwrap();
         assert!((s - 1.7).abs() < 1e-12);

@@ -46,10 +46,10 @@
 //! than a range scan, fell from P@5 0.96 to 0.89). Then the best matches are checked against each
 //! other and completed from the other directions ([`super::agree`]), polished, and each
 //! complete-shape end moved to where the partial scan's surface around its other end fits
-//! ([`super::surface_fit`], then polished once more; `surface_fit`): on man-partial, whose
-//! best direction is 15 degrees off, the matches' shared shift went (Eq. 8 0.87 -> 0.18),
-//! and over twelve complete-vs-capture pairs at two seeds the summed mean geodesic error
-//! fell 0.285 -> 0.183 with the same matches (2026-12-24).
+//! ([`super::surface_fit`], then polished once more; [`ViewParams::surface_fit`]): on
+//! man-partial, whose best direction is 15 degrees off, the matches' shared shift went
+//! (Eq. 8 0.87 -> 0.18), and over twelve complete-vs-capture pairs at two seeds the summed
+//! mean geodesic error fell 0.285 -> 0.183 with the same matches (2026-12-24).
 //!
 //! The cost is one eigensolve pair (Neumann and Dirichlet) and `seeds` matches per
 //! direction tried: at most `ring + 2 refine_first + 2 (refine_steps - 1) + 2`, and the
