@@ -49,7 +49,7 @@
 //! ([`super::surface_fit`], then polished once more; [`ViewParams::surface_fit`]): on
 //! man-partial, whose best direction is 15 degrees off, the matches' shared shift went
 //! (Eq. 8 0.87 -> 0.18), and over twelve complete-vs-capture pairs at two seeds the summed
-//! mean geodesic error fell 0.285 -> 0.183 with the same matches (2026-12-24).
+//! mean geodesic error fell 0.285 -> 0.180 with the same matches (2026-12-24).
 //!
 //! The cost is one eigensolve pair (Neumann and Dirichlet) and `seeds` matches per
 //! direction tried: at most `ring + 2 refine_first + 2 (refine_steps - 1) + 2`, and the
