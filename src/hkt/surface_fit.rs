@@ -18,6 +18,12 @@
 //! and no other match ends there. Damping keeps the directions the patch cannot pin (along
 //! a cylinder's axis) near where the neighbours put it.
 //!
+//! The residual gate refuses a patch that is not the complete shape's surface at all (a
+//! rough one, in the tests), not a smooth patch of another smooth surface: any two gently
+//! curved patches fit somewhere within a few edges (on a test sheet with other bumps, 35
+//! of 49 ends moved). The fit refines matches that are right to within `max_move`; it
+//! does not check them.
+//!
 //! ```
 //! use hkt_track::hkt::surface_fit::{fit_ends, SurfaceFitParams};
 //! use hkt_track::hkt::Match;
@@ -558,6 +564,52 @@ mod tests {
         // All 49 of the same matches: now the ends move (it was the count that stopped it).
         shifted(&mut m);
         assert!(fit_ends(&complete, &complete, &mut m, &p) > 0);
+    }
+
+    /// Every complete end two vertices off, as in the first test.
+    fn shifted_matches() -> Vec<Match> {
+        let mut m = Vec::new();
+        for j in (6..35).step_by(5) {
+            for i in (6..35).step_by(5) {
+                m.push(Match {
+                    a: id(i + 2, j + 1),
+                    b: id(i, j),
+                    score: 1.0,
+                });
+            }
+        }
+        m
+    }
+
+    /// A move longer than `max_move` is not made, and a patch that does not lie on the
+    /// complete surface (the sheet made rough) moves nothing: its residual is too large.
+    #[test]
+    fn long_moves_and_bad_fits_are_refused() {
+        let complete = sheet();
+        let mut m = shifted_matches();
+        let short = SurfaceFitParams {
+            radius: 6.0,
+            max_move: 1.0,
+            ..SurfaceFitParams::default()
+        };
+        assert_eq!(fit_ends(&complete, &complete, &mut m, &short), 0);
+        assert_eq!(m, shifted_matches());
+        // The same sheet, each vertex lifted or lowered by up to 1.5 (a mean edge is 1.14).
+        let mut other = complete.clone();
+        for (k, p) in other.positions.iter_mut().enumerate() {
+            p[2] += 1.5 * ((k as f64 * 12.9898).sin() * 43758.5453).fract();
+        }
+        let p = SurfaceFitParams {
+            radius: 6.0,
+            ..SurfaceFitParams::default()
+        };
+        assert_eq!(fit_ends(&complete, &other, &mut m, &p), 0);
+        // It is the residual that refuses them.
+        let loose = SurfaceFitParams {
+            max_rms: 1e9,
+            ..p.clone()
+        };
+        assert!(fit_ends(&complete, &other, &mut m.clone(), &loose) > 0);
     }
 
     /// Horn's fit recovers a rotation and a scale exactly.
