@@ -493,6 +493,22 @@ mod tests {
         j * 41 + i
     }
 
+    /// 49 matches over the sheet's interior, the identity but with every complete end
+    /// `di`, `dj` vertices off.
+    fn shifted_matches(di: usize, dj: usize) -> Vec<Match> {
+        let mut m = Vec::new();
+        for j in (6..35).step_by(5) {
+            for i in (6..35).step_by(5) {
+                m.push(Match {
+                    a: id(i + di, j + dj),
+                    b: id(i, j),
+                    score: 1.0,
+                });
+            }
+        }
+        m
+    }
+
     /// The partial side turned, scaled by 2 and moved, every complete end shifted by the
     /// same two vertices: the fit puts the ends back, as it must for any pose and unit.
     #[test]
@@ -507,16 +523,7 @@ mod tests {
                 2.0 * (s * p[0] + c * p[2]),
             ];
         }
-        let mut m: Vec<Match> = Vec::new();
-        for j in (6..35).step_by(5) {
-            for i in (6..35).step_by(5) {
-                m.push(Match {
-                    a: id(i + 2, j + 1),
-                    b: id(i, j),
-                    score: 1.0,
-                });
-            }
-        }
+        let mut m = shifted_matches(2, 1);
         let p = SurfaceFitParams {
             radius: 6.0,
             ..SurfaceFitParams::default()
@@ -534,20 +541,7 @@ mod tests {
     #[test]
     fn off_at_radius_zero_and_with_few_matches() {
         let complete = sheet();
-        let shifted = |m: &mut Vec<Match>| {
-            m.clear();
-            for j in (6..35).step_by(5) {
-                for i in (6..35).step_by(5) {
-                    m.push(Match {
-                        a: id(i + 1, j),
-                        b: id(i, j),
-                        score: 1.0,
-                    });
-                }
-            }
-        };
-        let mut m = Vec::new();
-        shifted(&mut m);
+        let mut m = shifted_matches(1, 0);
         let off = SurfaceFitParams {
             radius: 0.0,
             ..SurfaceFitParams::default()
@@ -562,23 +556,8 @@ mod tests {
         assert_eq!(fit_ends(&complete, &complete, &mut m, &p), 0);
         assert_eq!(m, before);
         // All 49 of the same matches: now the ends move (it was the count that stopped it).
-        shifted(&mut m);
+        m = shifted_matches(1, 0);
         assert!(fit_ends(&complete, &complete, &mut m, &p) > 0);
-    }
-
-    /// Every complete end two vertices off, as in the first test.
-    fn shifted_matches() -> Vec<Match> {
-        let mut m = Vec::new();
-        for j in (6..35).step_by(5) {
-            for i in (6..35).step_by(5) {
-                m.push(Match {
-                    a: id(i + 2, j + 1),
-                    b: id(i, j),
-                    score: 1.0,
-                });
-            }
-        }
-        m
     }
 
     /// A move longer than `max_move` is not made, and a patch that does not lie on the
@@ -586,14 +565,14 @@ mod tests {
     #[test]
     fn long_moves_and_bad_fits_are_refused() {
         let complete = sheet();
-        let mut m = shifted_matches();
+        let mut m = shifted_matches(2, 1);
         let short = SurfaceFitParams {
             radius: 6.0,
             max_move: 1.0,
             ..SurfaceFitParams::default()
         };
         assert_eq!(fit_ends(&complete, &complete, &mut m, &short), 0);
-        assert_eq!(m, shifted_matches());
+        assert_eq!(m, shifted_matches(2, 1));
         // The same sheet, each vertex lifted or lowered by up to 1.5 (a mean edge is 1.14).
         let mut other = complete.clone();
         for (k, p) in other.positions.iter_mut().enumerate() {
