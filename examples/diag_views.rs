@@ -7,10 +7,12 @@
 //! edge lengths); `until=tensor` stops each match after the tensor's verified matches,
 //! `until=growth` after growth (no relocation), to see which stage a wrong match
 //! comes from. `seed=N` sets the pair's seed (capture noise) and the matcher's, as
-//! `hkt-track eval --seed N` does.
+//! `hkt-track eval --seed N` does. `fit=R` / `fit_move=M` set the surface fit's patch
+//! radius and largest move (`[match.views.surface_fit]`, `fit=0` turns it off); the last
+//! line says how many ends it moved and how long it took.
 //!
 //! ```text
-//! cargo run --release --example diag_views -- partial partial-pose man-partial [ring=12 refine=3 seeds=2 seed=7] [show-matches] [until=tensor|growth]
+//! cargo run --release --example diag_views -- partial partial-pose man-partial [ring=12 refine=3 seeds=2 seed=7] [fit=24 fit_move=12] [show-matches] [until=tensor|growth]
 //! ```
 
 use hkt_track::eval::geodesic::GeodesicSolver;

@@ -72,11 +72,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         None => MatchParams::default(),
     };
     matching.seed = args.seed;
-    // The JSON's `params` show the feature floor used rather than `null`.
-    matching
-        .features
-        .min_features
-        .get_or_insert(crate::features::PAIR_MIN_FEATURES);
+    matching.features.set_pair_floor();
     let params = EvalParams {
         eigen: EigenParams {
             k: args.k,

@@ -99,10 +99,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             SmoothParams::default(),
         ),
     };
-    // The JSON's `params` then shows the floor used rather than `null`.
-    mp.features
-        .min_features
-        .get_or_insert(crate::features::PAIR_MIN_FEATURES);
+    mp.features.set_pair_floor();
     if args.one_level {
         mp.one_level = true;
     }

@@ -139,6 +139,14 @@ impl Default for FeatureParams {
 /// [`FeatureParams::min_features`] when unset, outside the tracker.
 pub const PAIR_MIN_FEATURES: usize = 50;
 
+impl FeatureParams {
+    /// Spell out the floor a pairwise match uses when none is set
+    /// ([`PAIR_MIN_FEATURES`]), so that reports show it rather than `null`.
+    pub fn set_pair_floor(&mut self) {
+        self.min_features.get_or_insert(PAIR_MIN_FEATURES);
+    }
+}
+
 /// `n` log-spaced values from `lo` to `hi` inclusive.
 pub fn log_times(lo: f64, hi: f64, n: usize) -> Vec<f64> {
     if n == 1 {

@@ -582,11 +582,13 @@ pub fn match_through_views_cached(
         },
         ..params.polish.clone()
     };
-    let tp = Instant::now();
-    stats.polished = match side {
-        Complete::A => polish(complete, &partial.mesh, &mut matches, &pp),
-        Complete::B => polish(&partial.mesh, complete, &mut matches, &pp),
+    // The matches are `a -> b` of the pair, so the meshes go in the pair's order.
+    let polish_ends = |m: &mut [Match]| match side {
+        Complete::A => polish(complete, &partial.mesh, m, &pp),
+        Complete::B => polish(&partial.mesh, complete, m, &pp),
     };
+    let tp = Instant::now();
+    stats.polished = polish_ends(&mut matches);
     stats.polish_ms = ms_since(tp);
     // Then each complete end moves to where the partial scan's surface around its other
     // end fits (polishing cannot remove a shift that neighbouring ends share). The ends
@@ -598,10 +600,7 @@ pub fn match_through_views_cached(
     stats.surface_fitted = fit_ends(complete, &partial.mesh, &mut fitted, &vp.surface_fit);
     matches = complete_first(side, &fitted);
     if stats.surface_fitted > 0 {
-        stats.polished += match side {
-            Complete::A => polish(complete, &partial.mesh, &mut matches, &pp),
-            Complete::B => polish(&partial.mesh, complete, &mut matches, &pp),
-        };
+        stats.polished += polish_ends(&mut matches);
     }
     stats.surface_fit_ms = ms_since(tf);
     matches.sort_by_key(|x| (x.a, x.b));
