@@ -996,10 +996,6 @@ struct Ctx<'a, S> {
     print: bool,
 }
 
-/// A track no feature continued is reported at its located point when at least this
-/// share of the landmarks agrees.
-const LOCATED_MIN_SCORE: f64 = 0.6;
-
 fn commit_good<P: FrameProcessor>(
     proc: &P,
     g: GoodFrame<'_>,
@@ -1132,16 +1128,19 @@ fn commit_good<P: FrameProcessor>(
         ),
         _ => out.assignments.iter().map(|a| a.vertex).collect(),
     };
-    // Live tracks no feature continued, at their located point (confident ones only).
+    // Live tracks no feature continued, at their located point. Every point `locate`
+    // returns is reported: it already has half of the landmarks agreeing
+    // (`LocateParams::min_fraction`). A second gate of 60 % (before 2026-12-24) left
+    // tracks out for a frame; another track nearby then covered their surface point, an
+    // identity switch, and the track was back the frame after. Without it, over four
+    // simulated dances x two seeds: switches -0.93 per 100 object-frames (SE 0.17, fewer
+    // in 8 of 8), mean accuracy +0.03 points (SE 0.27).
     let mut located: Vec<(u64, usize, f64)> = Vec::new();
     if c.st.tracks.params.report_located {
         let seen: std::collections::BTreeSet<u64> =
             out.assignments.iter().map(|a| a.track).collect();
         for (&t, &(v, score)) in &ref_located {
-            if score >= LOCATED_MIN_SCORE
-                && !seen.contains(&t)
-                && c.st.tracks.note_located(job.index, t, mesh.positions[v])
-            {
+            if !seen.contains(&t) && c.st.tracks.note_located(job.index, t, mesh.positions[v]) {
                 located.push((t, v, score));
             }
         }
