@@ -250,25 +250,10 @@ impl NormalSpectrum {
     /// The mixed Neumann/Dirichlet spectrum (see the module docs): rows
     /// `[phi_N / sqrt 2, phi_D / sqrt 2]`, eigenvalues `[lambda_N, lambda_D]`.
     pub fn mixed(mesh: &Mesh, neumann: &Spectrum, dirichlet: &Spectrum) -> Self {
-        let a = NormalSpectrum::new(mesh, neumann);
-        let b = NormalSpectrum::new(mesh, dirichlet);
-        let n = a.vertex_count();
-        let k = a.k + b.k;
-        let h = std::f64::consts::FRAC_1_SQRT_2;
-        let mut phi = Vec::with_capacity(n * k);
-        for x in 0..n {
-            phi.extend(a.row(x).iter().map(|v| v * h));
-            phi.extend(b.row(x).iter().map(|v| v * h));
-        }
-        let mut lambda = a.lambda;
-        lambda.extend_from_slice(&b.lambda);
-        let neumann_k = a.k;
-        Self {
-            area: a.area,
-            lambda,
-            k,
-            phi,
-            neumann_k,
-        }
+        NormalSpectrum::side_by_side(
+            mesh,
+            &[neumann, dirichlet],
+            Some(std::f64::consts::FRAC_1_SQRT_2),
+        )
     }
 }

@@ -178,53 +178,34 @@ impl NormalSpectrum {
     /// Normalise `spectrum` by the area of `mesh` (clamps tiny negative eigenvalues to 0).
     pub fn new(mesh: &Mesh, spectrum: &Spectrum) -> Self {
         let area = mesh.total_area();
-        let n = spectrum.eigenvectors.nrows();
-        let k = spectrum
-            .eigenvectors
-            .ncols()
-            .min(spectrum.eigenvalues.len());
-        let s = area.sqrt();
-        let mut phi = vec![0.0; n * k];
-        // Blocked transpose (column-major eigenvectors -> rows): tiles keep both the reads
-        // and the writes in cache.
-        let cols: Vec<Option<&[f64]>> = (0..k)
-            .map(|l| {
-                spectrum
-                    .eigenvectors
-                    .col(l)
-                    .try_as_col_major()
-                    .map(|c| c.as_slice())
-            })
-            .collect();
-        const T: usize = 64;
-        for x0 in (0..n).step_by(T) {
-            for l0 in (0..k).step_by(T) {
-                for l in l0..(l0 + T).min(k) {
-                    match cols[l] {
-                        Some(col) => {
-                            for x in x0..(x0 + T).min(n) {
-                                phi[x * k + l] = col[x] * s;
-                            }
-                        }
-                        None => {
-                            for x in x0..(x0 + T).min(n) {
-                                phi[x * k + l] = spectrum.eigenvectors[(x, l)] * s;
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        let lambda = spectrum.eigenvalues[..k]
-            .iter()
-            .map(|&l| (l * area).max(0.0))
-            .collect();
+        let k = pairs_of(spectrum);
+        let phi = scaled_rows(&[(spectrum, k)], area.sqrt(), None);
         Self {
             area,
-            lambda,
+            lambda: normal_eigenvalues(spectrum, k, area),
             k,
             phi,
             neumann_k: k,
+        }
+    }
+
+    /// Several spectra of one mesh side by side: rows `[phi_1(x), phi_2(x), ...] sqrt(A)`,
+    /// each times `post` when given, eigenvalues `lambda A` in the same order; `neumann_k`
+    /// is the first part's count. See [`boundary`] for the mixed Neumann/Dirichlet one.
+    pub(crate) fn side_by_side(mesh: &Mesh, parts: &[&Spectrum], post: Option<f64>) -> Self {
+        let area = mesh.total_area();
+        let parts: Vec<(&Spectrum, usize)> = parts.iter().map(|&p| (p, pairs_of(p))).collect();
+        let phi = scaled_rows(&parts, area.sqrt(), post);
+        let lambda: Vec<f64> = parts
+            .iter()
+            .flat_map(|&(p, k)| normal_eigenvalues(p, k, area))
+            .collect();
+        Self {
+            area,
+            k: lambda.len(),
+            lambda,
+            phi,
+            neumann_k: parts.first().map_or(0, |p| p.1),
         }
     }
 
@@ -268,6 +249,78 @@ impl NormalSpectrum {
             .map(|&i| (-self.lambda[i] * tau).exp())
             .fold(if self.k == 0 { 1.0 } else { 0.0 }, f64::max)
     }
+}
+
+/// Eigenpairs of `spectrum` that have both a vector and a value.
+fn pairs_of(spectrum: &Spectrum) -> usize {
+    spectrum
+        .eigenvectors
+        .ncols()
+        .min(spectrum.eigenvalues.len())
+}
+
+/// `lambda_l A` of the first `k` pairs, tiny negative ones clamped to 0.
+fn normal_eigenvalues(spectrum: &Spectrum, k: usize, area: f64) -> Vec<f64> {
+    spectrum.eigenvalues[..k]
+        .iter()
+        .map(|&l| (l * area).max(0.0))
+        .collect()
+}
+
+/// The first `k` eigenvectors of each part side by side as rows, `(phi_l(x) s) post`:
+/// row-major `n x (sum of k)`, `n` the first part's row count. Written in one pass,
+/// tile by tile (64 rows x 64 columns keep reads and writes in cache), in parallel over
+/// row tiles. The buffer is fresh memory, so the first write of each 4 KiB page faults;
+/// building each part and then copying them side by side took 25-32 ms at n = 9.6k,
+/// k = 100 + 200 (three buffers faulted in on one thread), against the 8-9 ms of the
+/// HKS itself.
+fn scaled_rows(parts: &[(&Spectrum, usize)], s: f64, post: Option<f64>) -> Vec<f64> {
+    use rayon::prelude::*;
+    const T: usize = 64;
+    let n = parts.first().map_or(0, |p| p.0.eigenvectors.nrows());
+    let kt: usize = parts.iter().map(|p| p.1).sum();
+    let mut phi = vec![0.0; n * kt];
+    if kt == 0 {
+        return phi;
+    }
+    let cols: Vec<Vec<Option<&[f64]>>> = parts
+        .iter()
+        .map(|&(p, k)| {
+            (0..k)
+                .map(|l| {
+                    p.eigenvectors
+                        .col(l)
+                        .try_as_col_major()
+                        .map(|c| c.as_slice())
+                })
+                .collect()
+        })
+        .collect();
+    phi.par_chunks_mut(T * kt)
+        .enumerate()
+        .for_each(|(tile_index, tile)| {
+            // A rayon worker may come dirty from faer (see crate::vzero).
+            crate::vzero::clear();
+            let x0 = tile_index * T;
+            let rows = tile.len() / kt;
+            let mut offset = 0;
+            for (&(p, k), part_cols) in parts.iter().zip(&cols) {
+                for l0 in (0..k).step_by(T) {
+                    for (l, col) in part_cols.iter().enumerate().take((l0 + T).min(k)).skip(l0) {
+                        for r in 0..rows {
+                            let x = x0 + r;
+                            let v = match col {
+                                Some(c) => c[x],
+                                None => p.eigenvectors[(x, l)],
+                            } * s;
+                            tile[r * kt + offset + l] = post.map_or(v, |h| v * h);
+                        }
+                    }
+                }
+                offset += k;
+            }
+        });
+    phi
 }
 
 /// HKS of every vertex at the times `taus`: row-major `n x taus.len()`.
@@ -759,6 +812,49 @@ fn suppress(
 mod tests {
     use super::*;
     use crate::mesh::shapes;
+
+    /// A spectrum with `k` made-up pairs on `n` vertices (entries that tell rows and
+    /// columns apart; one negative eigenvalue to clamp).
+    fn made_up(n: usize, k: usize, base: f64) -> Spectrum {
+        Spectrum {
+            eigenvalues: (0..k)
+                .map(|l| if l == 0 { -1e-12 } else { l as f64 })
+                .collect(),
+            eigenvectors: faer::Mat::from_fn(n, k, |x, l| base + x as f64 + 1e-3 * l as f64),
+            mass: vec![1.0; n],
+        }
+    }
+
+    #[test]
+    fn normal_spectra_are_the_scaled_rows_side_by_side() {
+        let mesh = shapes::icosphere(2);
+        let n = mesh.vertex_count();
+        assert!(
+            !n.is_multiple_of(64),
+            "a partial last tile is what this checks"
+        );
+        let s = mesh.total_area().sqrt();
+        let (a, b) = (made_up(n, 70, 0.0), made_up(n, 3, 1e4));
+        let one = NormalSpectrum::new(&mesh, &a);
+        assert_eq!((one.k, one.neumann_k, one.vertex_count()), (70, 70, n));
+        assert_eq!(one.lambda[0], 0.0);
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        let mixed = NormalSpectrum::mixed(&mesh, &a, &b);
+        assert_eq!(
+            (mixed.k, mixed.neumann_k, mixed.vertex_count()),
+            (73, 70, n)
+        );
+        assert_eq!(mixed.lambda[71], 1.0 * mesh.total_area());
+        for x in [0, 63, 64, n - 1] {
+            for l in 0..70 {
+                assert_eq!(one.row(x)[l], a.eigenvectors[(x, l)] * s);
+                assert_eq!(mixed.row(x)[l], a.eigenvectors[(x, l)] * s * h);
+            }
+            for l in 0..3 {
+                assert_eq!(mixed.row(x)[70 + l], b.eigenvectors[(x, l)] * s * h);
+            }
+        }
+    }
 
     #[test]
     fn log_times_endpoints() {
