@@ -177,16 +177,7 @@ pub struct NormalSpectrum {
 impl NormalSpectrum {
     /// Normalise `spectrum` by the area of `mesh` (clamps tiny negative eigenvalues to 0).
     pub fn new(mesh: &Mesh, spectrum: &Spectrum) -> Self {
-        let area = mesh.total_area();
-        let k = pairs_of(spectrum);
-        let phi = scaled_rows(&[(spectrum, k)], area.sqrt(), None);
-        Self {
-            area,
-            lambda: normal_eigenvalues(spectrum, k, area),
-            k,
-            phi,
-            neumann_k: k,
-        }
+        Self::side_by_side(mesh, &[spectrum], None)
     }
 
     /// Several spectra of one mesh side by side: rows `[phi_1(x), phi_2(x), ...] sqrt(A)`,
