@@ -96,7 +96,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                 k: DEFAULT_K,
                 ..EigenParams::default()
             },
-            SmoothParams::default(),
+            // Without a config no smoothing, as before the tracker's defaults moved
+            // into `SmoothParams::default()`; `--config` gives the tracker's.
+            SmoothParams {
+                iterations: 0,
+                ..SmoothParams::default()
+            },
         ),
     };
     mp.features.set_pair_floor();

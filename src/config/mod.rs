@@ -117,27 +117,14 @@ impl Default for FramesSection {
 }
 
 /// `[mesh]`: what is done to each frame's geometry before its spectrum.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MeshSection {
-    /// `[mesh.smooth]`: Taubin smoothing of the positions ([`crate::mesh::smooth`]);
-    /// connectivity and vertex numbering are kept, outputs give the file's positions.
+    /// `[mesh.smooth]`: Taubin smoothing of the positions ([`crate::mesh::smooth`]), on
+    /// by default (range scans are noisy, and the noise makes HKS maxima at its scale;
+    /// 3 iterations, measurements there); connectivity and vertex numbering are kept,
+    /// outputs give the file's positions.
     pub smooth: SmoothParams,
-}
-
-impl Default for MeshSection {
-    fn default() -> Self {
-        Self {
-            // Range scans are noisy, and the noise makes features (HKS maxima at the
-            // scale of the noise). 3 iterations, not 10: about the same gain at 10k
-            // vertices a frame, and at 6k 10 iterations lost accuracy (measurements in
-            // `crate::mesh::smooth`).
-            smooth: SmoothParams {
-                iterations: 3,
-                ..SmoothParams::default()
-            },
-        }
-    }
 }
 
 /// `[eigen]`: the eigensolve of every frame.
@@ -591,6 +578,39 @@ mod tests {
         let value = toml::Value::try_from(Config::default()).unwrap();
         for (section, table) in value.as_table().unwrap() {
             check(&text, section, table.as_table().unwrap());
+        }
+    }
+
+    #[test]
+    fn a_table_that_names_no_keys_keeps_every_default() {
+        // A table present in a file takes its unnamed keys from its struct's `Default`;
+        // that must be the section's default (`[mesh.smooth]` once took "off" from
+        // there, so a table setting one key turned the smoothing off).
+        fn tables(prefix: &str, t: &toml::value::Table, out: &mut Vec<String>) {
+            for (key, v) in t {
+                if let Some(sub) = v.as_table() {
+                    let path = if prefix.is_empty() {
+                        key.clone()
+                    } else {
+                        format!("{prefix}.{key}")
+                    };
+                    tables(&path, sub, out);
+                    out.push(path);
+                }
+            }
+        }
+        let value = toml::Value::try_from(Config::default()).unwrap();
+        let mut paths = Vec::new();
+        tables("", value.as_table().unwrap(), &mut paths);
+        assert!(paths.iter().any(|p| p == "mesh.smooth"), "{paths:?}");
+        for path in paths {
+            let cfg = Config::from_toml_str(&format!("[{path}]\n"), "x.toml")
+                .unwrap_or_else(|e| panic!("[{path}]: {e}"));
+            assert_eq!(
+                cfg,
+                Config::default(),
+                "an empty [{path}] changed the defaults"
+            );
         }
     }
 

@@ -69,7 +69,10 @@ pub struct SmoothParams {
 impl Default for SmoothParams {
     fn default() -> Self {
         Self {
-            iterations: 0,
+            // The tracker's default (`[mesh.smooth]`); a config table that names some
+            // keys takes the rest from here, so this must not be "off" (it was, and a
+            // table setting only `min_roughness` turned the smoothing off).
+            iterations: 3,
             lambda: 0.5,
             mu: -0.5263,
             min_roughness: 0.08,
@@ -257,7 +260,12 @@ mod tests {
     #[test]
     fn zero_iterations_change_nothing() {
         let m = shapes::icosphere(2);
-        assert_eq!(taubin(&m, &SmoothParams::default()), m.positions);
+        let off = SmoothParams {
+            iterations: 0,
+            ..SmoothParams::default()
+        };
+        assert_eq!(taubin(&m, &off), m.positions);
+        assert!(denoise(&m, &off).0.is_none());
     }
 
     #[test]
