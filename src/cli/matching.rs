@@ -132,12 +132,13 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         timings.insert(format!("load_{tag}"), json!(ms(t)));
         let mut mesh = loaded.mesh;
         // As the tracker does with the same config: the spectrum of denoised positions.
-        let (smoothed, roughness) = denoise(&mesh, &smooth);
+        let d = denoise(&mesh, &smooth);
         denoised.insert(
             tag.to_string(),
-            json!({"roughness": roughness, "smoothed": smoothed.is_some()}),
+            json!({"roughness": d.roughness, "smoothed": d.positions.is_some(),
+                   "method": d.method, "rays": d.rays}),
         );
-        if let Some(p) = smoothed {
+        if let Some(p) = d.positions {
             mesh.positions = p;
         }
         let t = Instant::now();

@@ -120,10 +120,9 @@ impl Default for FramesSection {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MeshSection {
-    /// `[mesh.smooth]`: Taubin smoothing of the positions ([`crate::mesh::smooth`]), on
-    /// by default (range scans are noisy, and the noise makes HKS maxima at its scale;
-    /// 3 iterations, measurements there); connectivity and vertex numbering are kept,
-    /// outputs give the file's positions.
+    /// `[mesh.smooth]`: denoising of the positions ([`crate::mesh::smooth`]), on by
+    /// default (range scans are noisy, and the noise makes HKS maxima at its scale);
+    /// connectivity and vertex numbering are kept, outputs give the file's positions.
     pub smooth: SmoothParams,
 }
 

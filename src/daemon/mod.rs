@@ -1212,6 +1212,8 @@ fn commit_good<P: FrameProcessor>(
         denoise: g.report.roughness.map(|roughness| DenoiseRecord {
             roughness,
             smoothed: g.report.input_positions.is_some(),
+            method: g.report.smoothed_by,
+            rays: g.report.rays,
         }),
         eigen: EigenRecord {
             warm: g.report.warm,

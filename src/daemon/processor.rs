@@ -94,6 +94,10 @@ pub struct AnalyseReport {
     pub input_positions: Option<Vec<[f64; 3]>>,
     /// The frame's [`crate::mesh::smooth::roughness`] (`None` when smoothing is off).
     pub roughness: Option<f64>,
+    /// How the frame was smoothed, if it was.
+    pub smoothed_by: Option<crate::mesh::smooth::SmoothMethod>,
+    /// The camera fitted to the frame's noise, where one was looked for.
+    pub rays: Option<crate::mesh::smooth::RayFit>,
 }
 
 /// The per-frame work. Implementations must be deterministic: the same inputs give the
@@ -250,8 +254,11 @@ impl FrameProcessor for HktProcessor {
         // Denoised positions for everything from here on; the file's are kept for the
         // outputs.
         let mut mesh = mesh;
-        let (smoothed, roughness) = crate::mesh::smooth::denoise(&mesh, &self.smooth);
-        let input_positions = smoothed.map(|p| std::mem::replace(&mut mesh.positions, p));
+        let denoised = crate::mesh::smooth::denoise(&mesh, &self.smooth);
+        let roughness = denoised.roughness;
+        let input_positions = denoised
+            .positions
+            .map(|p| std::mem::replace(&mut mesh.positions, p));
         let ops = operators::build(&mesh, self.eigen.operator, self.eigen.mass);
         let assembly_ms = t_ops.elapsed().as_secs_f64() * 1e3;
         // Open frames (every capture) also get their Dirichlet spectrum, which corrects
@@ -321,6 +328,8 @@ impl FrameProcessor for HktProcessor {
                 max_rel_residual: rep.max_rel_residual,
                 input_positions,
                 roughness: roughness.is_finite().then_some(roughness),
+                smoothed_by: denoised.method,
+                rays: denoised.rays,
             },
         ))
     }

@@ -99,6 +99,13 @@ pub struct DenoiseRecord {
     pub roughness: f64,
     /// Whether it was rough enough to be smoothed.
     pub smoothed: bool,
+    /// How it was smoothed (absent in records written before this field).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub method: Option<crate::mesh::smooth::SmoothMethod>,
+    /// The camera fitted to the frame's noise, and the depth noise it measured (absent
+    /// where no camera was looked for or none fits).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rays: Option<crate::mesh::smooth::RayFit>,
 }
 
 /// What loading and clean-up found in a frame's file ([`crate::mesh::clean::CleanReport`]).
