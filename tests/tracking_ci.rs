@@ -253,6 +253,7 @@ fn noisy_dance_is_denoised_and_outputs_keep_the_files_positions() {
             .as_ref()
             .expect("smoothing is on: the record says so");
         assert!(d.smoothed && d.roughness > 0.08, "{stem}: {d:?}");
+        assert_camera_found(d, &sim, f);
         let file = hkt_track::mesh::io::load(&capture.join(format!("{stem}.ply"))).unwrap();
         // The file's own numbering and positions (before any clean-up).
         let positions = &file.mesh.positions;
@@ -281,9 +282,92 @@ fn noisy_dance_is_denoised_and_outputs_keep_the_files_positions() {
     );
 }
 
+/// The frame was smoothed along the rays of a camera fitted to its noise, and that camera
+/// is the simulator's (within 2 % of its distance).
+fn assert_camera_found(d: &hkt_track::export::DenoiseRecord, sim: &SimParams, frame: usize) {
+    use hkt_track::mesh::smooth::SmoothMethod;
+    assert_eq!(d.method, Some(SmoothMethod::Rays), "frame {frame}: {d:?}");
+    let fit = d.rays.expect("a camera is fitted");
+    let eye = sim.camera(frame).eye;
+    let off = hkt_track::mesh::dist(fit.camera, eye);
+    assert!(
+        off < 0.02 * sim.camera_distance,
+        "frame {frame}: camera fitted at {:?}, {off:.3} m from the simulator's {eye:?}",
+        fit.camera
+    );
+}
+
+/// Depth noise of 1 % of the depth (about 4 lateral vertex spacings at 10k vertices: the
+/// issue's wording): smoothing along the rays of the camera fitted to the noise tracks
+/// far better than Taubin smoothing, which leaves noise a few edges long.
+#[test]
+fn one_percent_depth_noise_is_smoothed_along_rays() {
+    let dir = tempfile::tempdir().unwrap();
+    let capture = dir.path().join("capture");
+    let sim = SimParams {
+        capture: CaptureParams {
+            resolution: 328,
+            noise_edge: 0.0,
+            noise_depth: 0.01,
+            ..sim_params().capture
+        },
+        ..sim_params()
+    };
+    simulate::write_sequence(&capture, &sim).expect("simulates");
+    let out = dir.path().join("rays");
+    let cfg = Config::default();
+    let rays = track(&capture, &out, cfg.clone(), HktProcessor::from_config(&cfg));
+    let mut taubin_cfg = Config::default();
+    taubin_cfg.mesh.smooth.method = hkt_track::mesh::smooth::SmoothMethod::Taubin;
+    let taubin = track(
+        &capture,
+        &dir.path().join("taubin"),
+        taubin_cfg.clone(),
+        HktProcessor::from_config(&taubin_cfg),
+    );
+    eprintln!(
+        "1 % depth noise: mean accuracy {:.1} % along rays, {:.1} % Taubin; switches {:.2} / {:.2} per 100",
+        100.0 * rays.mean_accuracy,
+        100.0 * taubin.mean_accuracy,
+        rays.switches_per_100_frames,
+        taubin.switches_per_100_frames
+    );
+    for f in 0..FRAMES {
+        let text =
+            std::fs::read_to_string(out.join(format!("frames/frame_{f:04}.tracks.json"))).unwrap();
+        let rec: hkt_track::export::FrameRecord = serde_json::from_str(&text).unwrap();
+        let d = rec.denoise.as_ref().expect("smoothing is on");
+        assert_camera_found(d, &sim, f);
+        let noise = d.rays.unwrap().noise;
+        assert!(
+            (3.0..5.0).contains(&noise),
+            "frame {f}: depth noise {noise}"
+        );
+    }
+    assert!(
+        rays.mean_accuracy >= MIN_RAYS_ACCURACY,
+        "{:.3} < {MIN_RAYS_ACCURACY}",
+        rays.mean_accuracy
+    );
+    assert!(
+        rays.mean_accuracy >= taubin.mean_accuracy + MIN_RAYS_GAIN,
+        "along rays {:.3}, Taubin {:.3}: gain < {MIN_RAYS_GAIN}",
+        rays.mean_accuracy,
+        taubin.mean_accuracy
+    );
+}
+
+/// Mean accuracy at 1 % depth noise along rays: measured 81.2 % (session 24; switches
+/// 10.6 per 100 object-frames), margin about 11 points.
+const MIN_RAYS_ACCURACY: f64 = 0.70;
+/// Its gain over Taubin smoothing there: measured 81.2 - 36.4 = 44.8 points (Taubin:
+/// 63.3 switches per 100); margin about half.
+const MIN_RAYS_GAIN: f64 = 0.25;
+
 /// Mean accuracy the smoothing must add on the noisy dance. Measured 65.1 -> 77.1 %
 /// (12.0 points; switches 24.9 -> 13.5 per 100 object-frames) at the default 3
 /// iterations (79.3 % at 10). Since the tracker polishes and smooths its exported points
 /// (session 17), which the noisy frames gain from too, 77.8 -> 82.5 % (4.7 points;
-/// switches 14.6 -> 11.1); margin about half.
+/// switches 14.6 -> 11.1); margin about half. Along rays (session 24), 79.7 -> 83.3 %
+/// (3.6 points; switches 10.4 -> 6.6).
 const MIN_DENOISE_GAIN: f64 = 0.025;
