@@ -277,16 +277,14 @@ pub fn denoise(mesh: &Mesh, params: &SmoothParams) -> Denoised {
         return out;
     }
     if params.method == SmoothMethod::Rays {
-        out.rays = fit_camera_with(mesh, &interior).map(|mut fit| {
-            fit.steps = ((params.ray_steps_per_noise * fit.noise).ceil() as usize)
-                .clamp(1, params.max_ray_steps);
-            fit
-        });
+        out.rays = fit_camera_with(mesh, &interior);
         if let Some(fit) = out
             .rays
-            .as_ref()
+            .as_mut()
             .filter(|f| f.alignment >= params.min_alignment)
         {
+            fit.steps = ((params.ray_steps_per_noise * fit.noise).ceil() as usize)
+                .clamp(1, params.max_ray_steps);
             out.positions = Some(along_rays(mesh, fit.camera, fit.steps, params.lambda));
             out.method = Some(SmoothMethod::Rays);
             return out;
@@ -313,7 +311,8 @@ pub struct RayFit {
     /// the mean edge length measured across the rays (the lateral spacing, which depth
     /// noise does not change).
     pub noise: f64,
-    /// Smoothing steps chosen from `noise` (0 until [`denoise`] chooses).
+    /// Smoothing steps along the rays, chosen from `noise` by [`denoise`]; 0 where none
+    /// were taken (from [`fit_camera`], or a fit too poorly aligned to use).
     pub steps: usize,
 }
 
@@ -800,7 +799,7 @@ mod tests {
         );
         assert!(out.roughness >= 0.08, "{}", out.roughness);
         let fit = out.rays.expect("a centre is computed");
-        assert!(fit.alignment < 0.95, "{fit:?}");
+        assert!(fit.alignment < 0.95 && fit.steps == 0, "{fit:?}");
         assert_eq!(out.method, Some(SmoothMethod::Taubin));
         assert_eq!(
             out.positions.unwrap(),
