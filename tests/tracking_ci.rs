@@ -212,31 +212,12 @@ fn noisy_dance_is_denoised_and_outputs_keep_the_files_positions() {
     // As many frames as the first test, so that `track` serves both.
     const NOISY_FRAMES: usize = FRAMES;
     let dir = tempfile::tempdir().unwrap();
-    let capture = dir.path().join("capture");
-    let sim = SimParams {
-        frames: NOISY_FRAMES,
-        capture: CaptureParams {
-            // The paper's size: at 256 x 256 pixels the noise matters less and the
-            // smoothing costs a little (100 frames: 79.0 -> 78.4 %).
-            resolution: 328,
-            noise_edge: 0.0,
-            noise_depth: 0.001,
-            ..sim_params().capture
-        },
-        ..sim_params()
-    };
-    simulate::write_sequence(&capture, &sim).expect("simulates");
+    let (capture, sim) = depth_noise_capture(dir.path(), NOISY_FRAMES, 0.001);
     let out = dir.path().join("smoothed");
-    let cfg = Config::default();
-    let smoothed = track(&capture, &out, cfg.clone(), HktProcessor::from_config(&cfg));
+    let smoothed = track_with(&capture, &out, Config::default());
     let mut off = Config::default();
     off.mesh.smooth.iterations = 0;
-    let raw = track(
-        &capture,
-        &dir.path().join("raw"),
-        off.clone(),
-        HktProcessor::from_config(&off),
-    );
+    let raw = track_with(&capture, &dir.path().join("raw"), off);
     eprintln!(
         "noisy dance: mean accuracy {:.1} % smoothed, {:.1} % not; switches {:.2} / {:.2} per 100",
         100.0 * smoothed.mean_accuracy,
@@ -282,6 +263,31 @@ fn noisy_dance_is_denoised_and_outputs_keep_the_files_positions() {
     );
 }
 
+/// The seeded dance of [`sim_params`] at 10k vertices a frame (the paper's size: at
+/// 256 x 256 pixels depth noise matters less and the smoothing costs a little), with depth
+/// noise of `depth` (a fraction of the depth) and no other noise, written under `dir`.
+fn depth_noise_capture(dir: &Path, frames: usize, depth: f64) -> (std::path::PathBuf, SimParams) {
+    let capture = dir.join("capture");
+    let sim = SimParams {
+        frames,
+        capture: CaptureParams {
+            resolution: 328,
+            noise_edge: 0.0,
+            noise_depth: depth,
+            ..sim_params().capture
+        },
+        ..sim_params()
+    };
+    simulate::write_sequence(&capture, &sim).expect("simulates");
+    (capture, sim)
+}
+
+/// [`track`] with the real processor of `cfg`.
+fn track_with(capture: &Path, out: &Path, cfg: Config) -> TrackScore {
+    let p = HktProcessor::from_config(&cfg);
+    track(capture, out, cfg, p)
+}
+
 /// The frame was smoothed along the rays of a camera fitted to its noise, and that camera
 /// is the simulator's (within 2 % of its distance).
 fn assert_camera_found(d: &hkt_track::export::DenoiseRecord, sim: &SimParams, frame: usize) {
@@ -303,28 +309,12 @@ fn assert_camera_found(d: &hkt_track::export::DenoiseRecord, sim: &SimParams, fr
 #[test]
 fn one_percent_depth_noise_is_smoothed_along_rays() {
     let dir = tempfile::tempdir().unwrap();
-    let capture = dir.path().join("capture");
-    let sim = SimParams {
-        capture: CaptureParams {
-            resolution: 328,
-            noise_edge: 0.0,
-            noise_depth: 0.01,
-            ..sim_params().capture
-        },
-        ..sim_params()
-    };
-    simulate::write_sequence(&capture, &sim).expect("simulates");
+    let (capture, sim) = depth_noise_capture(dir.path(), FRAMES, 0.01);
     let out = dir.path().join("rays");
-    let cfg = Config::default();
-    let rays = track(&capture, &out, cfg.clone(), HktProcessor::from_config(&cfg));
+    let rays = track_with(&capture, &out, Config::default());
     let mut taubin_cfg = Config::default();
     taubin_cfg.mesh.smooth.method = hkt_track::mesh::smooth::SmoothMethod::Taubin;
-    let taubin = track(
-        &capture,
-        &dir.path().join("taubin"),
-        taubin_cfg.clone(),
-        HktProcessor::from_config(&taubin_cfg),
-    );
+    let taubin = track_with(&capture, &dir.path().join("taubin"), taubin_cfg);
     eprintln!(
         "1 % depth noise: mean accuracy {:.1} % along rays, {:.1} % Taubin; switches {:.2} / {:.2} per 100",
         100.0 * rays.mean_accuracy,
