@@ -295,11 +295,13 @@ fn assert_camera_found(d: &hkt_track::export::DenoiseRecord, sim: &SimParams, fr
     assert_eq!(d.method, Some(SmoothMethod::Rays), "frame {frame}: {d:?}");
     let fit = d.rays.expect("a camera is fitted");
     let eye = sim.camera(frame).eye;
-    let off = hkt_track::mesh::dist(fit.camera, eye);
+    let hkt_track::mesh::smooth::Sensor::Centre(c) = fit.sensor else {
+        panic!("frame {frame}: a camera 3 m away is a centre: {fit:?}");
+    };
+    let off = hkt_track::mesh::dist(c, eye);
     assert!(
         off < 0.02 * sim.camera_distance,
-        "frame {frame}: camera fitted at {:?}, {off:.3} m from the simulator's {eye:?}",
-        fit.camera
+        "frame {frame}: camera fitted at {c:?}, {off:.3} m from the simulator's {eye:?}"
     );
 }
 

@@ -285,7 +285,7 @@ pub fn denoise(mesh: &Mesh, params: &SmoothParams) -> Denoised {
         {
             fit.steps = ((params.ray_steps_per_noise * fit.noise).ceil() as usize)
                 .clamp(1, params.max_ray_steps);
-            out.positions = Some(along_rays(mesh, fit.camera, fit.steps, params.lambda));
+            out.positions = Some(along_rays(mesh, &fit.sensor, fit.steps, params.lambda));
             out.method = Some(SmoothMethod::Rays);
             return out;
         }
@@ -299,13 +299,36 @@ pub fn denoise(mesh: &Mesh, params: &SmoothParams) -> Denoised {
 /// simulated 100-frame dances (README, Noisy scans).
 pub const RAY_STEPS_PER_NOISE: f64 = 10.0;
 
-/// A camera centre fitted to a range scan's noise, and what it says about the noise.
+/// Where a range sensor's rays come from.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Sensor {
+    /// The point the rays meet at (a perspective camera's centre), mesh units.
+    Centre([f64; 3]),
+    /// One direction for every ray (unit): a camera so far away, or an object so small
+    /// in its view, that the rays are parallel within what the noise can tell.
+    Direction([f64; 3]),
+}
+
+impl Sensor {
+    /// The unit ray through `p` (`None` at the centre itself).
+    pub fn ray(&self, p: [f64; 3]) -> Option<[f64; 3]> {
+        let r = match self {
+            Sensor::Centre(c) => super::sub(p, *c),
+            Sensor::Direction(d) => *d,
+        };
+        let l = super::dot(r, r).sqrt();
+        (l > 0.0 && l.is_finite()).then(|| r.map(|x| x / l))
+    }
+}
+
+/// A range scan's sensor fitted to its noise, and what it says about the noise.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RayFit {
-    /// The point the noise directions meet at (the sensor's centre), mesh units.
-    pub camera: [f64; 3],
-    /// Median |cosine| between the interior vertices' umbrella offsets and their rays
-    /// from `camera`: near 1 when the noise runs along rays.
+    /// The rays' centre, or their one direction, whichever lines up better.
+    pub sensor: Sensor,
+    /// Median |cosine| between the interior vertices' umbrella offsets and their rays:
+    /// near 1 when the noise runs along rays.
     pub alignment: f64,
     /// Depth noise: the robust standard deviation of the offsets along the rays, over
     /// the mean edge length measured across the rays (the lateral spacing, which depth
@@ -316,8 +339,9 @@ pub struct RayFit {
     pub steps: usize,
 }
 
-/// The camera centre of a range scan, from its noise (see [`RayFit`]); `None` for a mesh
-/// without interior vertices or whose offsets meet nowhere.
+/// The sensor of a range scan, from its noise (see [`RayFit`]): the rays' centre, or
+/// their one direction where that lines up better; `None` for a mesh without interior
+/// vertices.
 ///
 /// Depth noise moves each vertex along its ray, so the offset from a vertex to its
 /// neighbours' centroid points along that ray whenever the noise is larger than the
@@ -325,7 +349,10 @@ pub struct RayFit {
 /// by iteratively reweighted least squares on the sine of the angle between each offset
 /// and the ray (plain least squares on the lines' distances pulls the point towards the
 /// surface, and the few offsets that curvature turns away dominate it: on a simulated
-/// capture 3 m away it found 1.8 m; with the weights 2.994 m).
+/// capture 3 m away it found 1.8 m; with the weights 2.994 m). Where the rays are nearly
+/// parallel the centre is poorly placed along them, and the offsets' principal axis, one
+/// direction for all rays, may line up better: the one with the higher median |cosine|
+/// is taken.
 pub fn fit_camera(mesh: &Mesh) -> Option<RayFit> {
     fit_camera_with(mesh, &Interior::new(mesh))
 }
@@ -372,23 +399,36 @@ fn fit_camera_with(mesh: &Mesh, interior: &Interior) -> Option<RayFit> {
                 }
             }
         }
-        c = Some(solve3(a, b)?);
-    }
-    let c = c?;
-    let ray = |v: usize| {
-        let r = sub(p[v], c);
-        let l = dot(r, r).sqrt();
-        (l > 0.0).then(|| r.map(|x| x / l))
-    };
-    let mut cosines = Vec::with_capacity(offsets.len());
-    let mut along = Vec::with_capacity(offsets.len());
-    for &(v, d, u) in &offsets {
-        if let Some(r) = ray(v) {
-            cosines.push(dot(u, r).abs());
-            along.push(dot(d, r).abs());
+        c = solve3(a, b);
+        if c.is_none() {
+            break;
         }
     }
-    let alignment = median(&mut cosines)?;
+    // The rays as one direction, the offsets' principal axis: where the rays are
+    // nearly parallel (a far camera, a small object in its view) the centre is poorly
+    // placed along them (on a sphere 52 radii away the fit came to 5.5) and one
+    // direction lines up better.
+    let parallel = principal_axis(offsets.iter().map(|o| o.2));
+    let alignment_of = |sensor: &Sensor| {
+        let mut cos: Vec<f64> = offsets
+            .iter()
+            .filter_map(|&(v, _, u)| sensor.ray(p[v]).map(|r| dot(u, r).abs()))
+            .collect();
+        median(&mut cos)
+    };
+    let (sensor, alignment) = [c.map(Sensor::Centre), parallel.map(Sensor::Direction)]
+        .into_iter()
+        .flatten()
+        .filter_map(|s| alignment_of(&s).map(|a| (s, a)))
+        .fold(None, |best: Option<(Sensor, f64)>, x| match best {
+            Some(b) if b.1 >= x.1 => Some(b),
+            _ => Some(x),
+        })?;
+    let ray = |v: usize| sensor.ray(p[v]);
+    let mut along: Vec<f64> = offsets
+        .iter()
+        .filter_map(|&(v, d, _)| ray(v).map(|r| dot(d, r).abs()))
+        .collect();
     // The offset along the ray is the mean of ~6 neighbours' noise minus the vertex's
     // own: variance (1 + 1/6) sigma^2. 1.4826 * median |x| is sigma for a normal x.
     let sigma = 1.4826 * median(&mut along)? / (7.0f64 / 6.0).sqrt();
@@ -406,11 +446,39 @@ fn fit_camera_with(mesh: &Mesh, interior: &Interior) -> Option<RayFit> {
     let lateral = lateral / count.max(1) as f64;
     let noise = sigma / lateral;
     (noise.is_finite() && lateral > 0.0).then_some(RayFit {
-        camera: c,
+        sensor,
         alignment,
         noise,
         steps: 0,
     })
+}
+
+/// The unit axis along which the unit vectors `u` (signs ignored) lie: the leading
+/// eigenvector of the sum of `u u^T`, by power iteration from their sign-aligned sum.
+fn principal_axis(u: impl Iterator<Item = [f64; 3]>) -> Option<[f64; 3]> {
+    use super::dot;
+    let mut s = [[0.0f64; 3]; 3];
+    let mut first: Option<[f64; 3]> = None;
+    let mut x = [0.0f64; 3];
+    for v in u {
+        let f = *first.get_or_insert(v);
+        let sign = if dot(v, f) < 0.0 { -1.0 } else { 1.0 };
+        for i in 0..3 {
+            x[i] += sign * v[i];
+            for j in 0..3 {
+                s[i][j] += v[i] * v[j];
+            }
+        }
+    }
+    for _ in 0..50 {
+        let y = [dot(s[0], x), dot(s[1], x), dot(s[2], x)];
+        let l = dot(y, y).sqrt();
+        if !(l > 0.0 && l.is_finite()) {
+            return None;
+        }
+        x = y.map(|c| c / l);
+    }
+    Some(x)
 }
 
 /// Rounds of reweighting in [`fit_camera`]; on simulated captures it settles to 1e-6 of
@@ -455,14 +523,14 @@ fn solve3(a: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
 }
 
 /// The mesh's positions after `steps` umbrella (uniform-weight) smoothing steps of size
-/// `lambda`, each vertex moving only along its ray from `camera`: it takes the part of
+/// `lambda`, each vertex moving only along its ray from `sensor`: it takes the part of
 /// its offset to the neighbours' centroid that lies along its ray. Every vertex with a
 /// neighbour moves, the boundary too: along its ray a vertex keeps its place in the
 /// image, so the outline stays where the sensor saw it. Plain steps, not λ|μ pairs: at
 /// the noise levels that need many steps Taubin's pass band keeps noise a few edges
 /// long (README, Noisy scans).
-pub fn along_rays(mesh: &Mesh, camera: [f64; 3], steps: usize, lambda: f64) -> Vec<[f64; 3]> {
-    use super::{dot, sub};
+pub fn along_rays(mesh: &Mesh, sensor: &Sensor, steps: usize, lambda: f64) -> Vec<[f64; 3]> {
+    use super::dot;
     let mut pos = mesh.positions.clone();
     if steps == 0 || pos.is_empty() {
         return pos;
@@ -470,15 +538,7 @@ pub fn along_rays(mesh: &Mesh, camera: [f64; 3], steps: usize, lambda: f64) -> V
     let (start, nbr) = neighbours_csr(mesh.vertex_count(), &edges(mesh).edges, |_| true);
     let ray: Vec<[f64; 3]> = pos
         .iter()
-        .map(|&q| {
-            let r = sub(q, camera);
-            let l = dot(r, r).sqrt();
-            if l > 0.0 {
-                r.map(|x| x / l)
-            } else {
-                [0.0; 3]
-            }
-        })
+        .map(|&q| sensor.ray(q).unwrap_or([0.0; 3]))
         .collect();
     let mut next = pos.clone();
     for _ in 0..steps {
@@ -671,12 +731,13 @@ mod tests {
         assert!(max_z(&p, false) < 0.3 * max_z(&m.positions, false));
     }
 
-    /// A capture of a unit sphere from `dir`, without and with depth noise of `depth`
-    /// (fraction of the depth; same pixels and connectivity), and its camera.
-    fn sphere_capture(depth: f64) -> (Mesh, Mesh, crate::render::raster::Camera) {
+    /// A capture of a unit sphere through a lens of `fov_deg` (the camera stands as far
+    /// as framing the sphere needs), without and with depth noise of `depth` (fraction of
+    /// the depth; same pixels and connectivity), and its camera.
+    fn sphere_capture(depth: f64, fov_deg: f64) -> (Mesh, Mesh, crate::render::raster::Camera) {
         use crate::simulate::{capture, CaptureParams};
         let sphere = shapes::icosphere(5);
-        let cam = crate::render::raster::Camera::framing(&sphere, [0.3, -0.2, -1.0], 40.0);
+        let cam = crate::render::raster::Camera::framing(&sphere, [0.3, -0.2, -1.0], fov_deg);
         let cp = CaptureParams {
             resolution: 160,
             ..CaptureParams::default()
@@ -699,14 +760,24 @@ mod tests {
     #[test]
     fn the_camera_is_found_from_depth_noise_and_the_noise_measured() {
         use crate::mesh::{dist, dot, sub};
-        let (clean, noisy, cam) = sphere_capture(0.01);
-        let fit = fit_camera(&noisy).expect("a camera fits");
+        // A far camera (a narrow lens, 52 radii away): its rays are nearly parallel
+        // (within 1.1 degrees of the axis), and whichever model is fitted, every ray lies
+        // within 1.5 degrees of the true one (moving 2.6 % of a step sideways at most).
+        let (_, noisy, cam) = sphere_capture(0.001, 4.0);
+        let fit = fit_camera(&noisy).expect("a sensor fits");
+        assert!(fit.alignment > 0.99, "{fit:?}");
+        for &q in &noisy.positions {
+            let (r, t) = (fit.sensor.ray(q).unwrap(), sub(q, cam.eye));
+            let cos = dot(r, t) / dot(t, t).sqrt();
+            assert!(cos > 1.5f64.to_radians().cos(), "{fit:?}: ray off by {cos}");
+        }
+        let (clean, noisy, cam) = sphere_capture(0.01, 40.0);
+        let fit = fit_camera(&noisy).expect("a sensor fits");
         let d = dist(cam.eye, cam.target);
-        assert!(
-            dist(fit.camera, cam.eye) < 0.02 * d,
-            "{fit:?} vs {:?}",
-            cam.eye
-        );
+        let Sensor::Centre(c) = fit.sensor else {
+            panic!("a near camera is a centre: {fit:?}");
+        };
+        assert!(dist(c, cam.eye) < 0.02 * d, "{fit:?} vs {:?}", cam.eye);
         assert!(fit.alignment > 0.99, "{fit:?}");
         // The noise as simulated: 1 % of each vertex's depth over the lateral spacing.
         let depth: f64 = clean
@@ -742,7 +813,7 @@ mod tests {
     #[test]
     fn smoothing_along_rays_keeps_every_vertex_on_its_ray_and_removes_noise() {
         use crate::mesh::{cross, dist, dot, sub};
-        let (clean, noisy, _) = sphere_capture(0.01);
+        let (clean, noisy, _) = sphere_capture(0.01, 40.0);
         let out = denoise(
             &noisy,
             &SmoothParams {
@@ -765,7 +836,11 @@ mod tests {
         assert!(after < 0.5 * before, "mean error {before} -> {after}");
         for (q, p) in smoothed.iter().zip(&noisy.positions) {
             // Still on the ray from the fitted camera through the file's point.
-            let (r0, r1) = (sub(*p, fit.camera), sub(*q, fit.camera));
+            let c = match fit.sensor {
+                Sensor::Centre(c) => c,
+                Sensor::Direction(_) => panic!("a near camera is a centre: {fit:?}"),
+            };
+            let (r0, r1) = (sub(*p, c), sub(*q, c));
             let c = cross(r0, r1);
             assert!(dot(c, c).sqrt() < 1e-9 * dot(r0, r0), "moved off its ray");
         }
