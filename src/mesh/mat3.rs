@@ -1,6 +1,7 @@
 //! 3 x 3 matrices for rotations (row-major `m[row][col]`): products, the rotation about
-//! an axis (Rodrigues). Used by the rig (bone frames) and by the surface fit of match
-//! ends (`hkt::surface_fit`).
+//! an axis (Rodrigues), and 3 x 3 linear solves. Used by the rig (bone frames), by the
+//! surface fit of match ends (`hkt::surface_fit`) and by the sensor fit of denoising
+//! (`mesh::smooth`).
 //!
 //! ```
 //! use hkt_track::mesh::mat3::{apply, axis_angle, mul, transpose, IDENTITY};
@@ -18,6 +19,35 @@ pub type Mat3 = [[f64; 3]; 3];
 
 /// The identity.
 pub const IDENTITY: Mat3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+
+/// The solution of the 3 x 3 system `a x = b` (Cramer's rule); `None` when `a` is
+/// singular to 1e-12 of its size (the cube of its entries' absolute sum).
+pub fn solve(a: &Mat3, b: [f64; 3]) -> Option<[f64; 3]> {
+    let det = |m: Mat3| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let d = det(*a);
+    let size: f64 = a
+        .iter()
+        .flatten()
+        .map(|x| x.abs())
+        .sum::<f64>()
+        .max(f64::MIN_POSITIVE);
+    if d.is_nan() || d.abs() <= 1e-12 * size.powi(3) {
+        return None;
+    }
+    let mut x = [0.0; 3];
+    for (k, xk) in x.iter_mut().enumerate() {
+        let mut m = *a;
+        for i in 0..3 {
+            m[i][k] = b[i];
+        }
+        *xk = det(m) / d;
+    }
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
 
 /// `a b`.
 pub fn mul(a: &Mat3, b: &Mat3) -> Mat3 {
@@ -80,4 +110,20 @@ pub fn axis_angle(axis: [f64; 3], angle: f64) -> Mat3 {
         [y * x * t + z * s, c + y * y * t, y * z * t - x * s],
         [z * x * t - y * s, z * y * t + x * s, c + z * z * t],
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solve_finds_the_solution_and_refuses_a_singular_system() {
+        let a = [[2.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 4.0]];
+        let x = [1.0, -2.0, 0.5];
+        let b = apply(&a, x);
+        let y = solve(&a, b).expect("regular");
+        assert!((0..3).all(|i| (y[i] - x[i]).abs() < 1e-14), "{y:?}");
+        let singular = [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 1.0, 1.0]];
+        assert_eq!(solve(&singular, [1.0, 2.0, 3.0]), None);
+    }
 }

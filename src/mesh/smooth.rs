@@ -236,12 +236,7 @@ fn roughness_with(mesh: &Mesh, interior: &Interior) -> f64 {
             super::dot(super::sub(p[v], c), normal[v]).abs()
         })
         .collect();
-    if off.is_empty() {
-        return 0.0;
-    }
-    let mid = off.len() / 2;
-    off.select_nth_unstable_by(mid, f64::total_cmp);
-    off[mid] / h
+    median(&mut off).map_or(0.0, |m| m / h)
 }
 
 /// What [`denoise`] did to a mesh.
@@ -399,7 +394,7 @@ fn fit_camera_with(mesh: &Mesh, interior: &Interior) -> Option<RayFit> {
                 }
             }
         }
-        c = solve3(a, b);
+        c = super::mat3::solve(&a, b);
         if c.is_none() {
             break;
         }
@@ -471,7 +466,7 @@ fn principal_axis(u: impl Iterator<Item = [f64; 3]>) -> Option<[f64; 3]> {
         }
     }
     for _ in 0..50 {
-        let y = [dot(s[0], x), dot(s[1], x), dot(s[2], x)];
+        let y = super::mat3::apply(&s, x);
         let l = dot(y, y).sqrt();
         if !(l > 0.0 && l.is_finite()) {
             return None;
@@ -492,34 +487,6 @@ fn median(x: &mut [f64]) -> Option<f64> {
     let mid = x.len() / 2;
     x.select_nth_unstable_by(mid, f64::total_cmp);
     Some(x[mid])
-}
-
-/// The solution of the 3 x 3 system `a x = b` (Cramer's rule), `None` when singular.
-fn solve3(a: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
-    let det = |m: [[f64; 3]; 3]| {
-        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
-    };
-    let d = det(a);
-    let scale: f64 = a
-        .iter()
-        .flatten()
-        .map(|x| x.abs())
-        .sum::<f64>()
-        .max(f64::MIN_POSITIVE);
-    if d.is_nan() || d.abs() <= 1e-12 * scale.powi(3) {
-        return None;
-    }
-    let mut x = [0.0; 3];
-    for (k, xk) in x.iter_mut().enumerate() {
-        let mut m = a;
-        for i in 0..3 {
-            m[i][k] = b[i];
-        }
-        *xk = det(m) / d;
-    }
-    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 /// The mesh's positions after `steps` umbrella (uniform-weight) smoothing steps of size
