@@ -177,6 +177,9 @@ impl SmoothParams {
 struct Interior {
     start: Vec<u32>,
     nbr: Vec<u32>,
+    /// Every edge of the mesh, boundary ones too (the sensor fit and the smoothing
+    /// along rays walk them: built once).
+    edges: Vec<[u32; 2]>,
 }
 
 impl Interior {
@@ -190,7 +193,11 @@ impl Interior {
             }
         }
         let (start, nbr) = neighbours_csr(mesh.vertex_count(), &e.edges, |v| !on_boundary[v]);
-        Self { start, nbr }
+        Self {
+            start,
+            nbr,
+            edges: e.edges,
+        }
     }
 
     /// Neighbours of `v` (empty for boundary and isolated vertices).
@@ -280,7 +287,13 @@ pub fn denoise(mesh: &Mesh, params: &SmoothParams) -> Denoised {
         {
             fit.steps = ((params.ray_steps_per_noise * fit.noise).ceil() as usize)
                 .clamp(1, params.max_ray_steps);
-            out.positions = Some(along_rays(mesh, &fit.sensor, fit.steps, params.lambda));
+            out.positions = Some(along_rays_with(
+                mesh,
+                &interior.edges,
+                &fit.sensor,
+                fit.steps,
+                params.lambda,
+            ));
             out.method = Some(SmoothMethod::Rays);
             return out;
         }
@@ -427,9 +440,8 @@ fn fit_camera_with(mesh: &Mesh, interior: &Interior) -> Option<RayFit> {
     // The offset along the ray is the mean of ~6 neighbours' noise minus the vertex's
     // own: variance (1 + 1/6) sigma^2. 1.4826 * median |x| is sigma for a normal x.
     let sigma = 1.4826 * median(&mut along)? / (7.0f64 / 6.0).sqrt();
-    let e = edges(mesh);
     let (mut lateral, mut count) = (0.0, 0usize);
-    for ed in &e.edges {
+    for ed in &interior.edges {
         let (a, b) = (ed[0] as usize, ed[1] as usize);
         if let Some(r) = ray(a) {
             let d = sub(p[b], p[a]);
@@ -497,12 +509,22 @@ fn median(x: &mut [f64]) -> Option<f64> {
 /// the noise levels that need many steps Taubin's pass band keeps noise a few edges
 /// long (README, Noisy scans).
 pub fn along_rays(mesh: &Mesh, sensor: &Sensor, steps: usize, lambda: f64) -> Vec<[f64; 3]> {
+    along_rays_with(mesh, &edges(mesh).edges, sensor, steps, lambda)
+}
+
+fn along_rays_with(
+    mesh: &Mesh,
+    edges: &[[u32; 2]],
+    sensor: &Sensor,
+    steps: usize,
+    lambda: f64,
+) -> Vec<[f64; 3]> {
     use super::dot;
     let mut pos = mesh.positions.clone();
     if steps == 0 || pos.is_empty() {
         return pos;
     }
-    let (start, nbr) = neighbours_csr(mesh.vertex_count(), &edges(mesh).edges, |_| true);
+    let (start, nbr) = neighbours_csr(mesh.vertex_count(), edges, |_| true);
     let ray: Vec<[f64; 3]> = pos
         .iter()
         .map(|&q| sensor.ray(q).unwrap_or([0.0; 3]))
