@@ -135,8 +135,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         let d = denoise(&mesh, &smooth);
         denoised.insert(
             tag.to_string(),
-            json!({"roughness": d.roughness, "smoothed": d.positions.is_some(),
-                   "method": d.method, "rays": d.rays}),
+            serde_json::to_value(crate::export::DenoiseRecord::from(&d))?,
         );
         if let Some(p) = d.positions {
             mesh.positions = p;

@@ -68,9 +68,9 @@ use crossbeam_channel::{bounded, Receiver, Sender};
 
 use crate::config::Config;
 use crate::export::{
-    self, CsvTracks, DenoiseRecord, EigenRecord, ExportError, ExportFrame, FailedEntry,
-    FailedFrames, FailedRecord, FeatureRecord, FrameRecord, FrameStatsRecord, JsonFrames,
-    PlyFrames, Sink, StageStats, Summary, Timings,
+    self, CsvTracks, EigenRecord, ExportError, ExportFrame, FailedEntry, FailedFrames,
+    FailedRecord, FeatureRecord, FrameRecord, FrameStatsRecord, JsonFrames, PlyFrames, Sink,
+    StageStats, Summary, Timings,
 };
 use crate::hkt::Match;
 use crate::mesh::Mesh;
@@ -1209,12 +1209,7 @@ fn commit_good<P: FrameProcessor>(
             .unwrap_or_default(),
         previous: c.st.previous.as_ref().map(|p| p.source.clone()),
         clean: g.clean.cloned(),
-        denoise: g.report.roughness.map(|roughness| DenoiseRecord {
-            roughness,
-            smoothed: g.report.input_positions.is_some(),
-            method: g.report.smoothed_by,
-            rays: g.report.rays,
-        }),
+        denoise: g.report.denoise.clone(),
         eigen: EigenRecord {
             warm: g.report.warm,
             iterations: g.report.iterations,
@@ -1337,7 +1332,7 @@ fn commit_good<P: FrameProcessor>(
         quality_ref = quality_ref.unwrap_or(f64::NAN),
         eigen_warm = g.report.warm,
         eigen_iterations = g.report.iterations,
-        roughness = g.report.roughness.unwrap_or(f64::NAN),
+        roughness = g.report.denoise.as_ref().map_or(f64::NAN, |d| d.roughness),
         smoothed = g.report.input_positions.is_some(),
         load_ms = tm.load,
         operator_ms = tm.operator,

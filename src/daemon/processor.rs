@@ -92,12 +92,8 @@ pub struct AnalyseReport {
     /// The file's positions, where the shape's mesh has denoised ones
     /// ([`HktProcessor::smooth`]); outputs report these.
     pub input_positions: Option<Vec<[f64; 3]>>,
-    /// The frame's [`crate::mesh::smooth::roughness`] (`None` when smoothing is off).
-    pub roughness: Option<f64>,
-    /// How the frame was smoothed, if it was.
-    pub smoothed_by: Option<crate::mesh::smooth::SmoothMethod>,
-    /// The camera fitted to the frame's noise, where one was looked for.
-    pub rays: Option<crate::mesh::smooth::RayFit>,
+    /// What denoising measured and did (`None` when smoothing is off).
+    pub denoise: Option<crate::export::DenoiseRecord>,
 }
 
 /// The per-frame work. Implementations must be deterministic: the same inputs give the
@@ -255,7 +251,10 @@ impl FrameProcessor for HktProcessor {
         // outputs.
         let mut mesh = mesh;
         let denoised = crate::mesh::smooth::denoise(&mesh, &self.smooth);
-        let roughness = denoised.roughness;
+        let denoise = denoised
+            .roughness
+            .is_finite()
+            .then(|| crate::export::DenoiseRecord::from(&denoised));
         let input_positions = denoised
             .positions
             .map(|p| std::mem::replace(&mut mesh.positions, p));
@@ -327,9 +326,7 @@ impl FrameProcessor for HktProcessor {
                 iterations: rep.iterations,
                 max_rel_residual: rep.max_rel_residual,
                 input_positions,
-                roughness: roughness.is_finite().then_some(roughness),
-                smoothed_by: denoised.method,
-                rays: denoised.rays,
+                denoise,
             },
         ))
     }

@@ -102,10 +102,22 @@ pub struct DenoiseRecord {
     /// How it was smoothed (absent in records written before this field).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub method: Option<crate::mesh::smooth::SmoothMethod>,
-    /// The camera fitted to the frame's noise, and the depth noise it measured (absent
-    /// where no camera was looked for or none fits).
+    /// The sensor fitted to the frame's noise, and the depth noise it measured (absent
+    /// where none was looked for or the fit failed; a fit too poorly aligned to use has
+    /// `steps` 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rays: Option<crate::mesh::smooth::RayFit>,
+}
+
+impl From<&crate::mesh::smooth::Denoised> for DenoiseRecord {
+    fn from(d: &crate::mesh::smooth::Denoised) -> Self {
+        Self {
+            roughness: d.roughness,
+            smoothed: d.positions.is_some(),
+            method: d.method,
+            rays: d.rays,
+        }
+    }
 }
 
 /// What loading and clean-up found in a frame's file ([`crate::mesh::clean::CleanReport`]).
