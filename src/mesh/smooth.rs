@@ -13,21 +13,21 @@
 //! its rays, so each vertex's offset from its neighbours' centroid points along its ray
 //! whenever the noise exceeds the surface's curvature over an edge. [`fit_camera`] finds
 //! the point those offsets meet at (the sensor's centre; on the simulated captures
-//! checked, within 0.4 % of the true 3 m) and measures the noise: its standard deviation along the rays
+//! checked, within 0.4 % of the true 3 m), or one direction for all of them where the rays
+//! are nearly parallel, and measures the noise: its standard deviation along the rays
 //! over the lateral vertex spacing, which depth noise leaves alone (0.42 at 1 mm per
 //! metre, 4.0 at 1 % of depth, at 10k vertices a frame). [`along_rays`] then moves every
 //! vertex only along its ray, `ceil(10 noise)` plain umbrella steps: a vertex keeps its
 //! place in the depth image, so the outline and limb widths stay where the sensor saw
-//! them and the smoothing can be strong. Taubin's pass band is the wrong tool at high noise: it removes only noise a
-//! few edges long and leaves the rest, and at 1 % of depth tracking failed with it (30
-//! λ|μ pairs along the rays: 65.0 % mean accuracy; 40 plain steps: 88.6 %). Measured with
-//! the tracker on five simulated 100-frame dances at two matcher seeds (README, Noisy
-//! scans): at 1 % of depth mean accuracy rose from 39-52 % to 79-92 % and switches fell
-//! from 56-65 to 3-11 per 100 object-frames; at 1 mm per metre it gained 1-4 points and
-//! switches fell in all four runs.
-//! Where the offsets do not line up with any centre (median |cosine| below
-//! `min_alignment`: noise that is not a range sensor's, or a mesh processed since), the
-//! mesh gets Taubin smoothing instead.
+//! them and the smoothing can be strong. Taubin's pass band is the wrong tool at high
+//! noise: it removes only noise a few edges long and leaves the rest, and at 1 % of depth
+//! tracking failed with it (30 λ|μ pairs along the rays: 65.0 % mean accuracy; 40 plain
+//! steps: 88.6 %). Measured with the tracker on five simulated 100-frame dances at two
+//! matcher seeds (README, Noisy scans): at 1 % of depth mean accuracy rose from 39-52 % to
+//! 79-92 % and switches fell from 56-65 to 3-11 per 100 object-frames; at 1 mm per metre
+//! it gained 1-4 points and switches fell in all four runs. Where the offsets line up
+//! with no sensor (median |cosine| below `min_alignment`: noise that is not a range
+//! sensor's, or a mesh processed since), the mesh gets Taubin smoothing instead.
 //!
 //! **Taubin** ([`SmoothMethod::Taubin`]): a shrinking step `λ` then an inflating step `μ`,
 //! with `|μ| > λ`, on the interior vertices; it removes the high-frequency part of the
