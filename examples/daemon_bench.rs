@@ -204,6 +204,7 @@ fn main() -> anyhow::Result<()> {
             "ref_match_accuracy": score.ref_match_accuracy,
             "identity_switches": score.identity_switches,
             "switches_per_100_frames": score.switches_per_100_frames,
+            "track_jumps_per_100_track_frames": score.track_jumps.per_100_track_frames,
             "tracks": score.track_length.tracks,
         },
     });

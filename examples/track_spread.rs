@@ -58,19 +58,26 @@ impl Dance {
 }
 
 /// The scores compared.
-const METRICS: [&str; 4] = ["mean_accuracy", "frames_at_80", "switches_per_100", "drift"];
+const METRICS: [&str; 5] = [
+    "mean_accuracy",
+    "frames_at_80",
+    "switches_per_100",
+    "drift",
+    "track_jumps_per_100",
+];
 
-fn metrics(s: &TrackScore) -> [f64; 4] {
+fn metrics(s: &TrackScore) -> [f64; 5] {
     [
         100.0 * s.mean_accuracy,
         100.0 * s.frames_at_80,
         s.switches_per_100_frames,
         s.drift.points,
+        s.track_jumps.per_100_track_frames,
     ]
 }
 
 /// Median, min and max of each metric over runs.
-fn summary(runs: &[[f64; 4]]) -> serde_json::Value {
+fn summary(runs: &[[f64; 5]]) -> serde_json::Value {
     let mut out = serde_json::Map::new();
     for (i, name) in METRICS.iter().enumerate() {
         let v: Vec<f64> = runs.iter().map(|r| r[i]).collect();
@@ -148,7 +155,7 @@ fn main() -> anyhow::Result<()> {
     let tmp = tempfile::tempdir()?;
     let start = Instant::now();
     // runs[c][d * seeds + s]
-    let mut runs: Vec<Vec<[f64; 4]>> = vec![Vec::new(); configs.len()];
+    let mut runs: Vec<Vec<[f64; 5]>> = vec![Vec::new(); configs.len()];
     let mut rows = Vec::new();
     for d in &dances {
         let input = tmp.path().join(d.name());
@@ -216,12 +223,12 @@ fn main() -> anyhow::Result<()> {
             } else {
                 f64::NAN
             };
-            // Better: more accuracy, fewer switches, drift nearer zero.
+            // Better: more accuracy, fewer switches and jumps, drift nearer zero.
             let better = runs[0]
                 .iter()
                 .zip(&runs[1])
                 .filter(|(a, b)| match i {
-                    2 => b[i] < a[i],
+                    2 | 4 => b[i] < a[i],
                     3 => b[i].abs() < a[i].abs(),
                     _ => b[i] > a[i],
                 })

@@ -106,6 +106,15 @@ fn identity_swap_is_counted_and_loses_accuracy() {
     assert!((sc.frames[5].accuracy - 1.0 / 3.0).abs() < 1e-12);
     // The two swapped features are wrong, and each other's track would have been right.
     assert_eq!((sc.frames[5].new, sc.frames[5].wrong_covered), (0, 2));
+    // Seen from the tracks: 1 and 2 each leave their point once and stay off it; 3
+    // never does. Judged: frames 1..=9, three tracks each.
+    let j = sc.track_jumps;
+    assert_eq!(
+        (j.jumps, j.returns, j.track_frames, j.tracks),
+        (2, 0, 27, 3)
+    );
+    assert!((j.never_left - 1.0 / 3.0).abs() < 1e-12);
+    assert!((j.per_100_track_frames - 200.0 / 27.0).abs() < 1e-12);
     // Reference matches are untouched by the chaining error.
     assert_eq!(sc.ref_match_accuracy, 1.0);
     assert!(sc.drift.points < -50.0);
@@ -196,4 +205,33 @@ fn a_valid_correspondence_is_kept_while_another_track_comes_nearer() {
     );
     // Covered on frames 1..=4, by its own track on 1..=3.
     assert!((c.own_share - 0.75).abs() < 1e-12, "{}", c.own_share);
+}
+
+#[test]
+fn a_track_that_flickers_off_its_point_jumps_each_time() {
+    let (m, s) = setup();
+    // Track 1 is born on vertex 0 and reported on vertex 3 (far away) on frames 3 and 5,
+    // back on 0 on frames 4 and 6; track 2 stays on vertex 1 throughout; track 9 is born on
+    // frame 2 and stays.
+    let v = |i: u64| if i == 3 || i == 5 { 3 } else { 0 };
+    let frames: Vec<ObservedFrame> = (0..7)
+        .map(|i| {
+            let mut f = vec![(1, v(i)), (2, 1)];
+            if i >= 2 {
+                f.push((9, 4));
+            }
+            frame(i, &f)
+        })
+        .collect();
+    let sc = score_tracks(&frames, &m, &s, &ScoreParams::default());
+    let j = sc.track_jumps;
+    // Judged: tracks 1 and 2 on frames 1..=6 (12), track 9 on 3..=6 (4).
+    assert_eq!(j.track_frames, 16);
+    assert_eq!((j.jumps, j.returns), (2, 2));
+    assert_eq!(j.tracks, 3);
+    assert!((j.never_left - 2.0 / 3.0).abs() < 1e-12);
+    // A perfect tracker never jumps.
+    let still: Vec<ObservedFrame> = (0..5).map(|i| frame(i, &[(1, 0), (2, 1)])).collect();
+    let sc = score_tracks(&still, &m, &s, &ScoreParams::default());
+    assert_eq!((sc.track_jumps.jumps, sc.track_jumps.never_left), (0, 1.0));
 }

@@ -21,6 +21,13 @@
 //!   track that covered the object. The rate is switches per 100 object-frames of
 //!   coverage. [`SwitchCauses`] says why they happened and how many more a plain
 //!   nearest-point rule would count;
+//! * **track jumps** (the same question asked of the tracks, [`TrackJumps`]): a track
+//!   *leaves its point* on an observation whose true point lies beyond `r` from the
+//!   track's reference point when its previous observation (or its birth) lay within it;
+//!   the rate is jumps per 100 judged track-frames (observations after the first). Where
+//!   many tracks crowd one spot, the object-side count above grows with their number
+//!   (another track takes over an object whenever the last one flickers), while this one
+//!   counts each track's own failures once;
 //! * **track length**: frames in which a track was observed;
 //! * **drift**: mean accuracy over the last tenth of the scored frames minus that over the
 //!   first tenth, in percentage points;
@@ -172,6 +179,8 @@ pub struct TrackScore {
     pub objects: usize,
     /// Why the switches happened.
     pub switch_causes: SwitchCauses,
+    /// How often tracks left their own point.
+    pub track_jumps: TrackJumps,
     /// Track lengths.
     pub track_length: LengthStats,
     /// Drift.
@@ -194,6 +203,24 @@ pub struct SwitchCauses {
     pub back_to_own: usize,
     /// Object-frames covered by the object's own track (share of covered object-frames).
     pub own_share: f64,
+}
+
+/// How often tracks leave the surface point they were born on (see the module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct TrackJumps {
+    /// Observations judged: every observation of a track after its first.
+    pub track_frames: usize,
+    /// Judged observations beyond the radius whose previous observation (or birth) was
+    /// within it.
+    pub jumps: usize,
+    /// `100 * jumps / track_frames` (0 without judged observations).
+    pub per_100_track_frames: f64,
+    /// Judged observations back within the radius after one beyond it.
+    pub returns: usize,
+    /// Tracks with at least one judged observation.
+    pub tracks: usize,
+    /// Share of those that never left their point.
+    pub never_left: f64,
 }
 
 /// Exact identity of a surface point for de-duplicating geodesic sources.
@@ -408,6 +435,34 @@ pub fn score_tracks(
         coverage_frames += covered.saturating_sub(1);
     }
 
+    // Track jumps: each track's observations in frame order, judged against its birth point.
+    let mut jumps = TrackJumps::default();
+    let mut on_point: BTreeMap<u64, bool> = BTreeMap::new();
+    let mut left: std::collections::BTreeSet<u64> = std::collections::BTreeSet::new();
+    for (pos, &fi) in order.iter().enumerate() {
+        for (j, f) in frames[fi].features.iter().enumerate() {
+            let Some(slot) = track_slot[pos][j] else {
+                continue;
+            };
+            let now = d[slot] <= radius;
+            let before = on_point.insert(f.track, now).unwrap_or(true);
+            jumps.track_frames += 1;
+            if before && !now {
+                jumps.jumps += 1;
+                left.insert(f.track);
+            } else if !before && now {
+                jumps.returns += 1;
+            }
+        }
+    }
+    jumps.tracks = on_point.len();
+    if jumps.track_frames > 0 {
+        jumps.per_100_track_frames = 100.0 * jumps.jumps as f64 / jumps.track_frames as f64;
+    }
+    if jumps.tracks > 0 {
+        jumps.never_left = 1.0 - left.len() as f64 / jumps.tracks as f64;
+    }
+
     let mut out_frames = Vec::with_capacity(order.len());
     let mut ref_m = 0usize;
     let mut ref_c = 0usize;
@@ -568,6 +623,7 @@ pub fn score_tracks(
             },
             ..causes
         },
+        track_jumps: jumps,
         track_length,
         drift: Drift {
             window,
@@ -666,6 +722,18 @@ pub fn format_score(s: &TrackScore) -> String {
         c.back_to_own,
         100.0 * c.own_share,
         c.crowded
+    );
+    let j = &s.track_jumps;
+    let _ = writeln!(
+        o,
+        "track jumps (a track leaving the point it was born on): {} in {} judged track-frames \
+         ({:.2} per 100), {} back on it; {:.1}% of {} tracks never left it",
+        j.jumps,
+        j.track_frames,
+        j.per_100_track_frames,
+        j.returns,
+        100.0 * j.never_left,
+        j.tracks
     );
     let hist: Vec<String> = l
         .histogram
