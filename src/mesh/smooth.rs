@@ -172,11 +172,63 @@ impl SmoothParams {
     }
 }
 
-/// The interior vertices' neighbours in CSR form (boundary and isolated vertices have
-/// none): what both [`roughness`] and [`taubin`] walk, built once by [`denoise`].
-struct Interior {
+/// Vertices' neighbours along a mesh's edges, in CSR form.
+struct Neighbours {
     start: Vec<u32>,
     nbr: Vec<u32>,
+}
+
+impl Neighbours {
+    /// The neighbours along `edges` of the vertices `keep` accepts; other vertices get
+    /// none.
+    fn new(n: usize, edges: &[[u32; 2]], keep: impl Fn(usize) -> bool) -> Self {
+        let mut start = vec![0u32; n + 1];
+        for ed in edges {
+            for v in *ed {
+                if keep(v as usize) {
+                    start[v as usize + 1] += 1;
+                }
+            }
+        }
+        for i in 0..n {
+            start[i + 1] += start[i];
+        }
+        let mut fill = start.clone();
+        let mut nbr = vec![0u32; start[n] as usize];
+        for ed in edges {
+            for (v, u) in [(ed[0], ed[1]), (ed[1], ed[0])] {
+                if keep(v as usize) {
+                    nbr[fill[v as usize] as usize] = u;
+                    fill[v as usize] += 1;
+                }
+            }
+        }
+        Self { start, nbr }
+    }
+
+    /// Neighbours of `v`.
+    fn of(&self, v: usize) -> &[u32] {
+        &self.nbr[self.start[v] as usize..self.start[v + 1] as usize]
+    }
+
+    /// Sum of `v`'s neighbours' positions, and their count.
+    fn sum(&self, v: usize, pos: &[[f64; 3]]) -> ([f64; 3], usize) {
+        let s = self.of(v);
+        let mut m = [0.0; 3];
+        for &u in s {
+            let p = pos[u as usize];
+            m[0] += p[0];
+            m[1] += p[1];
+            m[2] += p[2];
+        }
+        (m, s.len())
+    }
+}
+
+/// The interior vertices' neighbours (boundary and isolated vertices have none): what
+/// [`roughness`], the sensor fit and [`taubin`] walk, built once by [`denoise`].
+struct Interior {
+    nb: Neighbours,
     /// Every edge of the mesh, boundary ones too (the sensor fit and the smoothing
     /// along rays walk them: built once).
     edges: Vec<[u32; 2]>,
@@ -192,30 +244,18 @@ impl Interior {
                 on_boundary[ed[1] as usize] = true;
             }
         }
-        let (start, nbr) = neighbours_csr(mesh.vertex_count(), &e.edges, |v| !on_boundary[v]);
-        Self {
-            start,
-            nbr,
-            edges: e.edges,
-        }
+        let nb = Neighbours::new(mesh.vertex_count(), &e.edges, |v| !on_boundary[v]);
+        Self { nb, edges: e.edges }
     }
 
     /// Neighbours of `v` (empty for boundary and isolated vertices).
     fn of(&self, v: usize) -> &[u32] {
-        &self.nbr[self.start[v] as usize..self.start[v + 1] as usize]
+        self.nb.of(v)
     }
 
     /// Sum of `v`'s neighbours' positions, and their count.
     fn neighbour_sum(&self, v: usize, pos: &[[f64; 3]]) -> ([f64; 3], usize) {
-        let s = self.of(v);
-        let mut m = [0.0; 3];
-        for &u in s {
-            let p = pos[u as usize];
-            m[0] += p[0];
-            m[1] += p[1];
-            m[2] += p[2];
-        }
-        (m, s.len())
+        self.nb.sum(v, pos)
     }
 }
 
@@ -524,7 +564,7 @@ fn along_rays_with(
     if steps == 0 || pos.is_empty() {
         return pos;
     }
-    let (start, nbr) = neighbours_csr(mesh.vertex_count(), edges, |_| true);
+    let nb = Neighbours::new(mesh.vertex_count(), edges, |_| true);
     let ray: Vec<[f64; 3]> = pos
         .iter()
         .map(|&q| sensor.ray(q).unwrap_or([0.0; 3]))
@@ -532,17 +572,12 @@ fn along_rays_with(
     let mut next = pos.clone();
     for _ in 0..steps {
         for v in 0..pos.len() {
-            let s = &nbr[start[v] as usize..start[v + 1] as usize];
             let q = pos[v];
-            next[v] = if s.is_empty() {
+            let (m, deg) = nb.sum(v, &pos);
+            next[v] = if deg == 0 {
                 q
             } else {
-                let mut m = [0.0; 3];
-                for &u in s {
-                    let w = pos[u as usize];
-                    m = [m[0] + w[0], m[1] + w[1], m[2] + w[2]];
-                }
-                let k = 1.0 / s.len() as f64;
+                let k = 1.0 / deg as f64;
                 let d = [m[0] * k - q[0], m[1] * k - q[1], m[2] * k - q[2]];
                 let t = lambda * dot(d, ray[v]);
                 [
@@ -555,37 +590,6 @@ fn along_rays_with(
         std::mem::swap(&mut pos, &mut next);
     }
     pos
-}
-
-/// The neighbours along `edges` of the vertices `keep` accepts, in CSR form (starts and
-/// indices); other vertices get none.
-fn neighbours_csr(
-    n: usize,
-    edges: &[[u32; 2]],
-    keep: impl Fn(usize) -> bool,
-) -> (Vec<u32>, Vec<u32>) {
-    let mut start = vec![0u32; n + 1];
-    for ed in edges {
-        for v in *ed {
-            if keep(v as usize) {
-                start[v as usize + 1] += 1;
-            }
-        }
-    }
-    for i in 0..n {
-        start[i + 1] += start[i];
-    }
-    let mut fill = start.clone();
-    let mut nbr = vec![0u32; start[n] as usize];
-    for ed in edges {
-        for (v, u) in [(ed[0], ed[1]), (ed[1], ed[0])] {
-            if keep(v as usize) {
-                nbr[fill[v as usize] as usize] = u;
-                fill[v as usize] += 1;
-            }
-        }
-    }
-    (start, nbr)
 }
 
 /// The mesh's positions after `params.iterations` λ|μ pairs of umbrella (uniform-weight)
