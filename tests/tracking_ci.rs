@@ -227,8 +227,7 @@ fn noisy_dance_is_denoised_and_outputs_keep_the_files_positions() {
     );
     for f in 0..NOISY_FRAMES {
         let stem = format!("frame_{f:04}");
-        let text = std::fs::read_to_string(out.join(format!("frames/{stem}.tracks.json"))).unwrap();
-        let rec: hkt_track::export::FrameRecord = serde_json::from_str(&text).unwrap();
+        let rec = frame_record(&out, f);
         let d = rec
             .denoise
             .as_ref()
@@ -282,6 +281,13 @@ fn depth_noise_capture(dir: &Path, frames: usize, depth: f64) -> (std::path::Pat
     (capture, sim)
 }
 
+/// The tracker's record of frame `f` in its output folder `out`.
+fn frame_record(out: &Path, f: usize) -> hkt_track::export::FrameRecord {
+    let path = out.join(format!("frames/frame_{f:04}.tracks.json"));
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path:?}: {e}"));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{path:?}: {e}"))
+}
+
 /// [`track`] with the real processor of `cfg`.
 fn track_with(capture: &Path, out: &Path, cfg: Config) -> TrackScore {
     let p = HktProcessor::from_config(&cfg);
@@ -325,9 +331,7 @@ fn one_percent_depth_noise_is_smoothed_along_rays() {
         taubin.switches_per_100_frames
     );
     for f in 0..FRAMES {
-        let text =
-            std::fs::read_to_string(out.join(format!("frames/frame_{f:04}.tracks.json"))).unwrap();
-        let rec: hkt_track::export::FrameRecord = serde_json::from_str(&text).unwrap();
+        let rec = frame_record(&out, f);
         let d = rec.denoise.as_ref().expect("smoothing is on");
         assert_camera_found(d, &sim, f);
         let noise = d.rays.unwrap().noise;
