@@ -354,10 +354,11 @@ fn one_percent_depth_noise_is_smoothed_along_rays() {
 }
 
 /// Mean accuracy at 1 % depth noise along rays: measured 81.2 % (session 24; switches
-/// 10.6 per 100 object-frames), margin about 11 points.
+/// 10.6 per 100 object-frames), margin about 11 points; 87.0 % since the surface carry
+/// (session 26; switches 8.32).
 const MIN_RAYS_ACCURACY: f64 = 0.70;
 /// Its gain over Taubin smoothing there: measured 81.2 - 36.4 = 44.8 points (Taubin:
-/// 63.3 switches per 100); margin about half.
+/// 63.3 switches per 100); margin about half. Session 26: 87.0 - 43.4 = 43.6.
 const MIN_RAYS_GAIN: f64 = 0.25;
 
 /// Mean accuracy the smoothing must add on the noisy dance. Measured 65.1 -> 77.1 %
@@ -365,5 +366,8 @@ const MIN_RAYS_GAIN: f64 = 0.25;
 /// iterations (79.3 % at 10). Since the tracker polishes and smooths its exported points
 /// (session 17), which the noisy frames gain from too, 77.8 -> 82.5 % (4.7 points;
 /// switches 14.6 -> 11.1); margin about half. Along rays (session 24), 79.7 -> 83.3 %
-/// (3.6 points; switches 10.4 -> 6.6).
-const MIN_DENOISE_GAIN: f64 = 0.025;
+/// (3.6 points; switches 10.4 -> 6.6). Since the tracker carries points by aligning the
+/// surface around them (session 26, `tracks.carry_radius`), which steadies the tracks
+/// on the frames that are not denoised too, 86.8 -> 88.1 % (1.3 points; switches 6.60 ->
+/// 6.44); margin about half. (The 1 % depth test below keeps the large gain.)
+const MIN_DENOISE_GAIN: f64 = 0.006;

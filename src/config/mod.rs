@@ -239,6 +239,13 @@ pub struct TracksSection {
     pub smooth_gate: f64,
     /// Previous-frame matches whose motion carries a point.
     pub smooth_neighbours: usize,
+    /// Radius (share of `sqrt(area)`) of the surface aligned to carry a point (0 = the
+    /// matches' mean motion alone).
+    pub carry_radius: f64,
+    /// At most this many vertices of it are aligned.
+    pub carry_points: usize,
+    /// Alignment iterations.
+    pub carry_iterations: usize,
     /// Polishing radius of the exported points, mean edge lengths (0 = off).
     pub polish_radius: f64,
     /// The exported point becomes the track's last position for the next frame's
@@ -262,6 +269,9 @@ impl Default for TracksSection {
             smooth_weight: t.smooth_weight,
             smooth_gate: t.smooth_gate,
             smooth_neighbours: t.smooth_neighbours,
+            carry_radius: t.carry_radius,
+            carry_points: t.carry_points,
+            carry_iterations: t.carry_iterations,
             polish_radius: t.polish_radius,
             position_from_export: t.position_from_export,
         }
@@ -283,6 +293,9 @@ impl TracksSection {
             smooth_weight: self.smooth_weight,
             smooth_gate: self.smooth_gate,
             smooth_neighbours: self.smooth_neighbours,
+            carry_radius: self.carry_radius,
+            carry_points: self.carry_points,
+            carry_iterations: self.carry_iterations,
             polish_radius: self.polish_radius,
             position_from_export: self.position_from_export,
         }
@@ -423,6 +436,24 @@ impl Config {
             return Err(bad(
                 "tracks.smooth_neighbours",
                 format!("{} is not in 1..=64", t.smooth_neighbours),
+            ));
+        }
+        if !(t.carry_radius.is_finite() && (0.0..=1.0).contains(&t.carry_radius)) {
+            return Err(bad(
+                "tracks.carry_radius",
+                format!("{} is not in [0, 1]", t.carry_radius),
+            ));
+        }
+        if !(1..=4096).contains(&t.carry_points) {
+            return Err(bad(
+                "tracks.carry_points",
+                format!("{} is not in 1..=4096", t.carry_points),
+            ));
+        }
+        if t.carry_iterations > 100 {
+            return Err(bad(
+                "tracks.carry_iterations",
+                format!("{} > 100", t.carry_iterations),
             ));
         }
         if t.max_gap > 1_000_000 {

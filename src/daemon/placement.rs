@@ -12,6 +12,7 @@ use std::collections::BTreeMap;
 
 use super::processor::FrameProcessor;
 use crate::hkt::Match;
+use crate::tracks::carry::{LocalAlign, LocalAlignParams};
 use crate::tracks::{FrameTracks, Prediction, Source, TrackState};
 
 /// Where a track's point is looked for on the next frame: within this share of
@@ -288,6 +289,15 @@ fn smooth_points(
     let unit = mesh.total_area().sqrt();
     let d = crate::mesh::dist;
     let mut near: Vec<(f64, usize)> = Vec::with_capacity(prev_matches.len());
+    let align = (p.carry_radius > 0.0).then(|| {
+        let params = LocalAlignParams {
+            radius: p.carry_radius * unit,
+            points: p.carry_points,
+            iterations: p.carry_iterations,
+            ..Default::default()
+        };
+        LocalAlign::new(prev, mesh, &params)
+    });
     for (track, v) in points.iter_mut() {
         let Some(was) = state.exported_on_previous(*track) else {
             continue;
@@ -308,7 +318,11 @@ fn smooth_points(
                 *x += mesh.positions[m.a][c] - prev.positions[m.b][c];
             }
         }
-        let carried: [f64; 3] = std::array::from_fn(|c| was[c] + motion[c] / near.len() as f64);
+        let mean_motion: [f64; 3] = std::array::from_fn(|c| motion[c] / near.len() as f64);
+        let carried = match &align {
+            Some(a) => a.carry(was, mean_motion),
+            None => crate::mesh::add(was, mean_motion),
+        };
         let found = mesh.positions[**v];
         if d(carried, found) <= p.smooth_gate * unit {
             let w = p.smooth_weight;

@@ -51,6 +51,7 @@
 //! assert_eq!(out.stats.new_tracks, 1);
 //! ```
 
+pub mod carry;
 pub mod quality;
 
 use std::collections::BTreeMap;
@@ -101,6 +102,17 @@ pub struct TrackParams {
     /// Previous-frame matches nearest to the point whose mean motion carries it.
     #[serde(default = "default_smooth_neighbours")]
     pub smooth_neighbours: usize,
+    /// The previous point is carried by aligning the previous frame's surface within
+    /// this share of `sqrt(area)` around it to this frame ([`carry::LocalAlign`],
+    /// started from the matches' mean motion); 0 = by the matches' mean motion alone.
+    #[serde(default = "default_carry_radius")]
+    pub carry_radius: f64,
+    /// At most this many vertices of that surface are aligned.
+    #[serde(default = "default_carry_points")]
+    pub carry_points: usize,
+    /// Alignment (ICP) iterations.
+    #[serde(default = "default_carry_iterations")]
+    pub carry_iterations: usize,
     /// Before the smoothing, each exported point may move to the vertex within this many
     /// mean edge lengths whose straight-line distances to the neighbouring tracks' points
     /// agree best with their reference points' ([`crate::hkt::polish::polish_one_side`]);
@@ -140,6 +152,15 @@ fn default_smooth_gate() -> f64 {
 }
 fn default_smooth_neighbours() -> usize {
     TrackParams::default().smooth_neighbours
+}
+fn default_carry_radius() -> f64 {
+    TrackParams::default().carry_radius
+}
+fn default_carry_points() -> usize {
+    TrackParams::default().carry_points
+}
+fn default_carry_iterations() -> usize {
+    TrackParams::default().carry_iterations
 }
 fn default_polish_radius() -> f64 {
     TrackParams::default().polish_radius
@@ -184,6 +205,9 @@ impl Default for TrackParams {
             smooth_weight: 6.0,
             smooth_gate: 0.15,
             smooth_neighbours: 4,
+            carry_radius: 0.3,
+            carry_points: 64,
+            carry_iterations: 4,
             polish_radius: 3.0,
             // Alone (weight 3): +0.9 points of mean accuracy at 30 frames/s (six runs,
             // SE 0.45), +0.0 at 10 frames/s (four runs, SE 0.17); on top of weight 6:
