@@ -58,6 +58,7 @@
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
+use crate::mesh::mat3::{apply, axis_angle, mul, Mat3, IDENTITY};
 use crate::mesh::{add, cross, dot, sub, Mesh};
 
 /// Knobs of [`LocalAlign`].
@@ -147,7 +148,7 @@ impl<'a> LocalAlign<'a> {
             let mut atb = [0.0f64; 6];
             let mut pairs = 0usize;
             for &x0 in &patch {
-                let x = add(mul(&rot, x0), t);
+                let x = add(apply(&rot, x0), t);
                 let xw = add(x, was);
                 let nn = self.cur_tree.nearest_one::<SquaredEuclidean>(&xw);
                 if nn.distance > self.reject2 {
@@ -176,42 +177,21 @@ impl<'a> LocalAlign<'a> {
             }
             let Some(step) = solve6(ata, atb) else { break };
             let dr = rotation([step[0], step[1], step[2]]);
-            rot = matmul(&dr, &rot);
-            t = add(mul(&dr, t), [step[3], step[4], step[5]]);
+            rot = mul(&dr, &rot);
+            t = add(apply(&dr, t), [step[3], step[4], step[5]]);
         }
         // `was` is the patch's origin: it moves to `was + t`.
         add(was, t)
     }
 }
 
-type Mat3 = [[f64; 3]; 3];
-
-const IDENTITY: Mat3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-
-fn mul(m: &Mat3, x: [f64; 3]) -> [f64; 3] {
-    [dot(m[0], x), dot(m[1], x), dot(m[2], x)]
-}
-
-fn matmul(a: &Mat3, b: &Mat3) -> Mat3 {
-    std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|l| a[i][l] * b[l][j]).sum()))
-}
-
-/// The rotation by the vector `w` (axis times angle; Rodrigues).
+/// The rotation by the vector `w` (axis times angle).
 fn rotation(w: [f64; 3]) -> Mat3 {
     let th = dot(w, w).sqrt();
     if th < 1e-15 {
         return IDENTITY;
     }
-    let k = [w[0] / th, w[1] / th, w[2] / th];
-    let (s, c) = th.sin_cos();
-    let kx: Mat3 = [[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]];
-    let kk = matmul(&kx, &kx);
-    std::array::from_fn(|i| {
-        std::array::from_fn(|j| {
-            let id = if i == j { 1.0 } else { 0.0 };
-            id + s * kx[i][j] + (1.0 - c) * kk[i][j]
-        })
-    })
+    axis_angle([w[0] / th, w[1] / th, w[2] / th], th)
 }
 
 /// Solve the 6 x 6 system by Gaussian elimination with partial pivoting; `None` when it
@@ -260,7 +240,7 @@ mod tests {
     fn moved(m: &Mesh, rot: &Mat3, t: [f64; 3]) -> Mesh {
         let mut out = m.clone();
         for p in &mut out.positions {
-            *p = add(mul(rot, *p), t);
+            *p = add(apply(rot, *p), t);
         }
         out
     }
@@ -348,10 +328,7 @@ mod tests {
     #[test]
     fn rotation_is_orthonormal() {
         let r = rotation([0.3, -0.2, 0.5]);
-        let rt_r = matmul(
-            &std::array::from_fn(|i| std::array::from_fn(|j| r[j][i])),
-            &r,
-        );
+        let rt_r = mul(&crate::mesh::mat3::transpose(&r), &r);
         for (i, row) in rt_r.iter().enumerate() {
             for (j, x) in row.iter().enumerate() {
                 assert!((x - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12);
