@@ -205,6 +205,10 @@ impl Default for TrackParams {
             smooth_weight: 6.0,
             smooth_gate: 0.15,
             smooth_neighbours: 4,
+            // Against the matches' mean motion alone (0), six 100-frame dances paired
+            // (README, Tracker, session 26): track jumps -0.65 per 100 track-frames (SE
+            // 0.15, fewer in 6 of 6), switches -0.92 per 100 object-frames (SE 0.41),
+            // mean accuracy +0.66 points (SE 0.87). Radii 0.05-0.2 jumped more.
             carry_radius: 0.3,
             carry_points: 64,
             carry_iterations: 4,
