@@ -246,6 +246,9 @@ pub struct TracksSection {
     pub carry_points: usize,
     /// Alignment iterations.
     pub carry_iterations: usize,
+    /// Radius (share of `sqrt(area)`) around a track's carried previous feature within
+    /// which its reference point is located on a new frame.
+    pub predict_radius: f64,
     /// Polishing radius of the exported points, mean edge lengths (0 = off).
     pub polish_radius: f64,
     /// The exported point becomes the track's last position for the next frame's
@@ -272,6 +275,7 @@ impl Default for TracksSection {
             carry_radius: t.carry_radius,
             carry_points: t.carry_points,
             carry_iterations: t.carry_iterations,
+            predict_radius: t.predict_radius,
             polish_radius: t.polish_radius,
             position_from_export: t.position_from_export,
         }
@@ -296,6 +300,7 @@ impl TracksSection {
             carry_radius: self.carry_radius,
             carry_points: self.carry_points,
             carry_iterations: self.carry_iterations,
+            predict_radius: self.predict_radius,
             polish_radius: self.polish_radius,
             position_from_export: self.position_from_export,
         }
@@ -448,6 +453,12 @@ impl Config {
             return Err(bad(
                 "tracks.carry_points",
                 format!("{} is not in 1..=4096", t.carry_points),
+            ));
+        }
+        if !(t.predict_radius.is_finite() && t.predict_radius > 0.0 && t.predict_radius <= 1.0) {
+            return Err(bad(
+                "tracks.predict_radius",
+                format!("{} is not in (0, 1]", t.predict_radius),
             ));
         }
         if t.carry_iterations > 100 {

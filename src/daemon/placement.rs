@@ -15,9 +15,6 @@ use crate::hkt::Match;
 use crate::tracks::carry::{LocalAlign, LocalAlignParams};
 use crate::tracks::{FrameTracks, Prediction, Source, TrackState};
 
-/// Where a track's point is looked for on the next frame: within this share of
-/// `sqrt(area)` of where it was (motion between frames at capture rates is well below).
-const PREDICT_RADIUS: f64 = 0.08;
 /// Where a track's reference point is looked for: within this share of `sqrt(area)` of
 /// the feature the track was given (a little beyond the scoring's correctness radius).
 const REFINE_RADIUS: f64 = 0.06;
@@ -30,7 +27,8 @@ const BIRTH_MARGIN: f64 = 0.05;
 pub(super) type LocatedTracks = BTreeMap<u64, (usize, f64)>;
 
 /// Where the tracks of the previous frame are now: each one's point on the reference
-/// located on this frame, near where the track was, from the reference matches and the
+/// located on this frame, near where the track's previous feature is carried to
+/// ([`crate::tracks::TrackParams::predict_radius`]), from the reference matches and the
 /// previous-frame matches carried to the reference (previous feature -> its track ->
 /// the track's reference point). This is where the position evidence looks for the
 /// track, the point it is exported at (a detected feature sits a few per cent from it:
@@ -66,12 +64,26 @@ pub(super) fn locate_previous_tracks<P: FrameProcessor>(
         }
     }
     let pm = proc.mesh(p);
+    let params = &state.params;
+    // Where to look: the previous feature carried by the surface around it. The
+    // location's errors drift with the pose (diffusion distances on a partial view are
+    // not quite the reference's), and a prior centred on where the surface took the
+    // point, rather than a wide one around where it was, keeps them from building up.
+    let align = local_align(pm, mesh, params, unit).filter(|_| !prev_matches.is_empty());
+    let mut buf = Vec::with_capacity(prev_matches.len());
     let (mut queries, mut near, mut ids) = (Vec::new(), Vec::new(), Vec::new());
     for (&pv, t) in carried {
         if let Some(rp) = ref_point(t) {
             queries.push(rp);
-            // Between frames a point moves little: look near where it was.
-            near.push((pm.positions[pv], PREDICT_RADIUS * unit));
+            let was = pm.positions[pv];
+            let centre = match &align {
+                Some(a) => {
+                    let k = params.smooth_neighbours;
+                    a.carry(was, mean_motion(mesh, pm, prev_matches, was, k, &mut buf))
+                }
+                None => was,
+            };
+            near.push((centre, params.predict_radius * unit));
             ids.push(*t);
         }
     }
@@ -288,40 +300,16 @@ fn smooth_points(
     let p = state.params;
     let unit = mesh.total_area().sqrt();
     let d = crate::mesh::dist;
-    let mut near: Vec<(f64, usize)> = Vec::with_capacity(prev_matches.len());
-    let align = (p.carry_radius > 0.0).then(|| {
-        let params = LocalAlignParams {
-            radius: p.carry_radius * unit,
-            points: p.carry_points,
-            iterations: p.carry_iterations,
-            ..Default::default()
-        };
-        LocalAlign::new(prev, mesh, &params)
-    });
+    let mut buf: Vec<(f64, usize)> = Vec::with_capacity(prev_matches.len());
+    let align = local_align(prev, mesh, &p, unit);
     for (track, v) in points.iter_mut() {
         let Some(was) = state.exported_on_previous(*track) else {
             continue;
         };
-        near.clear();
-        near.extend(
-            prev_matches
-                .iter()
-                .enumerate()
-                .map(|(i, m)| (d(prev.positions[m.b], was), i)),
-        );
-        near.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-        near.truncate(p.smooth_neighbours.max(1));
-        let mut motion = [0.0; 3];
-        for &(_, i) in near.iter() {
-            let m = &prev_matches[i];
-            for (c, x) in motion.iter_mut().enumerate() {
-                *x += mesh.positions[m.a][c] - prev.positions[m.b][c];
-            }
-        }
-        let mean_motion: [f64; 3] = std::array::from_fn(|c| motion[c] / near.len() as f64);
+        let motion = mean_motion(mesh, prev, prev_matches, was, p.smooth_neighbours, &mut buf);
         let carried = match &align {
-            Some(a) => a.carry(was, mean_motion),
-            None => crate::mesh::add(was, mean_motion),
+            Some(a) => a.carry(was, motion),
+            None => crate::mesh::add(was, motion),
         };
         let found = mesh.positions[**v];
         if d(carried, found) <= p.smooth_gate * unit {
@@ -337,6 +325,58 @@ fn smooth_points(
                 .map_or(**v, |x| x.1);
         }
     }
+}
+
+/// The surface carry between `prev` and `mesh` ([`LocalAlign`]) with the tracker's
+/// parameters (`unit` = `sqrt(area)` of `mesh`); `None` when it is off.
+fn local_align<'a>(
+    prev: &'a crate::mesh::Mesh,
+    mesh: &'a crate::mesh::Mesh,
+    p: &crate::tracks::TrackParams,
+    unit: f64,
+) -> Option<LocalAlign<'a>> {
+    (p.carry_radius > 0.0).then(|| {
+        let params = LocalAlignParams {
+            radius: p.carry_radius * unit,
+            points: p.carry_points,
+            iterations: p.carry_iterations,
+            ..Default::default()
+        };
+        LocalAlign::new(prev, mesh, &params)
+    })
+}
+
+/// The mean motion from `prev` to `mesh` of the `k` previous-frame matches (`a` = vertex
+/// of `mesh`, `b` = vertex of `prev`) nearest to `was` on `prev` (ties: the earlier
+/// match); no motion without matches. `buf` is scratch space.
+fn mean_motion(
+    mesh: &crate::mesh::Mesh,
+    prev: &crate::mesh::Mesh,
+    prev_matches: &[Match],
+    was: [f64; 3],
+    k: usize,
+    buf: &mut Vec<(f64, usize)>,
+) -> [f64; 3] {
+    buf.clear();
+    buf.extend(
+        prev_matches
+            .iter()
+            .enumerate()
+            .map(|(i, m)| (crate::mesh::dist(prev.positions[m.b], was), i)),
+    );
+    buf.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+    buf.truncate(k.max(1));
+    if buf.is_empty() {
+        return [0.0; 3];
+    }
+    let mut motion = [0.0; 3];
+    for &(_, i) in buf.iter() {
+        let m = &prev_matches[i];
+        for (c, x) in motion.iter_mut().enumerate() {
+            *x += mesh.positions[m.a][c] - prev.positions[m.b][c];
+        }
+    }
+    motion.map(|x| x / buf.len() as f64)
 }
 
 #[cfg(test)]
@@ -440,6 +480,150 @@ mod tests {
         // point (a correction), 0.2 (4 units) smooths.
         assert_eq!(smoothed(3.0, 0.1).0, 15.0);
         assert_eq!(smoothed(3.0, 0.2).0, 13.0);
+    }
+
+    /// A processor that locates nothing and records the priors it was asked about.
+    struct PriorRecorder(std::sync::Mutex<Vec<([f64; 3], f64)>>);
+
+    impl FrameProcessor for PriorRecorder {
+        type Shape = super::super::processor::IndexShape;
+        fn load(
+            &self,
+            _: &std::path::Path,
+            _: usize,
+        ) -> Result<super::super::processor::LoadedFrame, super::super::processor::FrameError>
+        {
+            unreachable!("not loaded in this test")
+        }
+        fn analyse(
+            &self,
+            _: crate::mesh::Mesh,
+            _: Option<&Self::Shape>,
+        ) -> Result<
+            (Self::Shape, super::super::processor::AnalyseReport),
+            super::super::processor::FrameError,
+        > {
+            unreachable!("not analysed in this test")
+        }
+        fn mesh<'a>(&self, s: &'a Self::Shape) -> &'a crate::mesh::Mesh {
+            &s.mesh
+        }
+        fn features<'a>(&self, s: &'a Self::Shape) -> &'a [usize] {
+            &s.features
+        }
+        fn match_to(
+            &self,
+            _: &Self::Shape,
+            _: &Self::Shape,
+        ) -> Result<Vec<Match>, super::super::processor::FrameError> {
+            Ok(Vec::new())
+        }
+        fn locate(
+            &self,
+            _: &Self::Shape,
+            _: &Self::Shape,
+            _: &[Match],
+            queries: &[usize],
+            near: &[([f64; 3], f64)],
+        ) -> Vec<Option<Match>> {
+            self.0.lock().unwrap().extend_from_slice(near);
+            vec![None; queries.len()]
+        }
+        fn save(&self, _: &Self::Shape, _: &mut dyn std::io::Write) -> std::io::Result<()> {
+            Ok(())
+        }
+        fn restore(
+            &self,
+            _: &mut dyn std::io::Read,
+        ) -> Result<Self::Shape, super::super::processor::FrameError> {
+            unreachable!("not restored in this test")
+        }
+    }
+
+    /// The prior a previous track is located within on the next frame, for these
+    /// parameters: a bumpy 40 x 40 sheet shifted by `SHIFT`, every vertex matched to
+    /// itself, one reference track on vertex 840. Returns (centre, radius, the track's
+    /// vertex on the previous frame, sqrt(area)).
+    fn prior(params: TrackParams) -> ([f64; 3], f64, [f64; 3], f64) {
+        let mut prev = grid(40, 40);
+        for p in &mut prev.positions {
+            let (x, y) = (p[0] / 40.0, p[1] / 40.0);
+            *p = [x, y, 0.1 * (6.0 * x).sin() * (5.0 * y).cos()];
+        }
+        let cur = crate::mesh::shapes::translated(&prev, SHIFT);
+        let shape = |mesh: crate::mesh::Mesh| super::super::processor::IndexShape {
+            mesh,
+            features: Vec::new(),
+        };
+        let (p, c) = (shape(prev), shape(cur));
+        let mut st = TrackState::new(params);
+        st.update(&FrameInput::reference(0, &[840]));
+        let matches: Vec<Match> = (0..p.mesh.vertex_count())
+            .map(|v| Match {
+                a: v,
+                b: v,
+                score: 1.0,
+            })
+            .collect();
+        let rec = PriorRecorder(Default::default());
+        let (located, predicted) = locate_previous_tracks(&rec, &c, &p, &p, &st, &[], &matches);
+        assert!(located.is_empty() && predicted.is_empty());
+        let near = rec.0.into_inner().unwrap();
+        assert_eq!(near.len(), 1);
+        (
+            near[0].0,
+            near[0].1,
+            p.mesh.positions[840],
+            c.mesh.total_area().sqrt(),
+        )
+    }
+
+    const SHIFT: [f64; 3] = [0.01, -0.02, 0.0];
+
+    #[test]
+    fn a_track_is_looked_for_around_where_the_surface_carries_its_previous_feature() {
+        let (centre, radius, was, unit) = prior(TrackParams::default());
+        let want = crate::mesh::add(was, SHIFT);
+        assert!(
+            crate::mesh::dist(centre, want) < 1e-9,
+            "{centre:?} vs {want:?}"
+        );
+        assert!((radius - TrackParams::default().predict_radius * unit).abs() < 1e-12);
+        // Without the carry: around where the feature was.
+        let (centre, radius, was, unit) = prior(TrackParams {
+            carry_radius: 0.0,
+            predict_radius: 0.08,
+            ..TrackParams::default()
+        });
+        assert_eq!(centre, was);
+        assert!((radius - 0.08 * unit).abs() < 1e-12);
+    }
+
+    #[test]
+    fn mean_motion_is_that_of_the_nearest_matches() {
+        let prev = grid(4, 1);
+        let mut cur = prev.clone();
+        // Vertices 0 and 1 move +1 in x, the rest +3.
+        for (i, p) in cur.positions.iter_mut().enumerate() {
+            p[0] += if i < 2 { 1.0 } else { 3.0 };
+        }
+        let m = |v: usize| Match {
+            a: v,
+            b: v,
+            score: 1.0,
+        };
+        let matches: Vec<Match> = (0..prev.vertex_count()).map(m).collect();
+        let mut buf = Vec::new();
+        let near0 = mean_motion(&cur, &prev, &matches, prev.positions[0], 2, &mut buf);
+        assert_eq!(near0, [1.0, 0.0, 0.0]);
+        let all = mean_motion(&cur, &prev, &matches, prev.positions[0], 100, &mut buf);
+        let want =
+            (2.0 * 1.0 + (prev.vertex_count() - 2) as f64 * 3.0) / prev.vertex_count() as f64;
+        assert!((all[0] - want).abs() < 1e-12);
+        assert_eq!(
+            mean_motion(&cur, &prev, &[], [0.0; 3], 4, &mut buf),
+            [0.0; 3]
+        );
     }
 
     #[test]

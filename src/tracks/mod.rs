@@ -113,6 +113,13 @@ pub struct TrackParams {
     /// Alignment (ICP) iterations.
     #[serde(default = "default_carry_iterations")]
     pub carry_iterations: usize,
+    /// Where a track's reference point is located on a new frame: within this share of
+    /// `sqrt(area)` of its previous feature carried to the frame the same way (without
+    /// the carry, `carry_radius = 0`: of where that feature was). Measured: 0.08 around
+    /// where it was (before session 27) -> 0.04 around the carried point, on 30 and 10
+    /// frames/s dances at 1 % depth noise, README (Tracker, session 27).
+    #[serde(default = "default_predict_radius")]
+    pub predict_radius: f64,
     /// Before the smoothing, each exported point may move to the vertex within this many
     /// mean edge lengths whose straight-line distances to the neighbouring tracks' points
     /// agree best with their reference points' ([`crate::hkt::polish::polish_one_side`]);
@@ -161,6 +168,9 @@ fn default_carry_points() -> usize {
 }
 fn default_carry_iterations() -> usize {
     TrackParams::default().carry_iterations
+}
+fn default_predict_radius() -> f64 {
+    TrackParams::default().predict_radius
 }
 fn default_polish_radius() -> f64 {
     TrackParams::default().polish_radius
@@ -212,6 +222,7 @@ impl Default for TrackParams {
             carry_radius: 0.3,
             carry_points: 64,
             carry_iterations: 4,
+            predict_radius: 0.04,
             polish_radius: 3.0,
             // Alone (weight 3): +0.9 points of mean accuracy at 30 frames/s (six runs,
             // SE 0.45), +0.0 at 10 frames/s (four runs, SE 0.17); on top of weight 6:
