@@ -116,10 +116,10 @@ pub struct TrackParams {
     /// Where a track's reference point is located on a new frame: within this share of
     /// `sqrt(area)` of its previous feature carried to the frame the same way (without
     /// the carry, `carry_radius = 0`: of where that feature was). Measured, README
-    /// (Tracker, session 27): 0.08 around where it was (before) -> 0.06 around the carried
-    /// point, over 10 dances paired: accuracy +0.5 points, track jumps -0.05 per 100
-    /// track-frames (fewer in all 6 runs at 30 frames/s and 1 % depth noise), switches
-    /// +0.15 per 100 object-frames; 0.04 lost more switches (+0.75) and at 10 frames/s.
+    /// (Tracker, session 27): 0.08 around where it was (before) -> 0.05 around the carried
+    /// point, over 10 dances paired: accuracy +0.7 points, track jumps -0.08 per 100
+    /// track-frames, frames at >= 80 % +3.2, switches +0.47 per 100 object-frames (0.06:
+    /// +0.5, -0.05, +0.5, +0.15; 0.04: +0.4, -0.04, switches +0.75).
     #[serde(default = "default_predict_radius")]
     pub predict_radius: f64,
     /// Before the smoothing, each exported point may move to the vertex within this many
@@ -224,7 +224,7 @@ impl Default for TrackParams {
             carry_radius: 0.3,
             carry_points: 64,
             carry_iterations: 4,
-            predict_radius: 0.06,
+            predict_radius: 0.05,
             polish_radius: 3.0,
             // Alone (weight 3): +0.9 points of mean accuracy at 30 frames/s (six runs,
             // SE 0.45), +0.0 at 10 frames/s (four runs, SE 0.17); on top of weight 6:
