@@ -685,6 +685,9 @@ mod tests {
             ("[tracks]\nsmooth_weight = -1.0\n", "tracks.smooth_weight"),
             ("[tracks]\nsmooth_gate = 0.0\n", "tracks.smooth_gate"),
             ("[tracks]\npolish_radius = -3.0\n", "tracks.polish_radius"),
+            ("[tracks]\npredict_radius = 0.0\n", "tracks.predict_radius"),
+            ("[tracks]\ncarry_radius = 2.0\n", "tracks.carry_radius"),
+            ("[tracks]\ncarry_points = 0\n", "tracks.carry_points"),
             (
                 "[tracks]\nsmooth_neighbours = 0\n",
                 "tracks.smooth_neighbours",

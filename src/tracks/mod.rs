@@ -114,8 +114,9 @@ pub struct TrackParams {
     #[serde(default = "default_carry_iterations")]
     pub carry_iterations: usize,
     /// Where a track's reference point is located on a new frame: within this share of
-    /// `sqrt(area)` of its previous feature carried to the frame the same way (without
-    /// the carry, `carry_radius = 0`: of where that feature was). Measured, README
+    /// `sqrt(area)` of its previous feature carried to the frame by the surface around it,
+    /// as the smoothing carries its point (with `carry_radius = 0`: of where that feature
+    /// was). Measured, README
     /// (Tracker, session 27): 0.08 around where it was (before) -> 0.05 around the carried
     /// point, over 10 dances paired: accuracy +0.7 points, track jumps -0.08 per 100
     /// track-frames, frames at >= 80 % +3.2, switches +0.47 per 100 object-frames (0.06:
