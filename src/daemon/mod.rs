@@ -1073,6 +1073,17 @@ fn commit_good<P: FrameProcessor>(
     // Feature positions let the tracker carry a feature that neither match covers by
     // where its track was last seen.
     let positions: Vec<[f64; 3]> = feats.iter().map(|&v| mesh.positions[v]).collect();
+    // The surface carry from the previous good frame to this one (kd-trees of both,
+    // this frame's normals), built once for the prior and the smoothing.
+    let carry = match c.previous.as_ref() {
+        Some(p) if !is_reference && !prev_matches.is_empty() => placement::local_align(
+            proc.mesh(p),
+            mesh,
+            &c.st.tracks.params,
+            mesh.total_area().sqrt(),
+        ),
+        _ => None,
+    };
     let (ref_located, predicted) = match (c.previous, &*c.reference, is_reference) {
         (Some(p), Some(r), false) => placement::locate_previous_tracks(
             proc,
@@ -1082,6 +1093,7 @@ fn commit_good<P: FrameProcessor>(
             &c.st.tracks,
             &ref_matches,
             &prev_matches,
+            carry.as_ref(),
         ),
         _ => Default::default(),
     };
@@ -1152,6 +1164,7 @@ fn commit_good<P: FrameProcessor>(
             .filter(|_| !is_reference)
             .map(|r| proc.mesh(r)),
         c.previous.as_ref().map(|p| proc.mesh(p)),
+        carry.as_ref(),
         if is_reference { &[] } else { &prev_matches },
         &mut c.st.tracks,
         &out,

@@ -34,7 +34,9 @@ pub(super) type LocatedTracks = BTreeMap<u64, (usize, f64)>;
 /// track, the point it is exported at (a detected feature sits a few per cent from it:
 /// local HKS maxima move as the body deforms; a location from the reference does not
 /// drift the way one chained frame to frame does), and where a track no feature
-/// continues is reported. `p` is the previous good frame, `r` the reference.
+/// continues is reported. `p` is the previous good frame, `r` the reference, `carry` the
+/// surface carry from `p` to `shape` ([`local_align`]; `None` when off).
+#[allow(clippy::too_many_arguments)]
 pub(super) fn locate_previous_tracks<P: FrameProcessor>(
     proc: &P,
     shape: &P::Shape,
@@ -43,6 +45,7 @@ pub(super) fn locate_previous_tracks<P: FrameProcessor>(
     state: &TrackState,
     ref_matches: &[Match],
     prev_matches: &[Match],
+    carry: Option<&LocalAlign>,
 ) -> (LocatedTracks, Vec<Prediction>) {
     let mesh = proc.mesh(shape);
     let unit = mesh.total_area().sqrt();
@@ -69,14 +72,13 @@ pub(super) fn locate_previous_tracks<P: FrameProcessor>(
     // location's errors drift with the pose (diffusion distances on a partial view are
     // not quite the reference's), and a prior centred on where the surface took the
     // point, rather than a wide one around where it was, keeps them from building up.
-    let align = local_align(pm, mesh, params, unit).filter(|_| !prev_matches.is_empty());
     let mut buf = Vec::with_capacity(prev_matches.len());
     let (mut queries, mut near, mut ids) = (Vec::new(), Vec::new(), Vec::new());
     for (&pv, t) in carried {
         if let Some(rp) = ref_point(t) {
             queries.push(rp);
             let was = pm.positions[pv];
-            let centre = match &align {
+            let centre = match carry {
                 Some(a) => {
                     let k = params.smooth_neighbours;
                     a.carry(was, mean_motion(mesh, pm, prev_matches, was, k, &mut buf))
@@ -210,12 +212,14 @@ pub(super) fn place_tracks<P: FrameProcessor>(
 /// The exported points' last two steps, on one adjacency of `mesh`: [`polish_points`]
 /// against the reference (`None` on the reference frame itself), then [`smooth_points`];
 /// last, every exported point is noted in the state for the next frame. The points are
-/// the assignments' (`point_of`) and the located tracks' (`located`).
+/// the assignments' (`point_of`) and the located tracks' (`located`); `carry` is the
+/// surface carry from `prev` to `mesh` ([`local_align`]; `None` when off).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn polish_and_smooth(
     mesh: &crate::mesh::Mesh,
     reference: Option<&crate::mesh::Mesh>,
     prev: Option<&crate::mesh::Mesh>,
+    carry: Option<&LocalAlign>,
     prev_matches: &[Match],
     state: &mut TrackState,
     out: &FrameTracks,
@@ -238,7 +242,7 @@ pub(super) fn polish_and_smooth(
             polish_points(mesh, &adj, r, state, &mut points);
         }
         if let Some(pm) = prev {
-            smooth_points(mesh, &adj, pm, prev_matches, state, &mut points);
+            smooth_points(mesh, &adj, pm, carry, prev_matches, state, &mut points);
         }
     }
     for (track, v) in points {
@@ -293,6 +297,7 @@ fn smooth_points(
     mesh: &crate::mesh::Mesh,
     adj: &crate::mesh::topology::Adjacency,
     prev: &crate::mesh::Mesh,
+    carry: Option<&LocalAlign>,
     prev_matches: &[Match],
     state: &TrackState,
     points: &mut [(u64, &mut usize)],
@@ -301,13 +306,12 @@ fn smooth_points(
     let unit = mesh.total_area().sqrt();
     let d = crate::mesh::dist;
     let mut buf: Vec<(f64, usize)> = Vec::with_capacity(prev_matches.len());
-    let align = local_align(prev, mesh, &p, unit);
     for (track, v) in points.iter_mut() {
         let Some(was) = state.exported_on_previous(*track) else {
             continue;
         };
         let motion = mean_motion(mesh, prev, prev_matches, was, p.smooth_neighbours, &mut buf);
-        let carried = match &align {
+        let carried = match carry {
             Some(a) => a.carry(was, motion),
             None => crate::mesh::add(was, motion),
         };
@@ -328,8 +332,9 @@ fn smooth_points(
 }
 
 /// The surface carry between `prev` and `mesh` ([`LocalAlign`]) with the tracker's
-/// parameters (`unit` = `sqrt(area)` of `mesh`); `None` when it is off.
-fn local_align<'a>(
+/// parameters (`unit` = `sqrt(area)` of `mesh`); `None` when it is off. Built once a
+/// frame: the prior ([`locate_previous_tracks`]) and the smoothing both carry with it.
+pub(super) fn local_align<'a>(
     prev: &'a crate::mesh::Mesh,
     mesh: &'a crate::mesh::Mesh,
     p: &crate::tracks::TrackParams,
@@ -429,10 +434,12 @@ mod tests {
             stats: Default::default(),
         };
         let mut point_of = vec![found];
+        let carry = local_align(&prev, &cur, &st.params, cur.total_area().sqrt());
         polish_and_smooth(
             &cur,
             None,
             Some(&prev),
+            carry.as_ref(),
             &matches,
             &mut st,
             &out,
@@ -566,7 +573,9 @@ mod tests {
             })
             .collect();
         let rec = PriorRecorder(Default::default());
-        let (located, predicted) = locate_previous_tracks(&rec, &c, &p, &p, &st, &[], &matches);
+        let carry = local_align(&p.mesh, &c.mesh, &st.params, c.mesh.total_area().sqrt());
+        let (located, predicted) =
+            locate_previous_tracks(&rec, &c, &p, &p, &st, &[], &matches, carry.as_ref());
         assert!(located.is_empty() && predicted.is_empty());
         let near = rec.0.into_inner().unwrap();
         assert_eq!(near.len(), 1);
@@ -649,6 +658,7 @@ mod tests {
             polish_and_smooth(
                 &mesh,
                 Some(&mesh),
+                None,
                 None,
                 &[],
                 &mut st,
