@@ -5,7 +5,8 @@
 //! over 85.0-90.8 % and its share of frames at >= 80 % correct over 68.7-100 % (three
 //! seeds; README, Tracker, session 11). This runs the tracker over several dances x
 //! several matcher seeds, for one configuration or two, and prints every run's scores,
-//! each configuration's median and range, and with `--config-b` the paired differences
+//! each configuration's median and range and in how many runs each tracking target
+//! (`eval::score::Targets`) is met, and with `--config-b` the paired differences
 //! B - A with their mean and standard error, so a change can be told from the spread.
 //!
 //! ```text
@@ -28,7 +29,7 @@ use std::time::Instant;
 use hkt_track::config::Config;
 use hkt_track::daemon::{self, processor::HktProcessor, DaemonOptions, Mode, StopToken};
 use hkt_track::eval::metrics::median;
-use hkt_track::eval::score::{score_run, ScoreParams, TrackScore};
+use hkt_track::eval::score::{score_run, ScoreParams, Targets, TrackScore};
 use hkt_track::simulate::{self, CaptureParams, Motion, SimParams};
 
 /// One simulated dance.
@@ -76,9 +77,22 @@ fn metrics(s: &TrackScore) -> [f64; 5] {
     ]
 }
 
-/// Median, min and max of each metric over runs.
+/// Median, min and max of each metric over runs, and in how many runs each of the
+/// tracking targets ([`Targets`]) is met.
 fn summary(runs: &[[f64; 5]]) -> serde_json::Value {
     let mut out = serde_json::Map::new();
+    let judged: Vec<Targets> = runs
+        .iter()
+        .map(|r| Targets::judge(r[1] / 100.0, r[4], r[3]))
+        .collect();
+    let count = |f: fn(&Targets) -> bool| judged.iter().filter(|t| f(t)).count();
+    out.insert(
+        "targets_met_in".into(),
+        serde_json::json!({
+            "frames": count(|t| t.frames), "jumps": count(|t| t.jumps),
+            "drift": count(|t| t.drift), "all": count(|t| t.all),
+        }),
+    );
     for (i, name) in METRICS.iter().enumerate() {
         let v: Vec<f64> = runs.iter().map(|r| r[i]).collect();
         let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
@@ -181,11 +195,12 @@ fn main() -> anyhow::Result<()> {
                 config.validate(name)?;
                 let out = tmp.path().join(format!("out-{}-{seed}-{c}", d.name()));
                 let t = Instant::now();
-                let m = metrics(&track(&input, &out, &config)?);
+                let score = track(&input, &out, &config)?;
+                let m = metrics(&score);
                 std::fs::remove_dir_all(&out).ok();
                 let mut row = serde_json::json!({
                     "dance": d.name(), "matcher_seed": seed, "config": name,
-                    "wall_s": t.elapsed().as_secs_f64(),
+                    "wall_s": t.elapsed().as_secs_f64(), "targets": score.targets,
                 });
                 for (key, value) in METRICS.iter().zip(m) {
                     row[*key] = value.into();

@@ -2,7 +2,7 @@
 //! that restarts every track every frame, an identity swap, and slow degradation.
 
 use hkt_track::eval::geodesic::GeodesicSolver;
-use hkt_track::eval::score::{score_tracks, ObservedFeature, ObservedFrame, ScoreParams};
+use hkt_track::eval::score::{score_tracks, ObservedFeature, ObservedFrame, ScoreParams, Targets};
 use hkt_track::eval::SurfacePoint;
 use hkt_track::mesh::shapes;
 
@@ -58,6 +58,7 @@ fn perfect_tracker_scores_full_marks() {
     assert_eq!(sc.drift.points, 0.0);
     assert_eq!(sc.ref_match_accuracy, 1.0);
     assert!(sc.frames[0].is_reference && sc.frames[0].new == 6);
+    assert!(sc.targets.all, "{:?}", sc.targets);
 }
 
 #[test]
@@ -230,8 +231,51 @@ fn a_track_that_flickers_off_its_point_jumps_each_time() {
     assert_eq!((j.jumps, j.returns), (2, 2));
     assert_eq!(j.tracks, 3);
     assert!((j.never_left - 2.0 / 3.0).abs() < 1e-12);
+    // 2 jumps in 16 track-frames is 12.5 per 100: the jump target fails. Frames 2, 3 and
+    // 5 have 2 of 3 features correct (track 9's birth, track 1 off its point), so half
+    // the scored frames reach 80 %: the frames target fails too. The first and last
+    // frames score alike: no drift.
+    assert!((j.per_100_track_frames - 12.5).abs() < 1e-12);
+    assert_eq!(sc.frames_at_80, 0.5);
+    assert_eq!(
+        (
+            sc.targets.frames,
+            sc.targets.jumps,
+            sc.targets.drift,
+            sc.targets.all
+        ),
+        (false, false, true, false),
+        "{:?}",
+        sc.targets
+    );
     // A perfect tracker never jumps.
     let still: Vec<ObservedFrame> = (0..5).map(|i| frame(i, &[(1, 0), (2, 1)])).collect();
     let sc = score_tracks(&still, &m, &s, &ScoreParams::default());
     assert_eq!((sc.track_jumps.jumps, sc.track_jumps.never_left), (0, 1.0));
+}
+
+#[test]
+fn targets_are_judged_at_their_bounds() {
+    // On the bounds: met.
+    assert!(Targets::judge(0.9, 1.0, -5.0).all);
+    assert!(Targets::judge(0.9, 1.0, 5.0).all);
+    // Just past each bound: that target alone fails.
+    let t = Targets::judge(0.8999, 1.0, 0.0);
+    assert_eq!(
+        (t.frames, t.jumps, t.drift, t.all),
+        (false, true, true, false)
+    );
+    let t = Targets::judge(1.0, 1.004, 0.0);
+    assert_eq!(
+        (t.frames, t.jumps, t.drift, t.all),
+        (true, false, true, false)
+    );
+    let t = Targets::judge(1.0, 0.0, -5.01);
+    assert_eq!(
+        (t.frames, t.jumps, t.drift, t.all),
+        (true, true, false, false)
+    );
+    // A score that could not be measured meets nothing.
+    let t = Targets::judge(f64::NAN, f64::NAN, f64::NAN);
+    assert_eq!(t, Targets::default());
 }

@@ -185,6 +185,48 @@ pub struct TrackScore {
     pub track_length: LengthStats,
     /// Drift.
     pub drift: Drift,
+    /// Which of the tracking targets these scores meet.
+    pub targets: Targets,
+}
+
+/// The tracking goals a simulated 100-frame dance is held to (issue 5): at least
+/// [`Targets::MIN_FRAMES_AT_80`] of the frames with >= 80 % of their features on a correct
+/// track, at most [`Targets::MAX_JUMPS`] track jumps per 100 track-frames (the per-track
+/// reading of "one identity switch per track per 100 frames"), and drift within
+/// [`Targets::MAX_DRIFT`] points. The object-side switch count is reported beside them and
+/// not judged here: where several tracks crowd one spot it counts every hand-over.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Targets {
+    /// `frames_at_80 >= MIN_FRAMES_AT_80`.
+    pub frames: bool,
+    /// `track_jumps.per_100_track_frames <= MAX_JUMPS`.
+    pub jumps: bool,
+    /// `|drift.points| <= MAX_DRIFT`.
+    pub drift: bool,
+    /// All three.
+    pub all: bool,
+}
+
+impl Targets {
+    /// Share of frames that must have >= 80 % of their features correct.
+    pub const MIN_FRAMES_AT_80: f64 = 0.9;
+    /// Track jumps per 100 track-frames, at most.
+    pub const MAX_JUMPS: f64 = 1.0;
+    /// Drift (last tenth against the first, percentage points), at most this far from 0.
+    pub const MAX_DRIFT: f64 = 5.0;
+
+    /// Judge scores against the targets (a NaN score fails its target).
+    pub fn judge(frames_at_80: f64, jumps_per_100: f64, drift_points: f64) -> Targets {
+        let frames = frames_at_80 >= Self::MIN_FRAMES_AT_80;
+        let jumps = jumps_per_100 <= Self::MAX_JUMPS;
+        let drift = drift_points.abs() <= Self::MAX_DRIFT;
+        Targets {
+            frames,
+            jumps,
+            drift,
+            all: frames && jumps && drift,
+        }
+    }
 }
 
 /// What the identity switches were (each switch counted once, under the first that fits).
@@ -591,7 +633,7 @@ pub fn score_tracks(
         histogram,
     };
 
-    TrackScore {
+    let mut score = TrackScore {
         params: params.clone(),
         radius,
         scored_frames: n,
@@ -632,7 +674,14 @@ pub fn score_tracks(
             points: 100.0 * (last - first),
         },
         frames: out_frames,
-    }
+        targets: Targets::default(),
+    };
+    score.targets = Targets::judge(
+        score.frames_at_80,
+        score.track_jumps.per_100_track_frames,
+        score.drift.points,
+    );
+    score
 }
 
 /// Format a score as a per-frame table and a summary.
@@ -758,6 +807,19 @@ pub fn format_score(s: &TrackScore) -> String {
         s.drift.window,
         100.0 * s.drift.last,
         s.drift.points
+    );
+    let t = &s.targets;
+    let word = |ok: bool| if ok { "met" } else { "not met" };
+    let _ = writeln!(
+        o,
+        "targets: >= 80% correct in >= {:.0}% of frames {}; <= {} track jumps per 100 \
+         track-frames {}; drift within {} points {}",
+        100.0 * Targets::MIN_FRAMES_AT_80,
+        word(t.frames),
+        Targets::MAX_JUMPS,
+        word(t.jumps),
+        Targets::MAX_DRIFT,
+        word(t.drift)
     );
     o
 }
