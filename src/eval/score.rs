@@ -812,8 +812,8 @@ pub fn format_score(s: &TrackScore) -> String {
     let word = |ok: bool| if ok { "met" } else { "not met" };
     let _ = writeln!(
         o,
-        "targets: >= 80% correct in >= {:.0}% of frames {}; <= {} track jumps per 100 \
-         track-frames {}; drift within {} points {}",
+        "tracking targets (set for 100-frame dances): >= 80% correct in >= {:.0}% of \
+         frames {}; <= {} track jump per 100 track-frames {}; drift within {} points {}",
         100.0 * Targets::MIN_FRAMES_AT_80,
         word(t.frames),
         Targets::MAX_JUMPS,
