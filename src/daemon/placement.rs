@@ -387,6 +387,9 @@ fn mean_motion(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::daemon::processor::{
+        AnalyseReport, FrameError, IndexProcessor, IndexShape, LoadedFrame,
+    };
     use crate::mesh::shapes::grid;
     use crate::tracks::{Assignment, FrameInput, TrackParams};
 
@@ -489,61 +492,50 @@ mod tests {
         assert_eq!(smoothed(3.0, 0.2).0, 13.0);
     }
 
-    /// A processor that locates nothing and records the priors it was asked about.
-    struct PriorRecorder(std::sync::Mutex<Vec<([f64; 3], f64)>>);
+    /// The index double ([`IndexProcessor`]), recording the priors it is asked to locate
+    /// within (and locating nothing).
+    struct PriorRecorder {
+        inner: IndexProcessor,
+        priors: std::sync::Mutex<Vec<([f64; 3], f64)>>,
+    }
 
     impl FrameProcessor for PriorRecorder {
-        type Shape = super::super::processor::IndexShape;
-        fn load(
-            &self,
-            _: &std::path::Path,
-            _: usize,
-        ) -> Result<super::super::processor::LoadedFrame, super::super::processor::FrameError>
-        {
-            unreachable!("not loaded in this test")
+        type Shape = IndexShape;
+        fn load(&self, path: &std::path::Path, max: usize) -> Result<LoadedFrame, FrameError> {
+            self.inner.load(path, max)
         }
         fn analyse(
             &self,
-            _: crate::mesh::Mesh,
-            _: Option<&Self::Shape>,
-        ) -> Result<
-            (Self::Shape, super::super::processor::AnalyseReport),
-            super::super::processor::FrameError,
-        > {
-            unreachable!("not analysed in this test")
+            mesh: crate::mesh::Mesh,
+            warm: Option<&IndexShape>,
+        ) -> Result<(IndexShape, AnalyseReport), FrameError> {
+            self.inner.analyse(mesh, warm)
         }
-        fn mesh<'a>(&self, s: &'a Self::Shape) -> &'a crate::mesh::Mesh {
-            &s.mesh
+        fn mesh<'a>(&self, s: &'a IndexShape) -> &'a crate::mesh::Mesh {
+            self.inner.mesh(s)
         }
-        fn features<'a>(&self, s: &'a Self::Shape) -> &'a [usize] {
-            &s.features
+        fn features<'a>(&self, s: &'a IndexShape) -> &'a [usize] {
+            self.inner.features(s)
         }
-        fn match_to(
-            &self,
-            _: &Self::Shape,
-            _: &Self::Shape,
-        ) -> Result<Vec<Match>, super::super::processor::FrameError> {
-            Ok(Vec::new())
+        fn match_to(&self, a: &IndexShape, b: &IndexShape) -> Result<Vec<Match>, FrameError> {
+            self.inner.match_to(a, b)
         }
         fn locate(
             &self,
-            _: &Self::Shape,
-            _: &Self::Shape,
+            _: &IndexShape,
+            _: &IndexShape,
             _: &[Match],
             queries: &[usize],
             near: &[([f64; 3], f64)],
         ) -> Vec<Option<Match>> {
-            self.0.lock().unwrap().extend_from_slice(near);
+            self.priors.lock().unwrap().extend_from_slice(near);
             vec![None; queries.len()]
         }
-        fn save(&self, _: &Self::Shape, _: &mut dyn std::io::Write) -> std::io::Result<()> {
-            Ok(())
+        fn save(&self, s: &IndexShape, w: &mut dyn std::io::Write) -> std::io::Result<()> {
+            self.inner.save(s, w)
         }
-        fn restore(
-            &self,
-            _: &mut dyn std::io::Read,
-        ) -> Result<Self::Shape, super::super::processor::FrameError> {
-            unreachable!("not restored in this test")
+        fn restore(&self, r: &mut dyn std::io::Read) -> Result<IndexShape, FrameError> {
+            self.inner.restore(r)
         }
     }
 
@@ -558,7 +550,7 @@ mod tests {
             *p = [x, y, 0.1 * (6.0 * x).sin() * (5.0 * y).cos()];
         }
         let cur = crate::mesh::shapes::translated(&prev, SHIFT);
-        let shape = |mesh: crate::mesh::Mesh| super::super::processor::IndexShape {
+        let shape = |mesh: crate::mesh::Mesh| IndexShape {
             mesh,
             features: Vec::new(),
         };
@@ -572,12 +564,18 @@ mod tests {
                 score: 1.0,
             })
             .collect();
-        let rec = PriorRecorder(Default::default());
+        let rec = PriorRecorder {
+            inner: IndexProcessor {
+                stride: 1,
+                delay_ms: 0,
+            },
+            priors: Default::default(),
+        };
         let carry = local_align(&p.mesh, &c.mesh, &st.params, c.mesh.total_area().sqrt());
         let (located, predicted) =
             locate_previous_tracks(&rec, &c, &p, &p, &st, &[], &matches, carry.as_ref());
         assert!(located.is_empty() && predicted.is_empty());
-        let near = rec.0.into_inner().unwrap();
+        let near = rec.priors.into_inner().unwrap();
         assert_eq!(near.len(), 1);
         (
             near[0].0,
