@@ -16,7 +16,7 @@ track is ever reported again; last, the tracks born after the first frame by how
 the frame) they were born from the nearest older track's point, and whether that older track
 was the same surface point (its first point within r of the new one's). Distances are
 straight lines on the rest template (`hkt-track score` uses geodesics, so counts differ a
-little). Needs numpy. Session 18 (README, Tracker) used it on the demo's capture.
+little). Needs numpy. Session 18 (docs/measurements.md, Tracker) used it on the demo's capture.
 """
 import collections
 import glob

@@ -3,7 +3,7 @@
 //! One simulated dance tracked once is not a measurement: the tracker carries every
 //! frame's errors on, so the matcher's seed alone moved a 100-frame dance's mean accuracy
 //! over 85.0-90.8 % and its share of frames at >= 80 % correct over 68.7-100 % (three
-//! seeds; README, Tracker, session 11). This runs the tracker over several dances x
+//! seeds; docs/measurements.md, Tracker, session 11). This runs the tracker over several dances x
 //! several matcher seeds, for one configuration or two, and prints every run's scores,
 //! each configuration's median and range and in how many runs each tracking target
 //! (`eval::score::Targets`) is met, and with `--config-b` the paired differences

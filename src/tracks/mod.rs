@@ -116,8 +116,8 @@ pub struct TrackParams {
     /// Where a track's reference point is located on a new frame: within this share of
     /// `sqrt(area)` of its previous feature carried to the frame by the surface around it,
     /// as the smoothing carries its point (with `carry_radius = 0`: of where that feature
-    /// was). Measured, README
-    /// (Tracker, session 27): 0.08 around where it was (before) -> 0.05 around the carried
+    /// was). Measured in
+    /// docs/measurements.md (Tracker, session 27): 0.08 around where it was (before) -> 0.05 around the carried
     /// point, over 10 dances paired: accuracy +0.7 points, track jumps -0.08 per 100
     /// track-frames, frames at >= 80 % +3.2, switches +0.47 per 100 object-frames (0.06:
     /// +0.5, -0.05, +0.5, +0.15; 0.04: +0.4, -0.04, switches +0.75).
@@ -209,7 +209,7 @@ impl Default for TrackParams {
             // drift -4.6 -> -6.9 and +1.2 -> -3.0 points (40 / 30 frames, seeds 0 / 1).
             ref_min_share: 0.2,
             // Weight 6 with the exported point as the last position (below), against 3
-            // without (session 18, README, Tracker; track_spread): six 100-frame dances at
+            // without (session 18, docs/measurements.md, Tracker; track_spread): six 100-frame dances at
             // 30 frames/s mean accuracy median 89.8 -> 92.2 % (89.8 from session 17's runs
             // of the same dances and seeds), frames at >= 80 % >= 90 % in 6 of 6 runs (4 of
             // 6), drift within 5 points in 6 of 6 (3 of 6); four at 10 frames/s, paired,
@@ -219,7 +219,7 @@ impl Default for TrackParams {
             smooth_gate: 0.15,
             smooth_neighbours: 4,
             // Against the matches' mean motion alone (0), six 100-frame dances paired
-            // (README, Tracker, session 26): track jumps -0.65 per 100 track-frames (SE
+            // (docs/measurements.md, Tracker, session 26): track jumps -0.65 per 100 track-frames (SE
             // 0.15, fewer in 6 of 6), switches -0.92 per 100 object-frames (SE 0.41),
             // mean accuracy +0.66 points (SE 0.87). Radii 0.05-0.2 jumped more.
             carry_radius: 0.3,
