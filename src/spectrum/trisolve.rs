@@ -1,5 +1,7 @@
 //! Block solves with a simplicial sparse Cholesky factor, the right-hand sides
-//! interleaved: `x <- (L L^T)^{-1} D x` for a few columns at once.
+//! interleaved: `x <- (L L^T)^{-1} D x` for a few columns at once, or `(L D' L^T)^{-1}`
+//! for an LDL^T factor (unit `L`, `D'` on its diagonal: the indefinite `L - sigma M` of an
+//! interior shift, see [`crate::spectrum::solver`]).
 //!
 //! faer's simplicial solve (`LltRef::solve_in_place_with_conj`) takes the columns four at
 //! a time, each in its own column of a column-major block, so every non-zero of the
@@ -42,6 +44,8 @@ pub struct SimplicialFactor<'a> {
     row_idx: &'a [usize],
     values: &'a [f64],
     perm: Option<(&'a [usize], &'a [usize])>,
+    /// The factor is LDL^T: unit lower `L`, `D` where `L L^T` keeps its diagonal.
+    ldlt: bool,
 }
 
 /// Widest block [`SimplicialFactor::solve_scaled`] handles itself.
@@ -60,7 +64,15 @@ impl<'a> SimplicialFactor<'a> {
             row_idx,
             values,
             perm,
+            ldlt: false,
         }
+    }
+
+    /// The same arrays read as faer's simplicial LDL^T factor (`P A P^T = L D L^T`, `D` on
+    /// the diagonal of the unit lower `L`).
+    pub fn ldlt(mut self) -> Self {
+        self.ldlt = true;
+        self
     }
 
     /// Order of the factor.
@@ -150,21 +162,31 @@ impl<'a> SimplicialFactor<'a> {
             }
         }
         let (cp, ri, lv) = (self.col_ptr, self.row_idx, self.values);
-        // Forward: L z = y, column by column (diagonal first).
+        let ldlt = self.ldlt;
+        // Forward: L z = y, column by column (diagonal first); with LDL^T, z <- D^{-1} z
+        // once a column has been spread.
         for j in 0..n {
             let (p0, p1) = (cp[j], cp[j + 1]);
             let d = 1.0 / lv[p0];
             let mut yj = y[j];
-            for v in yj.iter_mut() {
-                *v *= d;
+            if !ldlt {
+                for v in yj.iter_mut() {
+                    *v *= d;
+                }
+                y[j] = yj;
             }
-            y[j] = yj;
             for p in p0 + 1..p1 {
                 let (i, lij) = (ri[p], lv[p]);
                 let yi = &mut y[i];
                 for c in 0..B {
                     yi[c] -= lij * yj[c];
                 }
+            }
+            if ldlt {
+                for v in yj.iter_mut() {
+                    *v *= d;
+                }
+                y[j] = yj;
             }
         }
         // Backward: L^T w = z.
@@ -178,9 +200,11 @@ impl<'a> SimplicialFactor<'a> {
                     acc[c] -= lij * yi[c];
                 }
             }
-            let d = 1.0 / lv[p0];
-            for v in acc.iter_mut() {
-                *v *= d;
+            if !ldlt {
+                let d = 1.0 / lv[p0];
+                for v in acc.iter_mut() {
+                    *v *= d;
+                }
             }
             y[j] = acc;
         }
@@ -226,8 +250,8 @@ mod tests {
     use faer::dyn_stack::{MemBuffer, MemStack};
     use faer::linalg::cholesky::llt::factor::LltRegularization;
     use faer::sparse::linalg::cholesky::{
-        factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholeskyRaw,
-        SymmetricOrdering,
+        factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
+        SymbolicCholeskyRaw, SymmetricOrdering,
     };
     use faer::sparse::{SparseColMat, Triplet};
     use faer::{Mat, Par, Side};
@@ -251,10 +275,8 @@ mod tests {
         SparseColMat::try_new_from_triplets(n, n, &t).unwrap()
     }
 
-    #[test]
-    fn agrees_with_faers_simplicial_solve_for_every_width() {
-        let a = grid(23);
-        let n = a.nrows();
+    /// The symbolic analysis (AMD) and the numeric LL^T or LDL^T factor of `a`.
+    fn factor(a: &SparseColMat<usize, f64>, ldlt: bool) -> (SymbolicCholesky<usize>, Vec<f64>) {
         let sym = factorize_symbolic_cholesky(
             a.symbolic(),
             Side::Lower,
@@ -262,22 +284,47 @@ mod tests {
             CholeskySymbolicParams::default(),
         )
         .unwrap();
+        let mut values = vec![0.0; sym.len_val()];
+        if ldlt {
+            let mut mem = MemBuffer::new(
+                sym.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
+            );
+            sym.factorize_numeric_ldlt::<f64>(
+                &mut values,
+                a.as_ref(),
+                Side::Lower,
+                faer::linalg::cholesky::ldlt::factor::LdltRegularization::default(),
+                Par::Seq,
+                MemStack::new(&mut mem),
+                Default::default(),
+            )
+            .unwrap();
+        } else {
+            let mut mem = MemBuffer::new(
+                sym.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+            );
+            sym.factorize_numeric_llt::<f64>(
+                &mut values,
+                a.as_ref(),
+                Side::Lower,
+                LltRegularization::default(),
+                Par::Seq,
+                MemStack::new(&mut mem),
+                Default::default(),
+            )
+            .unwrap();
+        }
+        (sym, values)
+    }
+
+    #[test]
+    fn agrees_with_faers_simplicial_solve_for_every_width() {
+        let a = grid(23);
+        let n = a.nrows();
+        let (sym, values) = factor(&a, false);
         let SymbolicCholeskyRaw::Simplicial(s) = sym.raw() else {
             panic!("expected a simplicial factor on a small grid");
         };
-        let mut values = vec![0.0; sym.len_val()];
-        let mut mem =
-            MemBuffer::new(sym.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()));
-        sym.factorize_numeric_llt::<f64>(
-            &mut values,
-            a.as_ref(),
-            Side::Lower,
-            LltRegularization::default(),
-            Par::Seq,
-            MemStack::new(&mut mem),
-            Default::default(),
-        )
-        .unwrap();
         let perm = sym.perm().map(|p| p.arrays());
         let f = SimplicialFactor::new(s.col_ptr(), s.row_idx(), &values, perm);
         let scale: Vec<f64> = (0..n).map(|i| 0.5 + (i % 5) as f64 * 0.1).collect();
@@ -330,5 +377,68 @@ mod tests {
         assert!(!f.solve_scaled(&scale[1..], one.as_mut(), &mut buf));
         let empty = SimplicialFactor::new(&[], &[], &[], None);
         assert!(!empty.solve_scaled(&[], Mat::<f64>::zeros(0, 1).as_mut(), &mut buf));
+    }
+
+    #[test]
+    fn ldlt_of_an_indefinite_matrix_agrees_with_faers_solve() {
+        // The grid minus 4.3 on the diagonal: eigenvalues on both sides of zero.
+        let a = grid(19);
+        let n = a.nrows();
+        let mut t = Vec::new();
+        for j in 0..n {
+            for (i, v) in a.as_ref().row_idx_of_col(j).zip(a.as_ref().val_of_col(j)) {
+                t.push(Triplet::new(i, j, if i == j { *v - 4.3 } else { *v }));
+            }
+        }
+        let a = SparseColMat::try_new_from_triplets(n, n, &t).unwrap();
+        let (sym, values) = factor(&a, true);
+        let SymbolicCholeskyRaw::Simplicial(s) = sym.raw() else {
+            panic!("expected a simplicial factor on a small grid");
+        };
+        let negative = s.col_ptr()[..n]
+            .iter()
+            .filter(|&&p| values[p] < 0.0)
+            .count();
+        assert!(
+            negative > 0 && negative < n,
+            "indefinite: {negative} of {n}"
+        );
+        let perm = sym.perm().map(|p| p.arrays());
+        let f = SimplicialFactor::new(s.col_ptr(), s.row_idx(), &values, perm).ldlt();
+        let scale: Vec<f64> = (0..n).map(|i| 0.5 + (i % 5) as f64 * 0.1).collect();
+        let mut buf = Vec::new();
+        for b in [1, 3, 8] {
+            let x0 = Mat::<f64>::from_fn(n, b, |i, j| ((i * 7 + j * 3) % 11) as f64 - 5.0);
+            let mut ours = x0.clone();
+            assert!(f.solve_scaled(&scale, ours.as_mut(), &mut buf));
+            let mut theirs = Mat::<f64>::from_fn(n, b, |i, j| scale[i] * x0[(i, j)]);
+            let ldlt = faer::sparse::linalg::cholesky::LdltRef::new(&sym, &values);
+            let mut st = MemBuffer::new(sym.solve_in_place_scratch::<f64>(b, Par::Seq));
+            ldlt.solve_in_place_with_conj(
+                faer::Conj::No,
+                theirs.as_mut(),
+                Par::Seq,
+                MemStack::new(&mut st),
+            );
+            // and A x = scale * x0 holds
+            let mut ax = Mat::<f64>::zeros(n, b);
+            for j in 0..n {
+                for (i, v) in a.as_ref().row_idx_of_col(j).zip(a.as_ref().val_of_col(j)) {
+                    for c in 0..b {
+                        ax[(i, c)] += v * ours[(j, c)];
+                        if i != j {
+                            ax[(j, c)] += v * ours[(i, c)];
+                        }
+                    }
+                }
+            }
+            let big = (0..n).map(|i| theirs[(i, 0)].abs()).fold(0.0, f64::max);
+            for i in 0..n {
+                for c in 0..b {
+                    assert!((ours[(i, c)] - theirs[(i, c)]).abs() <= 1e-12 * big);
+                    assert!((ax[(i, c)] - scale[i] * x0[(i, c)]).abs() <= 1e-9 * big);
+                }
+            }
+        }
     }
 }
