@@ -2,6 +2,8 @@
 //! operator `T` self-adjoint in the inner product `<x, y> = x^T M y` (M diagonal, the
 //! `weight`), here the shift-inverted pencil `T = (L + s M)^{-1} M`, whose largest
 //! eigenvalues `theta = 1/(lambda + s)` are the lowest `lambda` of `L phi = lambda M phi`.
+//! The Ritz values kept are the largest in magnitude, in the order of `1/theta`: with a
+//! shift inside the spectrum (`s < 0`) the pairs below it have negative `theta`.
 //!
 //! Why this method: shift-invert makes the wanted end of the spectrum well separated, and
 //! a Krylov space reaches it with a few solves per wanted pair (subspace iteration would
@@ -586,14 +588,19 @@ pub fn krylov_schur(
         let s = evd.S().column_vector();
         let u = evd.U();
         let kk = keep.min(cur);
-        // descending theta
-        for (t, idx) in (0..kk).map(|t| (t, cur - 1 - t)) {
+        // The kk largest |theta|, ordered by 1/theta ascending (lambda ascending): with a
+        // shift below the spectrum every theta is positive and this is descending theta.
+        let mut order: Vec<usize> = (0..cur).collect();
+        order.sort_by(|&a, &b| s[b].abs().total_cmp(&s[a].abs()));
+        order.truncate(kk);
+        order.sort_by(|&a, &b| (1.0 / s[a]).total_cmp(&(1.0 / s[b])));
+        for (t, &idx) in order.iter().enumerate() {
             for i in 0..cur {
                 s_sel[(i, t)] = u[(i, idx)];
             }
         }
         for (t, th) in theta.iter_mut().enumerate().take(nev) {
-            *th = s[cur - 1 - t];
+            *th = s[order[t]];
         }
         // Ritz vectors: the nev the check needs now; the rest of the kept ones only if
         // it asks for a restart (a quarter of this product saved on the last cycle).
@@ -654,7 +661,7 @@ pub fn krylov_schur(
             .copy_from(ybuf.as_ref().subcols(0, kk));
         h.fill(0.0);
         for t in 0..kk {
-            h[(t, t)] = s[cur - 1 - t];
+            h[(t, t)] = s[order[t]];
             rows_done[t] = kk;
         }
         // W is orthogonal to the old V, hence to its Ritz vectors.
