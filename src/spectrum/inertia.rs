@@ -63,7 +63,17 @@ pub fn count_below(
             &fresh
         }
     };
-    let par = faer::Par::Seq;
+    let values = numeric_ldlt(symbolic, &c, faer::Par::Seq)?;
+    negative_pivots(symbolic, &values)
+}
+
+/// The numeric LDL^T (unpivoted) of the lower triangle `c` on `symbolic`, as faer lays
+/// it out: `D` where a Cholesky factor keeps its diagonal.
+pub(crate) fn numeric_ldlt(
+    symbolic: &SymbolicCholesky<usize>,
+    c: &SparseColMat<usize, f64>,
+    par: faer::Par,
+) -> Result<Vec<f64>, SpectrumError> {
     let mut values = vec![0.0; symbolic.len_val()];
     let mut buf =
         MemBuffer::new(symbolic.factorize_numeric_ldlt_scratch::<f64>(par, Default::default()));
@@ -79,6 +89,16 @@ pub fn count_below(
         )
         .map_err(|e| SpectrumError::Factorisation(format!("LDL^T of L - sigma M: {e:?}")))?;
     crate::vzero::clear();
+    Ok(values)
+}
+
+/// Negative entries of `D` in an LDL^T factor of `symbolic`'s layout (`values` as faer's
+/// numeric LDL^T writes them): by Sylvester's law, the eigenvalues of the pencil below
+/// the shift it factors. An error when a pivot is not finite.
+pub(crate) fn negative_pivots(
+    symbolic: &SymbolicCholesky<usize>,
+    values: &[f64],
+) -> Result<usize, SpectrumError> {
     let mut negative = 0;
     let mut visit = |d: f64| -> Result<(), SpectrumError> {
         if !d.is_finite() {

@@ -14,6 +14,12 @@
 //! level (e.g. Dirichlet conditions: `L` restricted to interior vertices, positive
 //! definite) keeps its constant in the iteration and has no zero eigenvalue.
 //!
+//! At loose tolerances (`tol >= 1e-6`: the tracker and the virtual scans run at 1e-4) the
+//! shift goes inside the wanted spectrum instead, `C = L - sigma M` with `sigma` about a
+//! third of the way up to lambda_k, factorised LDL^T (indefinite), and the wanted pairs
+//! are the largest `|theta|`: 10-20 % fewer solves (see `solver::factorise_interior`;
+//! `HKT_EIGS_INTERIOR=0` turns it off).
+//!
 //! Every solve checks itself before it returns ([`verify`]):
 //!
 //! * residual: `max_i ||L phi_i - lambda_i M phi_i|| / (max(|lambda_i|, lambda_floor) ||M phi_i||)`
@@ -218,7 +224,7 @@ pub struct SolveReport {
     pub guard: usize,
     /// Max relative residual over the guard band.
     pub guard_max_rel_residual: f64,
-    /// The shift s in C = L + s M.
+    /// The shift s in C = L + s M (negative where the solve shifted inside the spectrum).
     pub shift: f64,
     /// Eigenvalues below `1e-8 * lambda_{k+g}` (one per connected component).
     pub zero_eigenvalues: usize,

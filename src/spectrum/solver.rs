@@ -17,7 +17,7 @@ use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::prelude::*;
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, LltRef, SymbolicCholesky,
     SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::linalg::SupernodalThreshold;
@@ -68,6 +68,12 @@ pub struct SolverTuning {
     pub warm_first_check_factor: f64,
     /// Warm start: spacing of those checks, a multiple of nev.
     pub warm_check_step_factor: f64,
+    /// Shift inside the spectrum at loose tolerances ([`solve_pencil`]); off with
+    /// `HKT_EIGS_INTERIOR=0` (for comparisons).
+    pub interior_shift: bool,
+    /// `warm_first_check_factor` with an interior shift, which converges in a smaller
+    /// basis.
+    pub interior_first_check_factor: f64,
 }
 
 impl SolverTuning {
@@ -83,6 +89,9 @@ impl SolverTuning {
                 // frames and the one at 2.75 nev passed (median 336 solves; CPU 293 ms
                 // against 319 ms when checking from 2.5 nev).
                 warm_first_check_factor: 2.75,
+                // With an interior shift the check at 2.5 nev passed (304 solves); from
+                // 2.0 two more checks failed first.
+                interior_first_check_factor: 2.5,
                 ..Self::from_env()
             },
         }
@@ -150,6 +159,8 @@ impl Default for SolverTuning {
             warm_first_basis_factor: 3.0,
             warm_first_check_factor: 2.5,
             warm_check_step_factor: 0.25,
+            interior_shift: !std::env::var("HKT_EIGS_INTERIOR").is_ok_and(|v| v.trim() == "0"),
+            interior_first_check_factor: 2.0,
         }
     }
 }
@@ -173,7 +184,8 @@ pub struct ShiftInvert {
     /// Buffers of the interleaved simplicial solves ([`crate::spectrum::trisolve`]), one
     /// per half.
     interleaved: RefCell<(Vec<f64>, Vec<f64>)>,
-    /// The shift s.
+    /// The shift s of `L + s M` (negative: `sigma = -s` inside the spectrum, and the
+    /// factor is LDL^T).
     pub shift: f64,
 }
 
@@ -191,13 +203,17 @@ impl ShiftInvert {
     pub fn apply(&self, mut x: MatMut<'_, f64>) {
         let par = crate::spectrum::par();
         let b = x.ncols();
+        let indefinite = self.shift < 0.0;
         let simplicial = match (self.symbolic.raw(), interleaved_solves()) {
-            (SymbolicCholeskyRaw::Simplicial(s), true) => Some(SimplicialFactor::new(
-                s.col_ptr(),
-                s.row_idx(),
-                &self.values,
-                self.symbolic.perm().map(|p| p.arrays()),
-            )),
+            (SymbolicCholeskyRaw::Simplicial(s), true) => {
+                let f = SimplicialFactor::new(
+                    s.col_ptr(),
+                    s.row_idx(),
+                    &self.values,
+                    self.symbolic.perm().map(|p| p.arrays()),
+                );
+                Some(if indefinite { f.ldlt() } else { f })
+            }
             _ => None,
         };
         let simplicial = simplicial.as_ref();
@@ -217,6 +233,7 @@ impl ShiftInvert {
         let mut ib = self.interleaved.borrow_mut();
         let (i0, i1) = &mut *ib;
         let llt = LltRef::new(&self.symbolic, &self.values);
+        let ldlt = LdltRef::new(&self.symbolic, &self.values);
         let mass = &self.mass[..];
         let solve = move |mut x: MatMut<'_, f64>, buf: &mut MemBuffer, ibuf: &mut Vec<f64>| {
             if let Some(f) = simplicial {
@@ -225,7 +242,11 @@ impl ShiftInvert {
                 }
             }
             scale_rows(x.rb_mut(), mass);
-            llt.solve_in_place_with_conj(faer::Conj::No, x, par, MemStack::new(buf));
+            if indefinite {
+                ldlt.solve_in_place_with_conj(faer::Conj::No, x, par, MemStack::new(buf));
+            } else {
+                llt.solve_in_place_with_conj(faer::Conj::No, x, par, MemStack::new(buf));
+            }
             // faer's kernels leave the upper register state dirty (see crate::vzero).
             crate::vzero::clear();
         };
@@ -382,20 +403,26 @@ pub fn factorise(
     let symbolic_ms = ms(t);
     let t = Instant::now();
     let par = crate::spectrum::par();
-    let mut values = vec![0.0; symbolic.len_val()];
-    let mut buf =
-        MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()));
-    symbolic
-        .factorize_numeric_llt::<f64>(
-            &mut values,
-            c.as_ref(),
-            Side::Lower,
-            LltRegularization::default(),
-            par,
-            MemStack::new(&mut buf),
-            Default::default(),
-        )
-        .map_err(|e| SpectrumError::Factorisation(format!("{e:?}")))?;
+    let values = if shift < 0.0 {
+        // Indefinite (a shift inside the spectrum, see factorise_interior).
+        super::inertia::numeric_ldlt(&symbolic, &c, par)?
+    } else {
+        let mut values = vec![0.0; symbolic.len_val()];
+        let mut buf =
+            MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()));
+        symbolic
+            .factorize_numeric_llt::<f64>(
+                &mut values,
+                c.as_ref(),
+                Side::Lower,
+                LltRegularization::default(),
+                par,
+                MemStack::new(&mut buf),
+                Default::default(),
+            )
+            .map_err(|e| SpectrumError::Factorisation(format!("{e:?}")))?;
+        values
+    };
     crate::vzero::clear();
     let numeric_ms = ms(t);
     Ok((
@@ -419,6 +446,81 @@ pub fn factorise(
 
 fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
+}
+
+/// Tightest tolerance at which [`solve_pencil`] shifts inside the spectrum.
+pub const INTERIOR_MIN_TOL: f64 = 1e-6;
+
+/// First guess of an interior shift, as a fraction of Weyl's estimate of lambda_k,
+/// `4 pi k / area` (on the ~10k-vertex captures, k = 100: 51-53 of nev = 120 Neumann
+/// eigenvalues below it, 12-13 Dirichlet ones; 0.25 and 0.35 (then retried lower) cost
+/// 272 warm Neumann solves, 0.3 240).
+const INTERIOR_FRACTION: f64 = 0.3;
+
+/// Most eigenvalues an interior shift may have below it, as a fraction of nev: the
+/// wanted pairs are the largest `|theta|` only while `sigma` is below about half of
+/// lambda_nev, which a count under nev / 2 ensures where the count grows no faster
+/// than linearly (Weyl's law with a Neumann boundary: concave).
+const INTERIOR_MAX_BELOW: f64 = 0.45;
+
+/// Where a shift with too many eigenvalues below it aims next, a fraction of nev.
+const INTERIOR_RETRY_BELOW: f64 = 0.35;
+
+/// Factorise `L - sigma M` (LDL^T, indefinite) with `sigma` inside the wanted part of the
+/// spectrum: about a third to a half of the way up to lambda_k, where at most
+/// [`INTERIOR_MAX_BELOW`] nev eigenvalues lie below it (counted from the factor's
+/// pivots, Sylvester's law; lowered until so, at most three factorisations). `None` when none is
+/// found or a factorisation fails; the caller then shifts below the spectrum.
+///
+/// Why: with `sigma` near zero, `theta = 1/(lambda - sigma)` crowds the pairs near
+/// lambda_k against the unwanted ones above (`lambda_k / lambda_{k+g}`); with `sigma`
+/// inside, their separation is `(lambda_k - sigma) / (lambda_{k+g} - sigma)`, and the
+/// Krylov space converges in fewer solves. The wanted pairs are then the largest
+/// `|theta|` (the ones below `sigma` have negative theta, all larger in magnitude than
+/// the unwanted ones while `sigma` < lambda_{k+g} / 2, which the count bounds; the count
+/// check after the solve catches a pair missed anyway). Measured at the tracker's tol
+/// 1e-4 (`bench_eigs frame --frames 6 --tol 1e-4`, ~10k-vertex captures, k = 100,
+/// medians over the frames, `HKT_EIGS_INTERIOR=0` for the shift below): warm Neumann
+/// 296 -> 256 solves (CPU 443-475 -> 374-376 ms), warm Dirichlet 336 -> 304 (459-462 ->
+/// 355 ms, its first check at 2.5 nev), cold Dirichlet 400 -> 320 (583-585 -> 386-389
+/// ms), cold Neumann 304 both; `daemon_bench --frames 20` (three runs each, interleaved)
+/// eigen stage 796-890 -> 716-750 ms with the same tracks and score. Cold at tol 1e-8
+/// on cow.off subdivided: 392 -> 312 solves, two Rayleigh–Ritz passes instead of three;
+/// but why only at loose tolerances: the rounding floor of the lowest pairs' relative
+/// residuals grows by about `sigma / delta` (delta: the distance from `sigma` to the
+/// nearest eigenvalue), there 2e-11 -> 2e-10 - 2e-9, and with `sigma` near an
+/// eigenvalue (0.2 of Weyl's lambda_k) the pair next to zero stalled at 2e-8 and the
+/// solve did not converge.
+fn factorise_interior(
+    l: &SparseColMat<usize, f64>,
+    mass: &[f64],
+    k: usize,
+    nev: usize,
+    supernodal: bool,
+) -> Option<(ShiftInvert, f64, f64, bool)> {
+    let area: f64 = mass.iter().sum();
+    let mut sigma = INTERIOR_FRACTION * 4.0 * std::f64::consts::PI * k as f64 / area;
+    let (mut symbolic_ms, mut numeric_ms) = (0.0, 0.0);
+    for _ in 0..3 {
+        if !(sigma.is_finite() && sigma > 0.0) {
+            return None;
+        }
+        let (op, s_ms, n_ms, reused) = factorise(l, mass, -sigma, supernodal).ok()?;
+        symbolic_ms += s_ms;
+        numeric_ms += n_ms;
+        let below = super::inertia::negative_pivots(&op.symbolic, &op.values).ok()?;
+        if std::env::var_os("HKT_EIGS_DEBUG").is_some() {
+            eprintln!("interior shift {sigma:.4e}: {below} eigenvalues below (nev {nev})");
+        }
+        if below as f64 <= INTERIOR_MAX_BELOW * nev as f64 {
+            return Some((op, symbolic_ms, numeric_ms, reused));
+        }
+        // Too many below (a long scan boundary lowers the Neumann eigenvalues): aim at
+        // INTERIOR_RETRY_BELOW nev, as if the count grew linearly (it grows faster
+        // near zero there, so this lands below the aim).
+        sigma *= (INTERIOR_RETRY_BELOW * nev as f64 / below as f64).min(0.9);
+    }
+    None
 }
 
 /// A shift well below the first non-zero eigenvalue but large enough to keep `L + sM`
@@ -595,12 +697,38 @@ struct Attempt {
 
 /// Lowest `params.k` eigenpairs of `L phi = lambda M phi` for given matrices.
 /// `start` (n x p) is a warm block in the original (not M^{1/2}-scaled) coordinates.
+///
+/// At loose tolerances (`tol` >= [`INTERIOR_MIN_TOL`], the tracker's and the virtual
+/// scans' 1e-4) the shift goes inside the wanted part of the spectrum (see
+/// [`factorise_interior`]); if that solve fails, the whole solve is done again with the
+/// shift below the spectrum, and the report says why.
 pub fn solve_pencil(
     l: &SparseColMat<usize, f64>,
     mass: &[f64],
     params: &EigenParams,
     start: Option<MatRef<'_, f64>>,
     tuning: &SolverTuning,
+) -> Result<(Spectrum, SolveReport), SpectrumError> {
+    let interior = tuning.interior_shift && params.tol >= INTERIOR_MIN_TOL;
+    match solve_pencil_at(l, mass, params, start, tuning, interior) {
+        Err(SpectrumError::NotConverged(why)) if interior => {
+            let (spec, mut report) = solve_pencil_at(l, mass, params, start, tuning, false)?;
+            report.rejected.insert(0, format!("interior shift: {why}"));
+            Ok((spec, report))
+        }
+        r => r,
+    }
+}
+
+/// [`solve_pencil`] with the shift inside the spectrum (`interior`, where
+/// [`factorise_interior`] finds one) or below it.
+fn solve_pencil_at(
+    l: &SparseColMat<usize, f64>,
+    mass: &[f64],
+    params: &EigenParams,
+    start: Option<MatRef<'_, f64>>,
+    tuning: &SolverTuning,
+    interior: bool,
 ) -> Result<(Spectrum, SolveReport), SpectrumError> {
     let n = l.nrows();
     let k = params.k;
@@ -616,7 +744,7 @@ pub fn solve_pencil(
     let guard = guard_band(k).min(n - k);
     let nev = k + guard;
     report.guard = guard;
-    let shift = default_shift(l, mass);
+    let mut shift = default_shift(l, mass);
     report.shift = shift;
 
     // Tiny problems (or k close to n): the dense solve is both exact and cheaper.
@@ -629,7 +757,19 @@ pub fn solve_pencil(
     }
 
     let t = Instant::now();
-    let (op, symbolic_ms, factor_ms, reused) = factorise(l, mass, shift, tuning.supernodal)?;
+    let interior = match interior.then(|| factorise_interior(l, mass, k, nev, tuning.supernodal)) {
+        Some(Some(f)) => Some(f),
+        _ => None,
+    };
+    let (op, symbolic_ms, factor_ms, reused) = match interior {
+        Some(f) => {
+            shift = f.0.shift;
+            report.shift = shift;
+            f
+        }
+        None => factorise(l, mass, shift, tuning.supernodal)?,
+    };
+    let interior = shift < 0.0;
     report.symbolic_ms = symbolic_ms;
     report.factor_ms = factor_ms + symbolic_ms;
     report.symbolic_reused = reused;
@@ -1012,7 +1152,13 @@ pub fn solve_pencil(
         // before the fill ends); at tight ones they fail and each costs a Rayleigh-Ritz
         // pass (seq at 1e-8: warm 0.97x / 0.89x cold with them, body / capture).
         if tuning.warm_first_check_factor > 0.0 && params.tol >= EARLY_CHECK_MIN_TOL {
-            kp.first_check = (nev_k as f64 * tuning.warm_first_check_factor) as usize;
+            // An interior shift converges in a smaller basis (see factorise_interior).
+            let factor = if interior {
+                tuning.interior_first_check_factor
+            } else {
+                tuning.warm_first_check_factor
+            };
+            kp.first_check = (nev_k as f64 * factor) as usize;
             kp.check_step = ((nev_k as f64 * tuning.warm_check_step_factor) as usize).max(1);
         }
         let mut a = run(Some(sb.as_ref()), &kp, params.tol, &mut solves);
