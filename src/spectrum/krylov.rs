@@ -101,7 +101,8 @@ pub enum Verdict {
 
 /// Output of a run.
 pub struct KrylovOutput {
-    /// Largest Ritz values, descending, length nev.
+    /// Ritz values largest in magnitude, in the order of `1/theta` (descending where all
+    /// are positive), length nev.
     pub theta: Vec<f64>,
     /// Orthonormal Ritz vectors, n x nev.
     pub vectors: Mat<f64>,
@@ -392,7 +393,7 @@ fn cholqr2(
 /// Run block Krylov–Schur on `apply` (in place: `x <- T x`), starting from `start`
 /// (n x p, any rank; random if `None`), in the inner product weighted by `weight`.
 /// `check` is called after every Rayleigh–Ritz with the leading `nev` Ritz values
-/// (descending) and their M-orthonormal Ritz vectors.
+/// (largest in magnitude, ordered by `1/theta`) and their M-orthonormal Ritz vectors.
 pub fn krylov_schur(
     n: usize,
     weight: &[f64],

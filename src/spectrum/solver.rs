@@ -72,7 +72,7 @@ pub struct SolverTuning {
     /// `HKT_EIGS_INTERIOR=0` (for comparisons).
     pub interior_shift: bool,
     /// `warm_first_check_factor` with an interior shift, which converges in a smaller
-    /// basis.
+    /// basis (the smaller of the two is used).
     pub interior_first_check_factor: f64,
 }
 
@@ -470,7 +470,8 @@ const INTERIOR_RETRY_BELOW: f64 = 0.35;
 /// spectrum: about a third to a half of the way up to lambda_k, where at most
 /// [`INTERIOR_MAX_BELOW`] nev eigenvalues lie below it (counted from the factor's
 /// pivots, Sylvester's law; lowered until so, at most three factorisations). `None` when none is
-/// found or a factorisation fails; the caller then shifts below the spectrum.
+/// found or a factorisation fails (`Interior::op` is `None`); the caller then shifts
+/// below the spectrum.
 ///
 /// Why: with `sigma` near zero, `theta = 1/(lambda - sigma)` crowds the pairs near
 /// lambda_k against the unwanted ones above (`lambda_k / lambda_{k+g}`); with `sigma`
@@ -497,30 +498,52 @@ fn factorise_interior(
     k: usize,
     nev: usize,
     supernodal: bool,
-) -> Option<(ShiftInvert, f64, f64, bool)> {
+) -> Interior {
     let area: f64 = mass.iter().sum();
     let mut sigma = INTERIOR_FRACTION * 4.0 * std::f64::consts::PI * k as f64 / area;
-    let (mut symbolic_ms, mut numeric_ms) = (0.0, 0.0);
+    let mut out = Interior {
+        op: None,
+        symbolic_ms: 0.0,
+        numeric_ms: 0.0,
+        reused: None,
+    };
     for _ in 0..3 {
         if !(sigma.is_finite() && sigma > 0.0) {
-            return None;
+            return out;
         }
-        let (op, s_ms, n_ms, reused) = factorise(l, mass, -sigma, supernodal).ok()?;
-        symbolic_ms += s_ms;
-        numeric_ms += n_ms;
-        let below = super::inertia::negative_pivots(&op.symbolic, &op.values).ok()?;
+        let Ok((op, s_ms, n_ms, reused)) = factorise(l, mass, -sigma, supernodal) else {
+            return out;
+        };
+        out.symbolic_ms += s_ms;
+        out.numeric_ms += n_ms;
+        // whether this solve found the symbolic analysis cached (the first try's answer)
+        out.reused.get_or_insert(reused);
+        let Ok(below) = super::inertia::negative_pivots(&op.symbolic, &op.values) else {
+            return out;
+        };
         if std::env::var_os("HKT_EIGS_DEBUG").is_some() {
             eprintln!("interior shift {sigma:.4e}: {below} eigenvalues below (nev {nev})");
         }
         if below as f64 <= INTERIOR_MAX_BELOW * nev as f64 {
-            return Some((op, symbolic_ms, numeric_ms, reused));
+            out.op = Some(op);
+            return out;
         }
         // Too many below (a long scan boundary lowers the Neumann eigenvalues): aim at
         // INTERIOR_RETRY_BELOW nev, as if the count grew linearly (it grows faster
         // near zero there, so this lands below the aim).
         sigma *= (INTERIOR_RETRY_BELOW * nev as f64 / below as f64).min(0.9);
     }
-    None
+    out
+}
+
+/// What [`factorise_interior`] found, and what it spent looking.
+struct Interior {
+    /// The factorised operator, `None` when no interior shift was found.
+    op: Option<ShiftInvert>,
+    symbolic_ms: f64,
+    numeric_ms: f64,
+    /// Whether the first factorisation found the symbolic analysis cached.
+    reused: Option<bool>,
 }
 
 /// A shift well below the first non-zero eigenvalue but large enough to keep `L + sM`
@@ -710,10 +733,17 @@ pub fn solve_pencil(
     tuning: &SolverTuning,
 ) -> Result<(Spectrum, SolveReport), SpectrumError> {
     let interior = tuning.interior_shift && params.tol >= INTERIOR_MIN_TOL;
-    match solve_pencil_at(l, mass, params, start, tuning, interior) {
-        Err(SpectrumError::NotConverged(why)) if interior => {
-            let (spec, mut report) = solve_pencil_at(l, mass, params, start, tuning, false)?;
-            report.rejected.insert(0, format!("interior shift: {why}"));
+    let mut used = false;
+    let t = Instant::now();
+    match solve_pencil_at(l, mass, params, start, tuning, interior, &mut used) {
+        Err(SpectrumError::NotConverged(why)) if used => {
+            let spent = ms(t);
+            let (spec, mut report) =
+                solve_pencil_at(l, mass, params, start, tuning, false, &mut used)?;
+            report
+                .rejected
+                .insert(0, format!("interior shift ({spent:.0} ms): {why}"));
+            report.solve_ms += spent;
             Ok((spec, report))
         }
         r => r,
@@ -729,6 +759,7 @@ fn solve_pencil_at(
     start: Option<MatRef<'_, f64>>,
     tuning: &SolverTuning,
     interior: bool,
+    used_interior: &mut bool,
 ) -> Result<(Spectrum, SolveReport), SpectrumError> {
     let n = l.nrows();
     let k = params.k;
@@ -757,21 +788,31 @@ fn solve_pencil_at(
     }
 
     let t = Instant::now();
-    let interior = match interior.then(|| factorise_interior(l, mass, k, nev, tuning.supernodal)) {
-        Some(Some(f)) => Some(f),
-        _ => None,
+    let mut tried = Interior {
+        op: None,
+        symbolic_ms: 0.0,
+        numeric_ms: 0.0,
+        reused: None,
     };
-    let (op, symbolic_ms, factor_ms, reused) = match interior {
-        Some(f) => {
-            shift = f.0.shift;
+    if interior {
+        tried = factorise_interior(l, mass, k, nev, tuning.supernodal);
+    }
+    let (op, symbolic_ms, factor_ms, reused) = match tried.op.take() {
+        Some(op) => {
+            shift = op.shift;
             report.shift = shift;
-            f
+            (op, 0.0, 0.0, tried.reused.unwrap_or(false))
         }
-        None => factorise(l, mass, shift, tuning.supernodal)?,
+        None => {
+            let (op, s_ms, n_ms, reused) = factorise(l, mass, shift, tuning.supernodal)?;
+            (op, s_ms, n_ms, tried.reused.unwrap_or(reused))
+        }
     };
+    // Was the shift put inside the spectrum (the caller retries below when this fails)?
     let interior = shift < 0.0;
-    report.symbolic_ms = symbolic_ms;
-    report.factor_ms = factor_ms + symbolic_ms;
+    *used_interior = interior;
+    report.symbolic_ms = symbolic_ms + tried.symbolic_ms;
+    report.factor_ms = factor_ms + symbolic_ms + tried.numeric_ms + tried.symbolic_ms;
     report.symbolic_reused = reused;
     report.factor_nnz = op.factor_nnz();
     let _ = t;
@@ -1154,7 +1195,9 @@ fn solve_pencil_at(
         if tuning.warm_first_check_factor > 0.0 && params.tol >= EARLY_CHECK_MIN_TOL {
             // An interior shift converges in a smaller basis (see factorise_interior).
             let factor = if interior {
-                tuning.interior_first_check_factor
+                tuning
+                    .interior_first_check_factor
+                    .min(tuning.warm_first_check_factor)
             } else {
                 tuning.warm_first_check_factor
             };
@@ -1187,6 +1230,11 @@ fn solve_pencil_at(
         } else {
             let why = missed.unwrap_or_else(|| describe(&a));
             report.rejected.push(format!("krylov-schur: {why}"));
+        }
+        // With an interior shift a failed cold run goes straight back to
+        // solve_pencil, which solves again with the shift below (a bad factor or the
+        // wrong pairs kept would fail the retry too).
+        if attempt.is_none() && !interior {
             // The retry also subtracts every Gram–Schmidt coefficient (ortho_skip 0), in
             // case what the first run left in stalled it.
             let retry = KrylovParams {
