@@ -17,8 +17,9 @@
 //! At loose tolerances (`tol >= 1e-6`: the tracker and the virtual scans run at 1e-4) the
 //! shift goes inside the wanted spectrum instead, `C = L - sigma M` with `sigma` about a
 //! third of the way up to lambda_k, factorised LDL^T (indefinite), and the wanted pairs
-//! are the largest `|theta|`: 10-20 % fewer solves (see `solver::factorise_interior`;
-//! `HKT_EIGS_INTERIOR=0` turns it off).
+//! are the largest `|theta|`: up to a fifth fewer solves (warm Neumann -14 %, warm
+//! Dirichlet -10 %, cold Dirichlet -20 %, cold Neumann the same; see
+//! `solver::factorise_interior`; `HKT_EIGS_INTERIOR=0` turns it off).
 //!
 //! Every solve checks itself before it returns ([`verify`]):
 //!
