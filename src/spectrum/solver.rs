@@ -453,8 +453,8 @@ pub const INTERIOR_MIN_TOL: f64 = 1e-6;
 
 /// First guess of an interior shift, as a fraction of Weyl's estimate of lambda_k,
 /// `4 pi k / area` (on the ~10k-vertex captures, k = 100: 51-53 of nev = 120 Neumann
-/// eigenvalues below it, 12-13 Dirichlet ones; 0.25 and 0.35 (then retried lower) cost
-/// 272 warm Neumann solves, 0.3 240).
+/// eigenvalues below it, 12-13 Dirichlet ones; 0.25, and 0.35 retried at half of it,
+/// cost 272 warm Neumann solves, 0.3 240).
 const INTERIOR_FRACTION: f64 = 0.3;
 
 /// Most eigenvalues an interior shift may have below it, as a fraction of nev: the
@@ -469,9 +469,9 @@ const INTERIOR_RETRY_BELOW: f64 = 0.35;
 /// Factorise `L - sigma M` (LDL^T, indefinite) with `sigma` inside the wanted part of the
 /// spectrum: about a third to a half of the way up to lambda_k, where at most
 /// [`INTERIOR_MAX_BELOW`] nev eigenvalues lie below it (counted from the factor's
-/// pivots, Sylvester's law; lowered until so, at most three factorisations). `None` when none is
-/// found or a factorisation fails (`Interior::op` is `None`); the caller then shifts
-/// below the spectrum.
+/// pivots, Sylvester's law; lowered until so, at most three factorisations).
+/// `Interior::op` is `None` when none is found or a factorisation fails; the caller then
+/// shifts below the spectrum.
 ///
 /// Why: with `sigma` near zero, `theta = 1/(lambda - sigma)` crowds the pairs near
 /// lambda_k against the unwanted ones above (`lambda_k / lambda_{k+g}`); with `sigma`
