@@ -723,7 +723,7 @@ struct Attempt {
 ///
 /// At loose tolerances (`tol` >= [`INTERIOR_MIN_TOL`], the tracker's and the virtual
 /// scans' 1e-4) the shift goes inside the wanted part of the spectrum (see
-/// [`factorise_interior`]); if that solve fails, the whole solve is done again with the
+/// `factorise_interior`); if that solve fails, the whole solve is done again with the
 /// shift below the spectrum, and the report says why.
 pub fn solve_pencil(
     l: &SparseColMat<usize, f64>,
