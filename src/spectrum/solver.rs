@@ -501,12 +501,7 @@ fn factorise_interior(
 ) -> Interior {
     let area: f64 = mass.iter().sum();
     let mut sigma = INTERIOR_FRACTION * 4.0 * std::f64::consts::PI * k as f64 / area;
-    let mut out = Interior {
-        op: None,
-        symbolic_ms: 0.0,
-        numeric_ms: 0.0,
-        reused: None,
-    };
+    let mut out = Interior::default();
     for _ in 0..3 {
         if !(sigma.is_finite() && sigma > 0.0) {
             return out;
@@ -537,6 +532,7 @@ fn factorise_interior(
 }
 
 /// What [`factorise_interior`] found, and what it spent looking.
+#[derive(Default)]
 struct Interior {
     /// The factorised operator, `None` when no interior shift was found.
     op: Option<ShiftInvert>,
@@ -788,15 +784,11 @@ fn solve_pencil_at(
     }
 
     let t = Instant::now();
-    let mut tried = Interior {
-        op: None,
-        symbolic_ms: 0.0,
-        numeric_ms: 0.0,
-        reused: None,
+    let mut tried = if interior {
+        factorise_interior(l, mass, k, nev, tuning.supernodal)
+    } else {
+        Interior::default()
     };
-    if interior {
-        tried = factorise_interior(l, mass, k, nev, tuning.supernodal);
-    }
     let (op, symbolic_ms, factor_ms, reused) = match tried.op.take() {
         Some(op) => {
             shift = op.shift;
