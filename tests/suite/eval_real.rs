@@ -116,7 +116,7 @@ fn eval_table_runs_and_guards_the_easy_pairs() {
 /// agreed on 3 more: 38 -> 45 at 1.00. With the floor of 50 features (session 21) the
 /// elephant gets 43 at 1.00 and homer 45 at 1.00 from its best direction alone (none
 /// added), so the agreement step is checked on the body pairs
-/// (`tests/matching_capture_ci.rs`) and in `hkt::agree`'s unit tests instead.
+/// (`tests/suite/matching_capture_ci.rs`) and in `hkt::agree`'s unit tests instead.
 #[test]
 #[ignore = "real-data suite: needs ../shared/data, virtual scans (about 30 s)"]
 fn captures_of_cgal_meshes_through_virtual_scans() {

@@ -2,12 +2,10 @@
 //! CGAL hand (`tests/data/hand.off`) against a shuffled copy and a half-space cut, truth by
 //! `source_index`. Runs everywhere (no ../shared).
 
-mod matching_util;
-
+use crate::matching_util::*;
 use hkt_track::hkt::locate::{locate, locate_near, score_at, LocateParams};
 use hkt_track::hkt::{MatchParams, Shape};
 use hkt_track::mesh::{dist, Mesh};
-use matching_util::*;
 
 const K: usize = 100;
 

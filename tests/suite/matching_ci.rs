@@ -3,11 +3,9 @@
 //! itself, ground truth by `source_index`; plus a planted-solution test of the tensor
 //! machinery on synthetic points. Seeded and deterministic.
 
-mod matching_util;
-
+use crate::matching_util::*;
 use hkt_track::hkt::{self, points::PointSet, tensor, MatchParams, Method};
 use hkt_track::mesh::Mesh;
-use matching_util::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

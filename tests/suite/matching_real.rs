@@ -1,9 +1,8 @@
 //! Real-data suite of the matcher (needs /work/shared/data; run with
-//! `cargo test --release --test matching_real -- --ignored --nocapture`).
+//! `cargo test --release matching_real:: -- --ignored --nocapture`).
 
-mod matching_util;
+use crate::matching_util::*;
 use hkt_track::hkt::{MatchParams, Method};
-use matching_util::*;
 
 const DATA: &str = "/work/shared/data";
 

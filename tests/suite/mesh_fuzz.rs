@@ -7,11 +7,9 @@
 //! (default 1500). Exhaustive tests also try every prefix and many byte flips of small
 //! files in every format.
 
-mod mesh_util;
-
+use crate::mesh_util::*;
 use hkt_track::mesh::io::{load_bytes, LoadOptions, Place};
 use hkt_track::mesh::{shapes, Mesh};
-use mesh_util::*;
 use proptest::prelude::*;
 use std::path::Path;
 use std::sync::OnceLock;

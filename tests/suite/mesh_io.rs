@@ -1,9 +1,7 @@
 //! Loading every supported format and variant, and the typed errors for bad input.
 
-mod mesh_util;
-
+use crate::mesh_util::*;
 use hkt_track::mesh::io::{load, load_bytes, load_with, Format, LoadOptions, MeshError, Place};
-use mesh_util::*;
 use std::path::Path;
 
 fn opts() -> LoadOptions {

@@ -1,7 +1,7 @@
 //! Real-data suite for mesh loading: every mesh in `../shared/data` (the folder next to
 //! the repository, or `$HKT_SHARED_DATA`) loads, with the counts its README states.
 //! The tests are `#[ignore]`d because the data is not part of the repository; run them
-//! with `cargo test --release --test mesh_real_data -- --ignored`. A missing data folder
+//! with `cargo test --release mesh_real_data:: -- --ignored`. A missing data folder
 //! is a failure, not a skip.
 
 use hkt_track::mesh::io::{load, LoadedMesh};

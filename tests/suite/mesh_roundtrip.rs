@@ -1,7 +1,5 @@
 //! save_ply / save_obj write files that load back to the same mesh.
 
-mod mesh_util;
-
 use hkt_track::mesh::io::{load, save_obj, save_ply, MeshError};
 use hkt_track::mesh::{shapes, Mesh};
 
@@ -15,7 +13,7 @@ fn check_same(a: &Mesh, b: &Mesh) {
 #[test]
 fn ply_and_obj_round_trip_exactly() {
     let dir = tempfile::tempdir().unwrap();
-    let hand = load(&mesh_util::data("hand.off")).unwrap().mesh;
+    let hand = load(&crate::mesh_util::data("hand.off")).unwrap().mesh;
     // Awkward values too: tiny, huge, negative zero, many digits.
     let mut odd = shapes::icosphere(1);
     odd.positions[0][0] = 0.1 + 0.2;

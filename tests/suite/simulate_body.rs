@@ -150,7 +150,7 @@ fn posing_is_deterministic_and_the_dance_seed_matters() {
 fn template_numbering_matches_the_mesh_loader() {
     // Truth triangles index the template; anyone loading notoes.obj with mesh::io gets the
     // same vertices and the same fan triangles.
-    let bytes = include_bytes!("../data/makehuman/notoes.obj");
+    let bytes = include_bytes!("../../data/makehuman/notoes.obj");
     let loaded = hkt_track::mesh::io::load_bytes(
         bytes,
         "notoes.obj".as_ref(),
