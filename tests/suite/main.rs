@@ -1,5 +1,6 @@
-//! The integration suite, one test binary (the files were separate binaries: each
-//! linked the library again, and a clean build spent minutes on that).
+//! The integration suite, one test binary (the files were 33 binaries, each linking the
+//! library and compiling the shared helpers again: 152 s of CPU in a clean build against
+//! 68 s now).
 //!
 //! Each module is named by the stage it tests, in the data flow's terms: `mesh_*` (io and
 //! clean-up), `spectrum_*`, `matching_*` and `locate_*`, `tracking_*`, and around them
