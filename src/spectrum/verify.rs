@@ -55,6 +55,51 @@ pub fn residuals_from(
 ) -> Residuals {
     let nev = phi.ncols();
     let floor = 1e-3 * lam.get(nev.wrapping_sub(1)).copied().unwrap_or(0.0).abs();
+    residuals_with_floor(lphi, mass, lam, phi, k, tol, floor)
+}
+
+/// An upper bound on the pencil's eigenvalues (Gershgorin: `max_i sum_j |L_ij| / m_i`),
+/// the scale that relative residuals of zero eigenvalues are taken against.
+pub fn spectrum_bound(l: &SparseColMat<usize, f64>, mass: &[f64]) -> f64 {
+    let mut bound = 0.0f64;
+    // L is symmetric: column sums are row sums.
+    for (j, &m) in mass.iter().enumerate() {
+        let s: f64 = l.val_of_col(j).iter().map(|v| v.abs()).sum();
+        if m > 0.0 {
+            bound = bound.max(s / m);
+        }
+    }
+    bound
+}
+
+/// Residuals of pairs whose eigenvalues are all zero (the indicator vectors of the
+/// components, when no more is wanted): relative to `1e-3` of [`spectrum_bound`], as
+/// the last eigenvalue is the scale otherwise and is zero here.
+pub fn residuals_of_null_space(
+    l: &SparseColMat<usize, f64>,
+    mass: &[f64],
+    phi: MatRef<'_, f64>,
+    k: usize,
+    tol: f64,
+) -> Residuals {
+    let mut work = super::pool::zeros(phi.nrows(), phi.ncols());
+    super::split::sparse_matmul_cols(work.as_mut(), l.as_ref(), phi);
+    let lam = vec![0.0; phi.ncols()];
+    let floor = 1e-3 * spectrum_bound(l, mass);
+    residuals_with_floor(work.as_ref(), mass, &lam, phi, k, tol, floor)
+}
+
+/// [`residuals_from`] with the floor of `|lambda|` given.
+fn residuals_with_floor(
+    lphi: MatRef<'_, f64>,
+    mass: &[f64],
+    lam: &[f64],
+    phi: MatRef<'_, f64>,
+    k: usize,
+    tol: f64,
+    floor: f64,
+) -> Residuals {
+    let nev = phi.ncols();
     let mut per_pair = Vec::with_capacity(nev);
     for j in 0..nev {
         let lj = lam[j];

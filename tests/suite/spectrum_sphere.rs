@@ -105,6 +105,33 @@ fn each_component_gets_one_zero_eigenvalue() {
     }
 }
 
+/// No more pairs wanted than there are components: the answer is the components'
+/// constant vectors, and its check must not divide by the zero eigenvalues (it once
+/// reported a relative residual of 4e297 and failed; a depth capture with 8 pieces at
+/// k = 2 or 8 hit it).
+#[test]
+fn only_zero_eigenvalues_wanted() {
+    let parts = vec![
+        shapes::icosphere(2),
+        shapes::translated(&shapes::icosphere(2), [3.0, 0.0, 0.0]),
+        shapes::translated(&shapes::grid(8, 8), [0.0, 0.0, 5.0]),
+    ];
+    let m = shapes::union(&parts);
+    for k in [2, 3] {
+        let params = EigenParams {
+            k,
+            ..Default::default()
+        };
+        let (spec, report) = solve(&m, &params, None).expect("solve");
+        assert_eq!(spec.eigenvalues, vec![0.0; k]);
+        assert!(
+            report.max_rel_residual < 1e-10,
+            "{}",
+            report.max_rel_residual
+        );
+    }
+}
+
 #[test]
 fn too_large_k_is_a_typed_error() {
     let m = shapes::icosphere(0);
