@@ -17,6 +17,7 @@ pub mod clean;
 pub mod io;
 pub mod mat3;
 pub mod shapes;
+pub mod simplify;
 pub mod smooth;
 pub mod topology;
 

@@ -1,0 +1,795 @@
+//! Simplification of dense frames by quadric-error half-edge collapses.
+//!
+//! Capture rigs write frames of 10^5–10^6 vertices; the spectrum costs grow faster than
+//! the vertex count (docs/measurements.md: 0.2 s at 11.6k vertices, 3–4 s at 104k, k =
+//! 100) and heat-kernel features at the tracker's diffusion times do not need that
+//! density. [`simplify`] brings a mesh down to a target vertex count by collapsing edges
+//! in the order of Garland and Heckbert's quadric error, each a *half-edge* collapse: one
+//! end is removed and the other stays where it is. So the result's vertices are a subset
+//! of the input's, with the file's positions and [`Mesh::source_index`], and every output
+//! of the program still names vertices of the input file.
+//!
+//! A collapse is refused when it would change the topology or spoil the triangles:
+//! - the two ends must share exactly the neighbours of the faces on their edge (the link
+//!   condition), so the surface stays manifold and no hole closes;
+//! - a boundary vertex only moves along its boundary (onto a neighbour on the same
+//!   boundary edge), so the scan's outline keeps its vertices' positions; boundary edges
+//!   also carry a quadric that penalises moving the outline sideways;
+//! - no remaining face may flip (its normal turning by more than 60 degrees) or become a
+//!   sliver (shape quality `4 sqrt(3) A / sum(l^2)` below [`SimplifyParams::min_quality`],
+//!   1 for an equilateral triangle);
+//! - non-manifold vertices are left alone.
+//!
+//! Ties are broken by vertex index, so the same input gives the same output.
+//!
+//! ```
+//! use hkt_track::mesh::{shapes, simplify::{simplify, SimplifyParams}};
+//! let sphere = shapes::icosphere(4); // 2,562 vertices
+//! let out = simplify(&sphere, &SimplifyParams { target_vertices: 600, ..Default::default() });
+//! assert!(out.mesh.vertex_count() <= 600);
+//! // Kept vertices sit where they were in the input.
+//! let v = 7;
+//! let src = out.mesh.source_index[v] as usize;
+//! assert_eq!(out.mesh.positions[v], sphere.positions[src]);
+//! ```
+
+use std::cmp::Ordering;
+
+use super::{cross, dot, norm, sub, Mesh};
+
+/// Parameters of [`simplify`] (the `[mesh.simplify]` section of the configuration).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimplifyParams {
+    /// Meshes with more vertices than this are simplified to this many (or as close as
+    /// the rules allow); 0: never.
+    pub target_vertices: usize,
+    /// Smallest shape quality of a triangle a collapse may create (0..1).
+    pub min_quality: f64,
+    /// Weight of the boundary-edge quadrics relative to the face quadrics.
+    pub boundary_weight: f64,
+}
+
+impl Default for SimplifyParams {
+    fn default() -> Self {
+        Self {
+            target_vertices: 0,
+            min_quality: 0.15,
+            boundary_weight: 10.0,
+        }
+    }
+}
+
+impl SimplifyParams {
+    /// The first out-of-range field, as (key, message).
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        if self.target_vertices != 0 && self.target_vertices < 100 {
+            return Err((
+                "target_vertices",
+                format!(
+                    "must be 0 (off) or at least 100, got {}",
+                    self.target_vertices
+                ),
+            ));
+        }
+        if !(self.min_quality >= 0.0 && self.min_quality < 1.0) {
+            return Err((
+                "min_quality",
+                format!("must be in [0, 1), got {}", self.min_quality),
+            ));
+        }
+        if !(self.boundary_weight >= 0.0 && self.boundary_weight.is_finite()) {
+            return Err((
+                "boundary_weight",
+                format!("must be finite and >= 0, got {}", self.boundary_weight),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// What [`simplify`] did.
+#[derive(Clone, Debug)]
+pub struct Simplified {
+    /// The simplified mesh: a subset of the input's vertices (file positions and
+    /// `source_index` kept), renumbered in their input order.
+    pub mesh: Mesh,
+    /// For each vertex of `mesh`, its index in the input mesh.
+    pub kept: Vec<u32>,
+    /// Collapses done.
+    pub collapses: usize,
+    /// Largest quadric error of a collapse done, in squared lengths of the mesh's units.
+    pub max_error: f64,
+}
+
+/// Symmetric 4x4 quadric stored as its 10 upper entries.
+#[derive(Clone, Copy, Debug, Default)]
+struct Quadric([f64; 10]);
+
+impl Quadric {
+    /// `w (n.x + d)^2` for the plane `n.x + d = 0` (n unit).
+    fn plane(n: [f64; 3], d: f64, w: f64) -> Self {
+        let [a, b, c] = n;
+        Quadric([
+            w * a * a,
+            w * a * b,
+            w * a * c,
+            w * a * d,
+            w * b * b,
+            w * b * c,
+            w * b * d,
+            w * c * c,
+            w * c * d,
+            w * d * d,
+        ])
+    }
+
+    fn add(&mut self, o: &Quadric) {
+        for (x, y) in self.0.iter_mut().zip(o.0.iter()) {
+            *x += y;
+        }
+    }
+
+    fn eval(&self, p: [f64; 3]) -> f64 {
+        let q = &self.0;
+        let [x, y, z] = p;
+        q[0] * x * x
+            + 2.0 * q[1] * x * y
+            + 2.0 * q[2] * x * z
+            + 2.0 * q[3] * x
+            + q[4] * y * y
+            + 2.0 * q[5] * y * z
+            + 2.0 * q[6] * y
+            + q[7] * z * z
+            + 2.0 * q[8] * z
+            + q[9]
+    }
+}
+
+/// A candidate collapse `from -> to` with its cost.
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    cost: f64,
+    from: u32,
+    to: u32,
+}
+
+impl Candidate {
+    /// The cheapest first, then the lowest indices (so ties do not depend on the heap).
+    fn before(&self, o: &Candidate) -> bool {
+        self.cost
+            .total_cmp(&o.cost)
+            .then_with(|| self.from.cmp(&o.from))
+            .then_with(|| self.to.cmp(&o.to))
+            == Ordering::Less
+    }
+}
+
+/// A binary min-heap of at most one candidate per vertex, updated in place when a
+/// vertex's best collapse changes (a heap of every candidate ever queued grew to ~8 per
+/// collapse, and popping it was a fifth of the run).
+struct CandidateHeap {
+    heap: Vec<Candidate>,
+    /// Where each vertex's candidate sits in `heap` (`u32::MAX`: none).
+    pos: Vec<u32>,
+}
+
+impl CandidateHeap {
+    fn new(n: usize) -> Self {
+        Self {
+            heap: Vec::with_capacity(n),
+            pos: vec![u32::MAX; n],
+        }
+    }
+
+    fn swap(&mut self, i: usize, j: usize) {
+        self.heap.swap(i, j);
+        self.pos[self.heap[i].from as usize] = i as u32;
+        self.pos[self.heap[j].from as usize] = j as u32;
+    }
+
+    fn up(&mut self, mut i: usize) {
+        while i > 0 {
+            let p = (i - 1) / 2;
+            if !self.heap[i].before(&self.heap[p]) {
+                break;
+            }
+            self.swap(i, p);
+            i = p;
+        }
+    }
+
+    fn down(&mut self, mut i: usize) {
+        loop {
+            let (l, r) = (2 * i + 1, 2 * i + 2);
+            let mut m = i;
+            if l < self.heap.len() && self.heap[l].before(&self.heap[m]) {
+                m = l;
+            }
+            if r < self.heap.len() && self.heap[r].before(&self.heap[m]) {
+                m = r;
+            }
+            if m == i {
+                break;
+            }
+            self.swap(i, m);
+            i = m;
+        }
+    }
+
+    /// Sets (or replaces) the candidate of vertex `c.from`.
+    fn set(&mut self, c: Candidate) {
+        let v = c.from as usize;
+        match self.pos[v] {
+            u32::MAX => {
+                self.heap.push(c);
+                let i = self.heap.len() - 1;
+                self.pos[v] = i as u32;
+                self.up(i);
+            }
+            i => {
+                let i = i as usize;
+                self.heap[i] = c;
+                self.up(i);
+                self.down(self.pos[v] as usize);
+            }
+        }
+    }
+
+    /// Removes vertex `v`'s candidate, if any.
+    fn remove(&mut self, v: u32) {
+        let i = self.pos[v as usize];
+        if i == u32::MAX {
+            return;
+        }
+        let i = i as usize;
+        let last = self.heap.len() - 1;
+        self.swap(i, last);
+        self.heap.pop();
+        self.pos[v as usize] = u32::MAX;
+        if i < self.heap.len() {
+            self.up(i);
+            self.down(i);
+        }
+    }
+
+    /// Where vertex `v`'s queued candidate collapses to.
+    fn target_of(&self, v: u32) -> Option<u32> {
+        let i = self.pos[v as usize];
+        (i != u32::MAX).then(|| self.heap[i as usize].to)
+    }
+
+    fn pop(&mut self) -> Option<Candidate> {
+        let c = *self.heap.first()?;
+        self.remove(c.from);
+        Some(c)
+    }
+}
+
+/// Shape quality `4 sqrt(3) A / (l1^2 + l2^2 + l3^2)` and the scaled normal.
+fn quality(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> (f64, [f64; 3]) {
+    let n = cross(sub(b, a), sub(c, a));
+    let area = 0.5 * norm(n);
+    let l = dot(sub(b, a), sub(b, a)) + dot(sub(c, b), sub(c, b)) + dot(sub(a, c), sub(a, c));
+    let q = if l > 0.0 {
+        4.0 * 3f64.sqrt() * area / l
+    } else {
+        0.0
+    };
+    (q, n)
+}
+
+struct State<'a> {
+    pos: &'a [[f64; 3]],
+    faces: Vec<[u32; 3]>,
+    face_alive: Vec<bool>,
+    /// Live faces around each vertex.
+    vf: Vec<Vec<u32>>,
+    alive: Vec<bool>,
+    boundary: Vec<bool>,
+    locked: Vec<bool>,
+    /// Neighbours `v` may not collapse onto, as found since `v` last changed.
+    refused: Vec<Vec<u32>>,
+    quadric: Vec<Quadric>,
+    /// Reused neighbour list (no allocation per queued vertex).
+    scratch: Vec<u32>,
+    /// Reused neighbour lists of [`State::allowed`].
+    link: (Vec<u32>, Vec<u32>),
+}
+
+impl State<'_> {
+    /// Neighbours of `v` (sorted, unique) into `out`.
+    fn neighbours_into(&mut self, v: u32, out: &mut Vec<u32>) {
+        out.clear();
+        for &f in &self.vf[v as usize] {
+            for &w in &self.faces[f as usize] {
+                if w != v {
+                    out.push(w);
+                }
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+    }
+
+    /// Neighbours of `v` (sorted, unique).
+    fn neighbours(&mut self, v: u32) -> Vec<u32> {
+        let mut out = Vec::with_capacity(16);
+        self.neighbours_into(v, &mut out);
+        out
+    }
+
+    fn cost(&self, from: u32, to: u32) -> f64 {
+        let mut q = self.quadric[from as usize];
+        q.add(&self.quadric[to as usize]);
+        q.eval(self.pos[to as usize]).max(0.0)
+    }
+
+    /// Whether `from -> to` keeps the mesh manifold, its outline and its triangles.
+    fn allowed(&mut self, from: u32, to: u32, min_quality: f64) -> bool {
+        let (mut nu, mut nv) = std::mem::take(&mut self.link);
+        let ok = self.allowed_with(from, to, min_quality, &mut nu, &mut nv);
+        self.link = (nu, nv);
+        ok
+    }
+
+    /// [`State::allowed`] with its two neighbour lists as scratch.
+    fn allowed_with(
+        &mut self,
+        from: u32,
+        to: u32,
+        min_quality: f64,
+        nu: &mut Vec<u32>,
+        nv: &mut Vec<u32>,
+    ) -> bool {
+        let (fu, tu) = (from as usize, to as usize);
+        if !self.alive[fu] || !self.alive[tu] || self.locked[fu] {
+            return false;
+        }
+        self.neighbours_into(from, nu);
+        self.neighbours_into(to, nv);
+        // The faces on the edge and their third corners.
+        let (mut shared, mut opposite) = (0usize, [u32::MAX; 2]);
+        for &f in &self.vf[fu] {
+            let t = self.faces[f as usize];
+            if t.contains(&to) {
+                if shared == 2 {
+                    return false;
+                }
+                opposite[shared] = t
+                    .into_iter()
+                    .find(|&w| w != from && w != to)
+                    .unwrap_or(from);
+                shared += 1;
+            }
+        }
+        if shared == 0 {
+            return false;
+        }
+        let edge_is_boundary = shared == 1;
+        // A boundary vertex moves only along its boundary, an interior one not onto it
+        // along an edge of the boundary.
+        if self.boundary[fu] != edge_is_boundary {
+            return false;
+        }
+        let opposite = &mut opposite[..shared];
+        opposite.sort_unstable();
+        // Link condition: the common neighbours are exactly the edge faces' third corners.
+        let (mut i, mut j, mut common) = (0, 0, 0usize);
+        while i < nu.len() && j < nv.len() {
+            match nu[i].cmp(&nv[j]) {
+                Ordering::Less => i += 1,
+                Ordering::Greater => j += 1,
+                Ordering::Equal => {
+                    if common >= shared || opposite[common] != nu[i] {
+                        return false;
+                    }
+                    common += 1;
+                    i += 1;
+                    j += 1;
+                }
+            }
+        }
+        if common != shared {
+            return false;
+        }
+        // A triangle (or a tetrahedron's worth) would fold onto itself.
+        if nu.len() <= 2 || (nv.len() <= 3 && !self.boundary[tu]) {
+            return false;
+        }
+        // The faces that move: no flip, no sliver.
+        let pt = self.pos[tu];
+        for &f in &self.vf[fu] {
+            let t = self.faces[f as usize];
+            if t.contains(&to) {
+                continue;
+            }
+            let p = t.map(|w| self.pos[w as usize]);
+            let (_, n_old) = quality(p[0], p[1], p[2]);
+            let moved = t.map(|w| if w == from { pt } else { self.pos[w as usize] });
+            let (q_new, n_new) = quality(moved[0], moved[1], moved[2]);
+            if q_new < min_quality {
+                return false;
+            }
+            // Normal turned by more than 60 degrees.
+            if dot(n_old, n_new) < 0.5 * norm(n_old) * norm(n_new) {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Removes `from`, its faces moving to `to`; the (one or two) faces on the edge die
+    /// and leave their corners' face lists at once, so those lists hold live faces only.
+    fn collapse(&mut self, from: u32, to: u32) {
+        let faces = std::mem::take(&mut self.vf[from as usize]);
+        for &f in &faces {
+            let t = &mut self.faces[f as usize];
+            if t.contains(&to) {
+                self.face_alive[f as usize] = false;
+                for &w in t.iter() {
+                    if w != from {
+                        let list = &mut self.vf[w as usize];
+                        if let Some(i) = list.iter().position(|&g| g == f) {
+                            list.swap_remove(i);
+                        }
+                    }
+                }
+            } else {
+                for w in t.iter_mut() {
+                    if *w == from {
+                        *w = to;
+                    }
+                }
+                self.vf[to as usize].push(f);
+            }
+        }
+        self.alive[from as usize] = false;
+        let q = self.quadric[from as usize];
+        self.quadric[to as usize].add(&q);
+    }
+
+    /// Queue the cheapest collapse out of `v` onto a neighbour not in `refused[v]`,
+    /// replacing `v`'s previous candidate (whether it is allowed is checked when it is
+    /// popped: the neighbourhood may change before then).
+    fn queue_from(&mut self, v: u32, heap: &mut CandidateHeap) {
+        if !self.alive[v as usize] || self.locked[v as usize] {
+            heap.remove(v);
+            return;
+        }
+        let mut best: Option<Candidate> = None;
+        let mut around = std::mem::take(&mut self.scratch);
+        self.neighbours_into(v, &mut around);
+        for &w in &around {
+            if self.refused[v as usize].contains(&w) {
+                continue;
+            }
+            let c = Candidate {
+                cost: self.cost(v, w),
+                from: v,
+                to: w,
+            };
+            if best.is_none_or(|b| c.before(&b)) {
+                best = Some(c);
+            }
+        }
+        self.scratch = around;
+        match best {
+            Some(c) => heap.set(c),
+            None => heap.remove(v),
+        }
+    }
+}
+
+/// Simplifies `mesh` to at most `params.target_vertices` vertices where the rules above
+/// allow (a mesh already at or below the target, or a target of 0, comes back
+/// unchanged). See the module documentation.
+pub fn simplify(mesh: &Mesh, params: &SimplifyParams) -> Simplified {
+    let n = mesh.vertex_count();
+    if params.target_vertices == 0 || n <= params.target_vertices {
+        return Simplified {
+            mesh: mesh.clone(),
+            kept: (0..n as u32).collect(),
+            collapses: 0,
+            max_error: 0.0,
+        };
+    }
+    let boundary = super::topology::boundary_vertices(mesh);
+    let mut locked = vec![false; n];
+    for v in super::topology::non_manifold_vertices(mesh) {
+        locked[v as usize] = true;
+    }
+    for e in super::topology::non_manifold_edges(mesh) {
+        locked[e[0] as usize] = true;
+        locked[e[1] as usize] = true;
+    }
+    let mut vf: Vec<Vec<u32>> = vec![Vec::new(); n];
+    let mut quadric = vec![Quadric::default(); n];
+    for (f, t) in mesh.faces.iter().enumerate() {
+        let p = t.map(|w| mesh.positions[w as usize]);
+        let nrm = cross(sub(p[1], p[0]), sub(p[2], p[0]));
+        let len = norm(nrm);
+        for &w in t {
+            vf[w as usize].push(f as u32);
+        }
+        if len.is_nan() || len <= 0.0 {
+            continue;
+        }
+        let unit = [nrm[0] / len, nrm[1] / len, nrm[2] / len];
+        let q = Quadric::plane(unit, -dot(unit, p[0]), 0.5 * len);
+        for &w in t {
+            quadric[w as usize].add(&q);
+        }
+    }
+    // Boundary edges: a plane through the edge, perpendicular to its face.
+    for b in super::topology::boundary_edges(mesh) {
+        let (a, c) = (b[0] as usize, b[1] as usize);
+        let Some(&f) = vf[a]
+            .iter()
+            .find(|&&f| mesh.faces[f as usize].contains(&b[1]))
+        else {
+            continue;
+        };
+        let t = mesh.faces[f as usize];
+        let p = t.map(|w| mesh.positions[w as usize]);
+        let fn_ = cross(sub(p[1], p[0]), sub(p[2], p[0]));
+        let e = sub(mesh.positions[c], mesh.positions[a]);
+        let perp = cross(e, fn_);
+        let len = norm(perp);
+        if len.is_nan() || len <= 0.0 {
+            continue;
+        }
+        let unit = [perp[0] / len, perp[1] / len, perp[2] / len];
+        let w = params.boundary_weight * dot(e, e);
+        let q = Quadric::plane(unit, -dot(unit, mesh.positions[a]), w);
+        quadric[a].add(&q);
+        quadric[c].add(&q);
+    }
+    let mut st = State {
+        pos: &mesh.positions,
+        faces: mesh.faces.clone(),
+        face_alive: vec![true; mesh.faces.len()],
+        vf,
+        alive: vec![true; n],
+        boundary,
+        locked,
+        refused: vec![Vec::new(); n],
+        quadric,
+        scratch: Vec::with_capacity(32),
+        link: (Vec::with_capacity(32), Vec::with_capacity(32)),
+    };
+    let mut heap = CandidateHeap::new(n);
+    for v in 0..n as u32 {
+        st.queue_from(v, &mut heap);
+    }
+    let mut left = n;
+    let mut collapses = 0;
+    let mut max_error = 0.0f64;
+    while left > params.target_vertices {
+        let Some(c) = heap.pop() else { break };
+        if !st.alive[c.to as usize] || !st.allowed(c.from, c.to, params.min_quality) {
+            st.refused[c.from as usize].push(c.to);
+            st.queue_from(c.from, &mut heap);
+            continue;
+        }
+        let ring = st.neighbours(c.from);
+        st.collapse(c.from, c.to);
+        max_error = max_error.max(c.cost);
+        collapses += 1;
+        left -= 1;
+        // The kept vertex and the removed one's neighbours have new neighbourhoods (so
+        // their refusals may no longer hold); the kept vertex's other neighbours only see
+        // its quadric grow, which matters where their candidate collapses onto it.
+        for &w in ring.iter().chain(std::iter::once(&c.to)) {
+            st.refused[w as usize].clear();
+            st.queue_from(w, &mut heap);
+        }
+        for w in st.neighbours(c.to) {
+            if ring.binary_search(&w).is_err() && heap.target_of(w) == Some(c.to) {
+                st.queue_from(w, &mut heap);
+            }
+        }
+    }
+    // Compact: kept vertices in input order.
+    let mut new_index = vec![u32::MAX; n];
+    let mut kept = Vec::with_capacity(left);
+    for (v, slot) in new_index.iter_mut().enumerate() {
+        if st.alive[v] {
+            *slot = kept.len() as u32;
+            kept.push(v as u32);
+        }
+    }
+    let faces: Vec<[u32; 3]> = st
+        .faces
+        .iter()
+        .zip(&st.face_alive)
+        .filter(|(_, &a)| a)
+        .map(|(t, _)| t.map(|w| new_index[w as usize]))
+        .collect();
+    let out = Mesh {
+        positions: kept.iter().map(|&v| mesh.positions[v as usize]).collect(),
+        faces,
+        source_index: kept
+            .iter()
+            .map(|&v| mesh.source_index.get(v as usize).copied().unwrap_or(v))
+            .collect(),
+    };
+    Simplified {
+        mesh: out,
+        kept,
+        collapses,
+        max_error,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::{shapes, topology};
+
+    fn euler(m: &Mesh) -> i64 {
+        let e = topology::edges(m).edges.len() as i64;
+        m.vertex_count() as i64 - e + m.face_count() as i64
+    }
+
+    #[test]
+    fn sphere_keeps_topology_positions_and_area() {
+        let s = shapes::icosphere(4);
+        let out = simplify(
+            &s,
+            &SimplifyParams {
+                target_vertices: 500,
+                ..Default::default()
+            },
+        );
+        let m = &out.mesh;
+        assert_eq!(m.vertex_count(), 500);
+        assert_eq!(out.collapses, s.vertex_count() - 500);
+        assert_eq!(euler(m), 2);
+        assert!(topology::boundary_edges(m).is_empty());
+        assert!(topology::non_manifold_edges(m).is_empty());
+        assert!(topology::non_manifold_vertices(m).is_empty());
+        for (v, &src) in m.source_index.iter().enumerate() {
+            assert_eq!(m.positions[v], s.positions[src as usize]);
+        }
+        let rel = (m.total_area() - s.total_area()).abs() / s.total_area();
+        assert!(rel < 0.03, "area changed by {rel}");
+        // Every triangle keeps its orientation (outward on the sphere) and a sane shape.
+        for f in 0..m.face_count() {
+            let c = m.corners(f);
+            let (q, n) = quality(c[0], c[1], c[2]);
+            assert!(q >= 0.15, "face {f} quality {q}");
+            assert!(dot(n, c[0]) > 0.0, "face {f} flipped");
+        }
+    }
+
+    #[test]
+    fn open_grid_keeps_its_outline() {
+        let g = shapes::grid(40, 30);
+        let loops_before = topology::boundary_loops(&g).len();
+        let out = simplify(
+            &g,
+            &SimplifyParams {
+                target_vertices: 300,
+                ..Default::default()
+            },
+        );
+        let m = &out.mesh;
+        assert!(m.vertex_count() <= 300, "{}", m.vertex_count());
+        assert_eq!(topology::boundary_loops(m).len(), loops_before);
+        assert_eq!(euler(m), 1);
+        // The outline's corners stay (the boundary only moves along itself).
+        let xs: Vec<f64> = m.positions.iter().map(|p| p[0]).collect();
+        let ys: Vec<f64> = m.positions.iter().map(|p| p[1]).collect();
+        let bx = |v: &[f64]| {
+            (
+                v.iter().cloned().fold(f64::INFINITY, f64::min),
+                v.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+            )
+        };
+        let gx: Vec<f64> = g.positions.iter().map(|p| p[0]).collect();
+        let gy: Vec<f64> = g.positions.iter().map(|p| p[1]).collect();
+        assert_eq!(bx(&xs), bx(&gx));
+        assert_eq!(bx(&ys), bx(&gy));
+        let rel = (m.total_area() - g.total_area()).abs() / g.total_area();
+        assert!(rel < 1e-9, "a flat grid's area changed by {rel}");
+    }
+
+    /// A real open scan (a piece of james.obj: holes, several components, non-manifold
+    /// vertices) at half its vertices: no new non-manifold element, the same holes.
+    #[test]
+    fn real_open_scan_keeps_its_holes() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/james_piece.obj");
+        let scan = crate::mesh::io::load(&path).unwrap().mesh;
+        let n = scan.vertex_count();
+        let out = simplify(
+            &scan,
+            &SimplifyParams {
+                target_vertices: n / 2,
+                ..Default::default()
+            },
+        );
+        let m = &out.mesh;
+        assert!(
+            m.vertex_count() <= n / 2 + n / 20,
+            "{} of {n}",
+            m.vertex_count()
+        );
+        assert_eq!(
+            topology::boundary_loops(m).len(),
+            topology::boundary_loops(&scan).len()
+        );
+        assert_eq!(topology::components(m).0, topology::components(&scan).0);
+        assert!(topology::non_manifold_edges(m).len() <= topology::non_manifold_edges(&scan).len());
+        assert!(
+            topology::non_manifold_vertices(m).len()
+                <= topology::non_manifold_vertices(&scan).len()
+        );
+        for (v, &k) in out.kept.iter().enumerate() {
+            assert_eq!(m.positions[v], scan.positions[k as usize]);
+            assert_eq!(m.source_index[v], scan.source_index[k as usize]);
+        }
+        let rel = (m.total_area() - scan.total_area()).abs() / scan.total_area();
+        assert!(rel < 0.02, "area changed by {rel}");
+    }
+
+    #[test]
+    fn deterministic_and_source_numbering_kept() {
+        let mut s = shapes::icosphere(3);
+        // A file numbering that is not the identity.
+        s.source_index = (0..s.vertex_count() as u32).map(|i| 1000 + 3 * i).collect();
+        let p = SimplifyParams {
+            target_vertices: 200,
+            ..Default::default()
+        };
+        let a = simplify(&s, &p);
+        let b = simplify(&s, &p);
+        assert_eq!(a.mesh, b.mesh);
+        for (v, &k) in a.kept.iter().enumerate() {
+            assert_eq!(a.mesh.source_index[v], 1000 + 3 * k);
+        }
+    }
+
+    #[test]
+    fn small_mesh_or_target_zero_unchanged() {
+        let s = shapes::icosphere(3);
+        for target in [0, 642, 5000] {
+            let p = SimplifyParams {
+                target_vertices: target,
+                ..Default::default()
+            };
+            let out = simplify(&s, &p);
+            assert_eq!(out.mesh, s);
+            assert_eq!(out.collapses, 0);
+        }
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let bad = |p: SimplifyParams| p.check().unwrap_err().0;
+        let d = SimplifyParams::default();
+        assert!(d.check().is_ok());
+        assert_eq!(
+            bad(SimplifyParams {
+                target_vertices: 10,
+                ..d
+            }),
+            "target_vertices"
+        );
+        assert_eq!(
+            bad(SimplifyParams {
+                min_quality: 1.0,
+                ..d
+            }),
+            "min_quality"
+        );
+        assert_eq!(
+            bad(SimplifyParams {
+                boundary_weight: f64::NAN,
+                ..d
+            }),
+            "boundary_weight"
+        );
+    }
+}
