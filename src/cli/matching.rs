@@ -40,6 +40,7 @@ use serde_json::json;
 
 use crate::hkt::{self, MatchParams, Method, Shape};
 use crate::mesh::io::load;
+use crate::mesh::simplify::{simplify as simplify_mesh, SimplifyParams};
 use crate::mesh::smooth::{denoise, SmoothParams};
 use crate::spectrum::{self, EigenParams};
 
@@ -72,6 +73,11 @@ pub struct Args {
     /// closed one is then matched through virtual depth scans of it: `[match.views]`).
     #[arg(long)]
     pub no_views: bool,
+    /// Simplify a scan with more vertices than this to this many before matching (quadric
+    /// half-edge collapses that keep file vertices, so the matches still name them;
+    /// default: the config's mesh.simplify.target_vertices, else never).
+    #[arg(long, value_name = "VERTICES")]
+    pub simplify: Option<usize>,
 }
 
 fn ms(t: Instant) -> f64 {
@@ -85,10 +91,15 @@ pub const DEFAULT_K: usize = 200;
 /// Run the subcommand.
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let t_total = Instant::now();
-    let (mut mp, mut ep, smooth) = match &args.config {
+    let (mut mp, mut ep, smooth, mut simplify) = match &args.config {
         Some(path) => {
             let cfg = crate::config::Config::load(path)?;
-            (cfg.matching.params(), cfg.eigen.params(), cfg.mesh.smooth)
+            (
+                cfg.matching.params(),
+                cfg.eigen.params(),
+                cfg.mesh.smooth,
+                cfg.mesh.simplify,
+            )
         }
         None => (
             MatchParams::default(),
@@ -102,8 +113,15 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                 iterations: 0,
                 ..SmoothParams::default()
             },
+            SimplifyParams::default(),
         ),
     };
+    if let Some(v) = args.simplify {
+        simplify.target_vertices = v;
+        if let Err((_, message)) = simplify.check() {
+            anyhow::bail!("--simplify {message}");
+        }
+    }
     mp.features.set_pair_floor();
     if args.one_level {
         mp.one_level = true;
@@ -130,7 +148,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         let t = Instant::now();
         let loaded = load(path).with_context(|| format!("loading {}", path.display()))?;
         timings.insert(format!("load_{tag}"), json!(ms(t)));
-        let mut mesh = loaded.mesh;
+        let t = Instant::now();
+        let mut mesh = simplify_mesh(&loaded.mesh, &simplify).mesh;
+        timings.insert(format!("simplify_{tag}"), json!(ms(t)));
         // As the tracker does with the same config: the spectrum of denoised positions.
         let d = denoise(&mesh, &smooth);
         denoised.insert(

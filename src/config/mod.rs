@@ -25,6 +25,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::hkt::{MatchError, MatchParams};
+use crate::mesh::simplify::SimplifyParams;
 use crate::mesh::smooth::SmoothParams;
 use crate::spectrum::{EigenParams, MassKind, OperatorKind};
 
@@ -124,6 +125,10 @@ pub struct MeshSection {
     /// default (range scans are noisy, and the noise makes HKS maxima at its scale);
     /// connectivity and vertex numbering are kept, outputs give the file's positions.
     pub smooth: SmoothParams,
+    /// `[mesh.simplify]`: dense frames brought down to a vertex count by quadric
+    /// half-edge collapses ([`crate::mesh::simplify`]), off by default; the kept
+    /// vertices are the file's, so outputs still name file vertices.
+    pub simplify: SimplifyParams,
 }
 
 /// `[eigen]`: the eigensolve of every frame.
@@ -475,6 +480,9 @@ impl Config {
         }
         if let Err((key, message)) = self.mesh.smooth.check() {
             return Err(bad(&format!("mesh.smooth.{key}"), message));
+        }
+        if let Err((key, message)) = self.mesh.simplify.check() {
+            return Err(bad(&format!("mesh.simplify.{key}"), message));
         }
         if !(1..=64).contains(&self.pipeline.queue_depth) {
             return Err(bad(

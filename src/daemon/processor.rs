@@ -157,6 +157,34 @@ fn load_mesh(path: &Path, max_vertices: usize) -> Result<LoadedFrame, FrameError
     })
 }
 
+/// Brings a dense frame down to `params.target_vertices` ([`crate::mesh::simplify`]);
+/// the kept vertices keep their file numbers, so every output still names file
+/// vertices. Counted in the frame's clean-up record and logged.
+fn simplify_frame(
+    frame: &mut LoadedFrame,
+    params: &crate::mesh::simplify::SimplifyParams,
+    path: &Path,
+) {
+    let before = frame.mesh.vertex_count();
+    if params.target_vertices == 0 || before <= params.target_vertices {
+        return;
+    }
+    let t = Instant::now();
+    let out = crate::mesh::simplify::simplify(&frame.mesh, params);
+    let after = out.mesh.vertex_count();
+    tracing::info!(
+        path = %path.display(),
+        before,
+        after,
+        ms = t.elapsed().as_secs_f64() * 1e3,
+        "simplified frame"
+    );
+    frame.mesh = out.mesh;
+    if let Some(c) = frame.clean.as_mut() {
+        c.vertices_simplified = before - after;
+    }
+}
+
 /// Eigensolver tolerances (`EigenParams::tol`) from which from which the Dirichlet solve is
 /// warm-started from the previous frame's Dirichlet spectrum (tighter: cold).
 const WARM_DIRICHLET_MIN_TOL: f64 = 1e-5;
@@ -166,6 +194,9 @@ const WARM_DIRICHLET_MIN_TOL: f64 = 1e-5;
 pub struct HktProcessor {
     /// Denoising of the positions before the spectrum (`iterations = 0`: none).
     pub smooth: crate::mesh::smooth::SmoothParams,
+    /// Simplification of dense frames when they are loaded (`target_vertices = 0`:
+    /// none).
+    pub simplify: crate::mesh::simplify::SimplifyParams,
     /// Eigensolver parameters.
     pub eigen: EigenParams,
     /// Warm-start from the previous frame.
@@ -186,6 +217,7 @@ impl HktProcessor {
         matching.features.min_features.get_or_insert(0);
         Self {
             smooth: cfg.mesh.smooth,
+            simplify: cfg.mesh.simplify,
             eigen: cfg.eigen.params(),
             warm_start: cfg.eigen.warm_start,
             matching,
@@ -201,7 +233,9 @@ impl FrameProcessor for HktProcessor {
     type Shape = hkt::Shape;
 
     fn load(&self, path: &Path, max_vertices: usize) -> Result<LoadedFrame, FrameError> {
-        load_mesh(path, max_vertices)
+        let mut frame = load_mesh(path, max_vertices)?;
+        simplify_frame(&mut frame, &self.simplify, path);
+        Ok(frame)
     }
 
     fn analyse(

@@ -135,6 +135,10 @@ pub struct CleanRecord {
     pub faces_dropped: usize,
     /// Vertices dropped (unreferenced, in small components); the outputs never name them.
     pub vertices_dropped: usize,
+    /// Vertices removed by simplifying a dense frame (`[mesh.simplify]`); the outputs
+    /// never name them either.
+    #[serde(default)]
+    pub vertices_simplified: usize,
 }
 
 impl CleanRecord {
@@ -147,6 +151,7 @@ impl CleanRecord {
             non_manifold_vertices: r.non_manifold_vertices,
             faces_dropped: r.faces_dropped(),
             vertices_dropped: r.vertices_dropped(),
+            vertices_simplified: 0,
         }
     }
 }

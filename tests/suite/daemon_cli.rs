@@ -349,6 +349,64 @@ fn kill_9_at_any_moment_then_restart_equals_an_uninterrupted_run() {
     assert_eq!(outputs(&out, &dir), expected);
 }
 
+/// `[mesh.simplify]`: frames above the target are tracked on a subset of their vertices,
+/// which the records count, and every reported point is still a vertex of the frame's
+/// file, at its file position.
+#[test]
+fn simplified_frames_report_file_vertices() {
+    use hkt_track::mesh::io::load;
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("capture");
+    make_frames(&dir, 3);
+    let out = tmp.path().join("out");
+    let cfg = write_config(tmp.path(), "[mesh.simplify]\ntarget_vertices = 600\n");
+    run_to_end(&dir, &out, &cfg);
+    let mut records = 0;
+    for frame in sim_frames(&dir) {
+        let file = load(&frame).unwrap().mesh;
+        let stem = frame.file_stem().unwrap().to_string_lossy().into_owned();
+        let rec = fs::read_dir(out.join("frames"))
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .find(|p| p.file_name().unwrap().to_string_lossy().starts_with(&stem))
+            .unwrap_or_else(|| panic!("no record for {stem}"));
+        let j: serde_json::Value =
+            serde_json::from_str(&fs::read_to_string(&rec).unwrap()).unwrap();
+        let n = j["vertex_count"].as_u64().unwrap() as usize;
+        let kept = j["mesh_vertex_count"].as_u64().unwrap() as usize;
+        assert_eq!(n, file.vertex_count());
+        assert!(kept <= 600, "{kept} vertices tracked");
+        assert_eq!(
+            j["clean"]["vertices_simplified"].as_u64().unwrap() as usize,
+            n - kept
+        );
+        let features = j["features"].as_array().unwrap();
+        assert!(features.len() >= 10, "{} features", features.len());
+        for f in features {
+            let v = f["vertex"].as_u64().unwrap() as usize;
+            let p: Vec<f64> = f["position"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect();
+            assert_eq!(
+                file.source_index[v] as usize, v,
+                "the test hand's PLY is clean"
+            );
+            for c in 0..3 {
+                assert!(
+                    (p[c] - file.positions[v][c]).abs() < 1e-6,
+                    "vertex {v}: {p:?}"
+                );
+            }
+        }
+        records += 1;
+    }
+    assert_eq!(records, 3);
+}
+
 #[test]
 fn bad_configuration_is_refused_naming_the_key() {
     let tmp = tempfile::tempdir().unwrap();
@@ -357,6 +415,10 @@ fn bad_configuration_is_refused_naming_the_key() {
     for (extra, key) in [
         ("[tracks]\nmax_gapp = 2\n", "max_gapp"),
         ("[pipeline]\nqueue_depth = 0\n", "pipeline.queue_depth"),
+        (
+            "[mesh.simplify]\ntarget_vertices = 50\n",
+            "mesh.simplify.target_vertices",
+        ),
     ] {
         let cfg = tmp.path().join("bad.toml");
         fs::write(&cfg, extra).unwrap();

@@ -117,3 +117,77 @@ fn complete_body_against_a_capture_goes_through_virtual_scans() {
     assert!(direct * 3 <= matches.len(), "direct {direct}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `--simplify`: both scans brought down to a third of their vertices (each its own
+/// subset: the second file is the first with its vertices in another order), and the
+/// matches still name vertices of the input files: their two ends lie at the same place.
+#[test]
+fn simplified_scans_still_name_file_vertices() {
+    use hkt_track::mesh::io::{load, save_ply};
+    use hkt_track::mesh::Mesh;
+    let dir = std::env::temp_dir().join(format!("hkt-match-simplify-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let frames = dir.join("frames");
+    let st = Command::new(BIN)
+        .args(["simulate", "--frames", "1", "--fast", "--out"])
+        .arg(&frames)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let a_path = frames.join("frame_0000.ply");
+    let a = load(&a_path).unwrap();
+    let shuffled = crate::matching_util::shuffled(&a.mesh, 11);
+    let b_path = dir.join("shuffled.ply");
+    save_ply(
+        &b_path,
+        &Mesh::new(shuffled.positions, shuffled.faces),
+        None,
+    )
+    .unwrap();
+    let b = load(&b_path).unwrap();
+    let n = a.mesh.vertex_count();
+    let target = n / 3;
+    let target_arg = target.to_string();
+    let v = run_match(
+        &a_path,
+        &b_path,
+        &dir.join("simplified.json"),
+        &["--simplify", &target_arg, "--no-views"],
+    );
+    for side in ["a", "b"] {
+        assert!(
+            v[side]["vertices"].as_u64().unwrap() <= target as u64,
+            "{}",
+            v[side]
+        );
+        assert_eq!(v[side]["file_vertices"].as_u64().unwrap() as usize, n);
+    }
+    // File vertex -> position, for each file.
+    let by_file = |m: &Mesh| -> std::collections::HashMap<u32, [f64; 3]> {
+        m.source_index
+            .iter()
+            .copied()
+            .zip(m.positions.iter().copied())
+            .collect()
+    };
+    let (pa, pb) = (by_file(&a.mesh), by_file(&b.mesh));
+    let radius = 0.05 * a.mesh.total_area().sqrt();
+    let matches = v["matches"].as_array().unwrap();
+    assert!(matches.len() >= 20, "{} matches", matches.len());
+    let close = matches
+        .iter()
+        .filter(|m| {
+            let i = m["a"].as_u64().unwrap() as u32;
+            let j = m["b"].as_u64().unwrap() as u32;
+            let (x, y) = (pa[&i], pb[&j]);
+            let d = ((x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2) + (x[2] - y[2]).powi(2)).sqrt();
+            d <= radius
+        })
+        .count();
+    assert!(
+        close as f64 >= 0.9 * matches.len() as f64,
+        "{close} of {} matches within 5 % of sqrt(area)",
+        matches.len()
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
