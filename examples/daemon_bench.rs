@@ -8,7 +8,8 @@
 //! cargo run --release --example daemon_bench -- --frames 1000 --resolution 96 --k 24
 //! # options: --k K, --tol T (eigen.tol), --dirichlet-pairs P (match.dirichlet_pairs), --no-locate
 //! # (tracks.locate = false), --queue-depth D, --sample-s S, --out DIR (keep
-//! # the tracker's output there instead of a temp folder)
+//! # the tracker's output there instead of a temp folder), --simplify V
+//! # (mesh.simplify.target_vertices: dense frames, e.g. --resolution 1000, tracked at V)
 //! ```
 //!
 //! Frames come from the built-in simulator (dancing body, single-view depth capture),
@@ -63,6 +64,7 @@ fn main() -> anyhow::Result<()> {
     let mut no_locate = false;
     let mut dirichlet_pairs: Option<usize> = None;
     let mut keep_out: Option<std::path::PathBuf> = None;
+    let mut simplify: Option<usize> = None;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         let mut val = || {
@@ -79,6 +81,7 @@ fn main() -> anyhow::Result<()> {
             "--dirichlet-pairs" => dirichlet_pairs = Some(val()?.parse()?),
             "--out" => keep_out = Some(val()?.into()),
             "--no-locate" => no_locate = true,
+            "--simplify" => simplify = Some(val()?.parse()?),
             "--help" | "-h" => {
                 println!("daemon_bench [--frames N] [--resolution PX] [--k K] [--tol T] [--dirichlet-pairs P] [--no-locate] [--queue-depth D] [--sample-s S] [--out DIR]");
                 return Ok(());
@@ -113,6 +116,9 @@ fn main() -> anyhow::Result<()> {
     }
     if let Some(p) = dirichlet_pairs {
         config.matching.features.dirichlet_pairs = p;
+    }
+    if let Some(v) = simplify {
+        config.mesh.simplify.target_vertices = v;
     }
     config.pipeline.queue_depth = depth;
     config.validate("daemon_bench")?;
