@@ -905,7 +905,7 @@ fn solve_pencil_at(
     if nz >= k {
         // Only zero eigenvalues wanted: the indicator vectors are the answer.
         let lam = vec![0.0; nz];
-        let res = verify::residuals_of_null_space(l, mass, zbasis.as_ref(), k, params.tol);
+        let res = verify::residuals(l, mass, &lam, zbasis.as_ref(), k, params.tol);
         report.solve_ms = ms(t_solve);
         return finish(
             lam,

@@ -29,8 +29,8 @@ pub fn guard_tol(tol: f64) -> f64 {
 }
 
 /// Relative residuals `||L phi - lambda M phi|| / (max(|lambda|, floor) ||M phi||)` with
-/// `floor = 1e-3 * |lambda_last|` (see the module docs of [`super`]). `work` (n x nev)
-/// receives `L phi`.
+/// `floor = 1e-3 * |lambda_last|` (see the module docs of [`super`]), or `1e-3` of
+/// [`spectrum_bound`] when `lambda_last` is zero. `work` (n x nev) receives `L phi`.
 pub fn residuals_into(
     l: &SparseColMat<usize, f64>,
     mass: &[f64],
@@ -41,7 +41,14 @@ pub fn residuals_into(
     tol: f64,
 ) -> Residuals {
     super::split::sparse_matmul_cols(work.rb_mut(), l.as_ref(), phi);
-    residuals_from(work.rb(), mass, lam, phi, k, tol)
+    // The floor of |lambda| is a thousandth of the last eigenvalue, or of the spectrum's
+    // bound where every eigenvalue asked for is zero (to rounding): no more pairs wanted
+    // than the mesh has components. Dividing by that zero once gave 4e297 and a failed
+    // solve.
+    let bound = spectrum_bound(l, mass);
+    let last = lam.last().copied().unwrap_or(0.0).abs();
+    let scale = if last > 1e-8 * bound { last } else { bound };
+    residuals_with_floor(work.rb(), mass, lam, phi, k, tol, 1e-3 * scale)
 }
 
 /// [`residuals_into`] with `L phi` already computed.
@@ -59,7 +66,7 @@ pub fn residuals_from(
 }
 
 /// An upper bound on the pencil's eigenvalues (Gershgorin: `max_i sum_j |L_ij| / m_i`),
-/// the scale that relative residuals of zero eigenvalues are taken against.
+/// the scale that relative residuals are taken against when every eigenvalue is zero.
 pub fn spectrum_bound(l: &SparseColMat<usize, f64>, mass: &[f64]) -> f64 {
     let mut bound = 0.0f64;
     // L is symmetric: column sums are row sums.
@@ -70,23 +77,6 @@ pub fn spectrum_bound(l: &SparseColMat<usize, f64>, mass: &[f64]) -> f64 {
         }
     }
     bound
-}
-
-/// Residuals of pairs whose eigenvalues are all zero (the indicator vectors of the
-/// components, when no more is wanted): relative to `1e-3` of [`spectrum_bound`], as
-/// the last eigenvalue is the scale otherwise and is zero here.
-pub fn residuals_of_null_space(
-    l: &SparseColMat<usize, f64>,
-    mass: &[f64],
-    phi: MatRef<'_, f64>,
-    k: usize,
-    tol: f64,
-) -> Residuals {
-    let mut work = super::pool::zeros(phi.nrows(), phi.ncols());
-    super::split::sparse_matmul_cols(work.as_mut(), l.as_ref(), phi);
-    let lam = vec![0.0; phi.ncols()];
-    let floor = 1e-3 * spectrum_bound(l, mass);
-    residuals_with_floor(work.as_ref(), mass, &lam, phi, k, tol, floor)
 }
 
 /// [`residuals_from`] with the floor of `|lambda|` given.

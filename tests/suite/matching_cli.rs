@@ -26,10 +26,8 @@ fn run_match(a: &Path, b: &Path, out: &Path, extra: &[&str]) -> serde_json::Valu
     serde_json::from_slice(&std::fs::read(out).unwrap()).unwrap()
 }
 
-#[test]
-fn complete_body_against_a_capture_goes_through_virtual_scans() {
-    let dir = std::env::temp_dir().join(format!("hkt-match-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+/// One simulated depth capture of the body (`DIR/frames/frame_0000.ply`).
+fn simulate_one_capture(dir: &Path) -> PathBuf {
     let frames = dir.join("frames");
     let st = Command::new(BIN)
         .args(["simulate", "--frames", "1", "--fast", "--out"])
@@ -37,7 +35,14 @@ fn complete_body_against_a_capture_goes_through_virtual_scans() {
         .status()
         .unwrap();
     assert!(st.success());
-    let capture = frames.join("frame_0000.ply");
+    frames.join("frame_0000.ply")
+}
+
+#[test]
+fn complete_body_against_a_capture_goes_through_virtual_scans() {
+    let dir = std::env::temp_dir().join(format!("hkt-match-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let capture = simulate_one_capture(&dir);
 
     let v = run_match(&body(), &capture, &dir.join("views.json"), &[]);
     // The feature floor of a pairwise match is spelled out, not `null`.
@@ -127,14 +132,7 @@ fn simplified_scans_still_name_file_vertices() {
     use hkt_track::mesh::Mesh;
     let dir = std::env::temp_dir().join(format!("hkt-match-simplify-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let frames = dir.join("frames");
-    let st = Command::new(BIN)
-        .args(["simulate", "--frames", "1", "--fast", "--out"])
-        .arg(&frames)
-        .status()
-        .unwrap();
-    assert!(st.success());
-    let a_path = frames.join("frame_0000.ply");
+    let a_path = simulate_one_capture(&dir);
     let a = load(&a_path).unwrap();
     let shuffled = crate::matching_util::shuffled(&a.mesh, 11);
     let b_path = dir.join("shuffled.ply");

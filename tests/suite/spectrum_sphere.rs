@@ -117,6 +117,29 @@ fn only_zero_eigenvalues_wanted() {
         shapes::translated(&shapes::grid(8, 8), [0.0, 0.0, 5.0]),
     ];
     let m = shapes::union(&parts);
+    // Ten icosahedra (120 vertices) go to the dense solve, and there the guard band too
+    // (k + 6 pairs) holds only zero eigenvalues.
+    let many: Vec<_> = (0..10)
+        .map(|i| shapes::translated(&shapes::icosphere(0), [3.0 * i as f64, 0.0, 0.0]))
+        .collect();
+    let many = shapes::union(&many);
+    for k in [2, 4] {
+        let params = EigenParams {
+            k,
+            ..Default::default()
+        };
+        let (spec, report) = solve(&many, &params, None).expect("solve, ten pieces");
+        assert!(
+            spec.eigenvalues.iter().all(|l| l.abs() < 1e-10),
+            "{:?}",
+            spec.eigenvalues
+        );
+        assert!(
+            report.max_rel_residual < 1e-10,
+            "{}",
+            report.max_rel_residual
+        );
+    }
     for k in [2, 3] {
         let params = EigenParams {
             k,
