@@ -157,6 +157,9 @@ fn load_mesh(path: &Path, max_vertices: usize) -> Result<LoadedFrame, FrameError
     })
 }
 
+/// Frames above this many vertices with `[mesh.simplify]` off get a hint (once a run).
+const DENSE_HINT_VERTICES: usize = 50_000;
+
 /// Brings a dense frame down to `params.target_vertices` ([`crate::mesh::simplify`]);
 /// the kept vertices keep their file numbers, so every output still names file
 /// vertices. Counted in the frame's clean-up record and logged.
@@ -197,6 +200,8 @@ pub struct HktProcessor {
     /// Simplification of dense frames when they are loaded (`target_vertices = 0`:
     /// none).
     pub simplify: crate::mesh::simplify::SimplifyParams,
+    /// Whether the hint to simplify dense frames was logged (once a run).
+    pub dense_hint_given: std::sync::Arc<std::sync::atomic::AtomicBool>,
     /// Eigensolver parameters.
     pub eigen: EigenParams,
     /// Warm-start from the previous frame.
@@ -218,6 +223,7 @@ impl HktProcessor {
         Self {
             smooth: cfg.mesh.smooth,
             simplify: cfg.mesh.simplify,
+            dense_hint_given: Default::default(),
             eigen: cfg.eigen.params(),
             warm_start: cfg.eigen.warm_start,
             matching,
@@ -234,6 +240,22 @@ impl FrameProcessor for HktProcessor {
 
     fn load(&self, path: &Path, max_vertices: usize) -> Result<LoadedFrame, FrameError> {
         let mut frame = load_mesh(path, max_vertices)?;
+        let n = frame.mesh.vertex_count();
+        if self.simplify.target_vertices == 0
+            && n > DENSE_HINT_VERTICES
+            && !self
+                .dense_hint_given
+                .swap(true, std::sync::atomic::Ordering::Relaxed)
+        {
+            tracing::warn!(
+                path = %path.display(),
+                vertices = n,
+                "dense frame: the eigen stage of 88k-vertex captures took 13x as long as \
+                 at 10k vertices (docs/measurements.md, \"Dense frames\"); \
+                 [mesh.simplify] target_vertices = 20000 would track a subset of the \
+                 frame's vertices, named as in the file (said once a run)"
+            );
+        }
         simplify_frame(&mut frame, &self.simplify, path);
         Ok(frame)
     }

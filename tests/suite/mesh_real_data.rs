@@ -126,3 +126,68 @@ fn james_scan_is_handled() {
     let loops = topology::boundary_loops(&m.mesh);
     assert_eq!(loops.iter().map(|l| l.len()).sum::<usize>(), 552);
 }
+
+/// Every real mesh simplified to a third of its vertices keeps its topology (components,
+/// holes, Euler characteristic, no new non-manifold element), its area within 2 %, and
+/// names its kept vertices as the file does, at the file's positions.
+#[test]
+#[ignore = "real-data suite: needs ../shared/data"]
+fn every_mesh_simplifies_keeping_topology_and_file_vertices() {
+    use hkt_track::mesh::simplify::{simplify, SimplifyParams};
+    let files = [
+        "cgal/man.off",
+        "cgal/armadillo.off",
+        "cgal/elephant-with-holes.off",
+        "cgal/lion.off",
+        "cgal/diplodocus.off",
+        "makehuman/notoes.obj",
+        "dog/SKINbody.stl",
+        "scans/james.obj",
+    ];
+    for rel in files {
+        let m = get(rel).mesh;
+        let n = m.vertex_count();
+        let p = SimplifyParams {
+            target_vertices: (n / 3).max(100),
+            ..Default::default()
+        };
+        let t = std::time::Instant::now();
+        let out = simplify(&m, &p);
+        let s = &out.mesh;
+        let euler = |x: &hkt_track::mesh::Mesh| {
+            x.vertex_count() as i64 - topology::edges(x).edges.len() as i64 + x.face_count() as i64
+        };
+        eprintln!(
+            "{rel}: {n} -> {} vertices in {:.0} ms",
+            s.vertex_count(),
+            t.elapsed().as_secs_f64() * 1e3
+        );
+        // Collapses may be refused near features and holes, but not most of them.
+        assert!(
+            s.vertex_count() <= p.target_vertices + n / 10,
+            "{rel}: {}",
+            s.vertex_count()
+        );
+        assert_eq!(
+            topology::components(s).0,
+            topology::components(&m).0,
+            "{rel}"
+        );
+        assert_eq!(
+            topology::boundary_loops(s).len(),
+            topology::boundary_loops(&m).len(),
+            "{rel}"
+        );
+        assert_eq!(euler(s), euler(&m), "{rel}");
+        assert!(topology::non_manifold_edges(s).len() <= topology::non_manifold_edges(&m).len());
+        assert!(
+            topology::non_manifold_vertices(s).len() <= topology::non_manifold_vertices(&m).len()
+        );
+        let rel_area = (s.total_area() - m.total_area()).abs() / m.total_area();
+        assert!(rel_area < 0.02, "{rel}: area changed by {rel_area}");
+        for (v, &k) in out.kept.iter().enumerate() {
+            assert_eq!(s.positions[v], m.positions[k as usize], "{rel}");
+            assert_eq!(s.source_index[v], m.source_index[k as usize], "{rel}");
+        }
+    }
+}
