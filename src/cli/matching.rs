@@ -5,12 +5,14 @@
 //! nearest-neighbour baseline), and writes one JSON object:
 //!
 //! ```text
-//! {"a": {"path", "vertices", "file_vertices", "area", "features": [file vertex, ...]},
+//! {"a": {"path", "vertices" (those matched: fewer than the file's when simplified),
+//!        "file_vertices", "area", "features": [file vertex, ...]},
 //!  "b": {...},
 //!  "matches": [{"a": i, "b": j, "score": s}, ...],   // i, j: vertex numbers of the files
 //!  "timings_ms": {"load_a", "load_b", "eigs_a", "eigs_b", "hks_a", "hks_b",
 //!                 "features_a", "features_b", "kernels_a", "kernels_b", "hkt", "total",
-//!                 "views" (only when virtual scans were searched)},
+//!                 "views" (only when virtual scans were searched),
+//!                 "simplify_a", "simplify_b" (only for a scan simplified, --simplify)},
 //!  "views": null or {"complete": "a"|"b", "used", "best": {...}, "tried": [...] (each
 //!                    direction's matches, score and distortion, which rank it),
 //!                    "dropped", "added" (the best direction's matches dropped as
@@ -148,9 +150,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         let t = Instant::now();
         let loaded = load(path).with_context(|| format!("loading {}", path.display()))?;
         timings.insert(format!("load_{tag}"), json!(ms(t)));
-        let t = Instant::now();
-        let mut mesh = simplify_mesh(&loaded.mesh, &simplify).mesh;
-        timings.insert(format!("simplify_{tag}"), json!(ms(t)));
+        let mut mesh = loaded.mesh;
+        if simplify.target_vertices > 0 && mesh.vertex_count() > simplify.target_vertices {
+            let t = Instant::now();
+            mesh = simplify_mesh(&mesh, &simplify).mesh;
+            timings.insert(format!("simplify_{tag}"), json!(ms(t)));
+        }
         // As the tracker does with the same config: the spectrum of denoised positions.
         let d = denoise(&mesh, &smooth);
         denoised.insert(
