@@ -98,8 +98,6 @@ pub struct Simplified {
     pub kept: Vec<u32>,
     /// Collapses done.
     pub collapses: usize,
-    /// Largest quadric error of a collapse done, in squared lengths of the mesh's units.
-    pub max_error: f64,
 }
 
 /// Symmetric 4x4 quadric stored as its 10 upper entries.
@@ -122,6 +120,17 @@ impl Quadric {
             w * c * d,
             w * d * d,
         ])
+    }
+
+    /// `w (n.x + d)^2` for the plane through `point` with normal `normal` (any length);
+    /// `None` for a zero or non-finite normal (a degenerate face or edge).
+    fn through(point: [f64; 3], normal: [f64; 3], w: f64) -> Option<Self> {
+        let len = norm(normal);
+        if len.is_nan() || len <= 0.0 {
+            return None;
+        }
+        let unit = [normal[0] / len, normal[1] / len, normal[2] / len];
+        Some(Self::plane(unit, -dot(unit, point), w))
     }
 
     fn add(&mut self, o: &Quadric) {
@@ -491,38 +500,41 @@ pub fn simplify(mesh: &Mesh, params: &SimplifyParams) -> Simplified {
             mesh: mesh.clone(),
             kept: (0..n as u32).collect(),
             collapses: 0,
-            max_error: 0.0,
         };
     }
-    let boundary = super::topology::boundary_vertices(mesh);
-    let mut locked = vec![false; n];
-    for v in super::topology::non_manifold_vertices(mesh) {
-        locked[v as usize] = true;
-    }
-    for e in super::topology::non_manifold_edges(mesh) {
-        locked[e[0] as usize] = true;
-        locked[e[1] as usize] = true;
+    // One edge table and fan analysis for the boundary and the non-manifold elements.
+    let (edges, fans) = super::topology::edges_and_fans(mesh);
+    let mut boundary = vec![false; n];
+    let mut locked: Vec<bool> = fans.count.iter().map(|&c| c > 1).collect();
+    let mut boundary_edges = Vec::new();
+    for (e, &c) in edges.edges.iter().zip(&edges.face_count) {
+        let (a, b) = (e[0] as usize, e[1] as usize);
+        if c == 1 {
+            boundary[a] = true;
+            boundary[b] = true;
+            boundary_edges.push(*e);
+        } else if c > 2 {
+            locked[a] = true;
+            locked[b] = true;
+        }
     }
     let mut vf: Vec<Vec<u32>> = vec![Vec::new(); n];
     let mut quadric = vec![Quadric::default(); n];
     for (f, t) in mesh.faces.iter().enumerate() {
         let p = t.map(|w| mesh.positions[w as usize]);
-        let nrm = cross(sub(p[1], p[0]), sub(p[2], p[0]));
-        let len = norm(nrm);
         for &w in t {
             vf[w as usize].push(f as u32);
         }
-        if len.is_nan() || len <= 0.0 {
-            continue;
-        }
-        let unit = [nrm[0] / len, nrm[1] / len, nrm[2] / len];
-        let q = Quadric::plane(unit, -dot(unit, p[0]), 0.5 * len);
-        for &w in t {
-            quadric[w as usize].add(&q);
+        let normal = cross(sub(p[1], p[0]), sub(p[2], p[0]));
+        // Weighted by the face's area.
+        if let Some(q) = Quadric::through(p[0], normal, 0.5 * norm(normal)) {
+            for &w in t {
+                quadric[w as usize].add(&q);
+            }
         }
     }
     // Boundary edges: a plane through the edge, perpendicular to its face.
-    for b in super::topology::boundary_edges(mesh) {
+    for b in boundary_edges {
         let (a, c) = (b[0] as usize, b[1] as usize);
         let Some(&f) = vf[a]
             .iter()
@@ -530,20 +542,14 @@ pub fn simplify(mesh: &Mesh, params: &SimplifyParams) -> Simplified {
         else {
             continue;
         };
-        let t = mesh.faces[f as usize];
-        let p = t.map(|w| mesh.positions[w as usize]);
-        let fn_ = cross(sub(p[1], p[0]), sub(p[2], p[0]));
+        let p = mesh.faces[f as usize].map(|w| mesh.positions[w as usize]);
         let e = sub(mesh.positions[c], mesh.positions[a]);
-        let perp = cross(e, fn_);
-        let len = norm(perp);
-        if len.is_nan() || len <= 0.0 {
-            continue;
-        }
-        let unit = [perp[0] / len, perp[1] / len, perp[2] / len];
+        let perp = cross(e, cross(sub(p[1], p[0]), sub(p[2], p[0])));
         let w = params.boundary_weight * dot(e, e);
-        let q = Quadric::plane(unit, -dot(unit, mesh.positions[a]), w);
-        quadric[a].add(&q);
-        quadric[c].add(&q);
+        if let Some(q) = Quadric::through(mesh.positions[a], perp, w) {
+            quadric[a].add(&q);
+            quadric[c].add(&q);
+        }
     }
     let mut st = State {
         pos: &mesh.positions,
@@ -564,7 +570,6 @@ pub fn simplify(mesh: &Mesh, params: &SimplifyParams) -> Simplified {
     }
     let mut left = n;
     let mut collapses = 0;
-    let mut max_error = 0.0f64;
     while left > params.target_vertices {
         let Some(c) = heap.pop() else { break };
         if !st.alive[c.to as usize] || !st.allowed(c.from, c.to, params.min_quality) {
@@ -574,7 +579,6 @@ pub fn simplify(mesh: &Mesh, params: &SimplifyParams) -> Simplified {
         }
         let ring = st.neighbours(c.from);
         st.collapse(c.from, c.to);
-        max_error = max_error.max(c.cost);
         collapses += 1;
         left -= 1;
         // The kept vertex and the removed one's neighbours have new neighbourhoods (so
@@ -618,7 +622,6 @@ pub fn simplify(mesh: &Mesh, params: &SimplifyParams) -> Simplified {
         mesh: out,
         kept,
         collapses,
-        max_error,
     }
 }
 
