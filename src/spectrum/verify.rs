@@ -51,7 +51,9 @@ pub fn residuals_into(
     residuals_with_floor(work.rb(), mass, lam, phi, k, tol, 1e-3 * scale)
 }
 
-/// [`residuals_into`] with `L phi` already computed.
+/// [`residuals_into`] with `L phi` already computed, for a last eigenvalue that is not
+/// zero (the floor is a thousandth of it; without `L` there is no bound to fall back on:
+/// the Krylov check's refinement, which runs only with pairs beyond the null space).
 pub fn residuals_from(
     lphi: MatRef<'_, f64>,
     mass: &[f64],
