@@ -20,6 +20,7 @@
 //!   1 for an equilateral triangle);
 //! - non-manifold vertices are left alone.
 //!
+//! The collapses run in passes of independent collapses in cost order ([`simplify`]).
 //! Ties are broken by vertex index, so the same input gives the same output.
 //!
 //! ```
@@ -164,114 +165,13 @@ struct Candidate {
 }
 
 impl Candidate {
-    /// The cheapest first, then the lowest indices (so ties do not depend on the heap).
-    fn before(&self, o: &Candidate) -> bool {
+    /// The cheapest first, then the lowest indices (a total order, so the result does
+    /// not depend on the sort).
+    fn order(&self, o: &Candidate) -> Ordering {
         self.cost
             .total_cmp(&o.cost)
             .then_with(|| self.from.cmp(&o.from))
             .then_with(|| self.to.cmp(&o.to))
-            == Ordering::Less
-    }
-}
-
-/// A binary min-heap of at most one candidate per vertex, updated in place when a
-/// vertex's best collapse changes (a heap of every candidate ever queued grew to ~8 per
-/// collapse, and popping it was a fifth of the run).
-struct CandidateHeap {
-    heap: Vec<Candidate>,
-    /// Where each vertex's candidate sits in `heap` (`u32::MAX`: none).
-    pos: Vec<u32>,
-}
-
-impl CandidateHeap {
-    fn new(n: usize) -> Self {
-        Self {
-            heap: Vec::with_capacity(n),
-            pos: vec![u32::MAX; n],
-        }
-    }
-
-    fn swap(&mut self, i: usize, j: usize) {
-        self.heap.swap(i, j);
-        self.pos[self.heap[i].from as usize] = i as u32;
-        self.pos[self.heap[j].from as usize] = j as u32;
-    }
-
-    fn up(&mut self, mut i: usize) {
-        while i > 0 {
-            let p = (i - 1) / 2;
-            if !self.heap[i].before(&self.heap[p]) {
-                break;
-            }
-            self.swap(i, p);
-            i = p;
-        }
-    }
-
-    fn down(&mut self, mut i: usize) {
-        loop {
-            let (l, r) = (2 * i + 1, 2 * i + 2);
-            let mut m = i;
-            if l < self.heap.len() && self.heap[l].before(&self.heap[m]) {
-                m = l;
-            }
-            if r < self.heap.len() && self.heap[r].before(&self.heap[m]) {
-                m = r;
-            }
-            if m == i {
-                break;
-            }
-            self.swap(i, m);
-            i = m;
-        }
-    }
-
-    /// Sets (or replaces) the candidate of vertex `c.from`.
-    fn set(&mut self, c: Candidate) {
-        let v = c.from as usize;
-        match self.pos[v] {
-            u32::MAX => {
-                self.heap.push(c);
-                let i = self.heap.len() - 1;
-                self.pos[v] = i as u32;
-                self.up(i);
-            }
-            i => {
-                let i = i as usize;
-                self.heap[i] = c;
-                self.up(i);
-                self.down(self.pos[v] as usize);
-            }
-        }
-    }
-
-    /// Removes vertex `v`'s candidate, if any.
-    fn remove(&mut self, v: u32) {
-        let i = self.pos[v as usize];
-        if i == u32::MAX {
-            return;
-        }
-        let i = i as usize;
-        let last = self.heap.len() - 1;
-        self.swap(i, last);
-        self.heap.pop();
-        self.pos[v as usize] = u32::MAX;
-        if i < self.heap.len() {
-            self.up(i);
-            self.down(i);
-        }
-    }
-
-    /// Where vertex `v`'s queued candidate collapses to.
-    fn target_of(&self, v: u32) -> Option<u32> {
-        let i = self.pos[v as usize];
-        (i != u32::MAX).then(|| self.heap[i as usize].to)
-    }
-
-    fn pop(&mut self) -> Option<Candidate> {
-        let c = *self.heap.first()?;
-        self.remove(c.from);
-        Some(c)
     }
 }
 
@@ -288,29 +188,74 @@ fn quality(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> (f64, [f64; 3]) {
     (q, n)
 }
 
-struct State<'a> {
-    pos: &'a [[f64; 3]],
+/// The mesh being simplified. Between passes the removed vertices and dead faces are
+/// dropped (so later passes run over small, dense arrays) and the vertex-to-face table
+/// is rebuilt; within a pass the table is not updated, which is sound because a
+/// collapse marks every vertex of the faces it changes as touched ([`State::collapse`])
+/// and touched vertices take no further part in that pass.
+struct State {
+    pos: Vec<[f64; 3]>,
+    /// Each vertex's index in the input mesh.
+    orig: Vec<u32>,
+    /// Live faces (dead ones are dropped at the end of each pass, order kept).
     faces: Vec<[u32; 3]>,
     face_alive: Vec<bool>,
-    /// Live faces around each vertex.
-    vf: Vec<Vec<u32>>,
+    /// Faces around each vertex as of the start of the pass: `vf[vf_start[v]..vf_start[v + 1]]`.
+    vf_start: Vec<u32>,
+    vf: Vec<u32>,
     alive: Vec<bool>,
     boundary: Vec<bool>,
     locked: Vec<bool>,
-    /// Neighbours `v` may not collapse onto, as found since `v` last changed.
-    refused: Vec<Vec<u32>>,
+    /// Pass number in which each vertex was last touched by a collapse.
+    touched: Vec<u32>,
+    pass: u32,
     quadric: Vec<Quadric>,
-    /// Reused neighbour list (no allocation per queued vertex).
-    scratch: Vec<u32>,
+    /// `quadric[v]` at `pos[v]`, as of the start of the pass.
+    self_cost: Vec<f64>,
     /// Reused neighbour lists of [`State::allowed`].
     link: (Vec<u32>, Vec<u32>),
 }
 
-impl State<'_> {
+impl State {
+    /// The vertex-to-face table of the live faces (a counting sort, so each vertex's
+    /// faces are in face order and the table is one sequential array).
+    fn build_fans(&mut self) {
+        let n = self.alive.len();
+        self.vf_start.clear();
+        self.vf_start.resize(n + 1, 0);
+        for t in &self.faces {
+            for &w in t {
+                self.vf_start[w as usize + 1] += 1;
+            }
+        }
+        for v in 0..n {
+            self.vf_start[v + 1] += self.vf_start[v];
+        }
+        self.vf.clear();
+        self.vf.resize(self.faces.len() * 3, 0);
+        let mut fill: Vec<u32> = self.vf_start[..n].to_vec();
+        for (f, t) in self.faces.iter().enumerate() {
+            for &w in t {
+                self.vf[fill[w as usize] as usize] = f as u32;
+                fill[w as usize] += 1;
+            }
+        }
+        self.face_alive.clear();
+        self.face_alive.resize(self.faces.len(), true);
+    }
+
+    fn fan(&self, v: u32) -> &[u32] {
+        &self.vf[self.vf_start[v as usize] as usize..self.vf_start[v as usize + 1] as usize]
+    }
+
+    fn is_touched(&self, v: u32) -> bool {
+        self.touched[v as usize] == self.pass
+    }
+
     /// Neighbours of `v` (sorted, unique) into `out`.
-    fn neighbours_into(&mut self, v: u32, out: &mut Vec<u32>) {
+    fn neighbours_into(&self, v: u32, out: &mut Vec<u32>) {
         out.clear();
-        for &f in &self.vf[v as usize] {
+        for &f in self.fan(v) {
             for &w in &self.faces[f as usize] {
                 if w != v {
                     out.push(w);
@@ -321,17 +266,19 @@ impl State<'_> {
         out.dedup();
     }
 
-    /// Neighbours of `v` (sorted, unique).
-    fn neighbours(&mut self, v: u32) -> Vec<u32> {
-        let mut out = Vec::with_capacity(16);
-        self.neighbours_into(v, &mut out);
-        out
+    /// The error of moving `from` onto `to`: `(Q_from + Q_to)(p_to)`, with `Q_to(p_to)`
+    /// from [`State::self_cost`] (so the loop over a vertex's neighbours reads one
+    /// quadric, not one per neighbour).
+    fn cost(&self, from: &Quadric, to: u32) -> f64 {
+        (self.self_cost[to as usize] + from.eval(self.pos[to as usize])).max(0.0)
     }
 
-    fn cost(&self, from: u32, to: u32) -> f64 {
-        let mut q = self.quadric[from as usize];
-        q.add(&self.quadric[to as usize]);
-        q.eval(self.pos[to as usize]).max(0.0)
+    /// Each vertex's own quadric at its position, for [`State::cost`] (valid for the
+    /// untouched vertices of a pass: only a collapse's kept vertex changes its quadric).
+    fn update_self_costs(&mut self) {
+        self.self_cost.clear();
+        self.self_cost
+            .extend(self.quadric.iter().zip(&self.pos).map(|(q, &p)| q.eval(p)));
     }
 
     /// Whether `from -> to` keeps the mesh manifold, its outline and its triangles.
@@ -344,7 +291,7 @@ impl State<'_> {
 
     /// [`State::allowed`] with its two neighbour lists as scratch.
     fn allowed_with(
-        &mut self,
+        &self,
         from: u32,
         to: u32,
         min_quality: f64,
@@ -359,7 +306,7 @@ impl State<'_> {
         self.neighbours_into(to, nv);
         // The faces on the edge and their third corners.
         let (mut shared, mut opposite) = (0usize, [u32::MAX; 2]);
-        for &f in &self.vf[fu] {
+        for &f in self.fan(from) {
             let t = self.faces[f as usize];
             if t.contains(&to) {
                 if shared == 2 {
@@ -408,7 +355,7 @@ impl State<'_> {
         }
         // The faces that move: no flip, no sliver.
         let pt = self.pos[tu];
-        for &f in &self.vf[fu] {
+        for &f in self.fan(from) {
             let t = self.faces[f as usize];
             if t.contains(&to) {
                 continue;
@@ -428,29 +375,28 @@ impl State<'_> {
         true
     }
 
-    /// Removes `from`, its faces moving to `to`; the (one or two) faces on the edge die
-    /// and leave their corners' face lists at once, so those lists hold live faces only.
+    /// Removes `from`, its faces moving to `to` (the one or two on the edge die). Every
+    /// corner of those faces is marked touched: they are the only vertices whose faces
+    /// changed, so the fans of untouched vertices stay exact for the rest of the pass.
     fn collapse(&mut self, from: u32, to: u32) {
-        let faces = std::mem::take(&mut self.vf[from as usize]);
-        for &f in &faces {
-            let t = &mut self.faces[f as usize];
+        let (a, b) = (
+            self.vf_start[from as usize] as usize,
+            self.vf_start[from as usize + 1] as usize,
+        );
+        for i in a..b {
+            let f = self.vf[i] as usize;
+            let t = &mut self.faces[f];
+            for w in t.iter() {
+                self.touched[*w as usize] = self.pass;
+            }
             if t.contains(&to) {
-                self.face_alive[f as usize] = false;
-                for &w in t.iter() {
-                    if w != from {
-                        let list = &mut self.vf[w as usize];
-                        if let Some(i) = list.iter().position(|&g| g == f) {
-                            list.swap_remove(i);
-                        }
-                    }
-                }
+                self.face_alive[f] = false;
             } else {
                 for w in t.iter_mut() {
                     if *w == from {
                         *w = to;
                     }
                 }
-                self.vf[to as usize].push(f);
             }
         }
         self.alive[from as usize] = false;
@@ -458,41 +404,58 @@ impl State<'_> {
         self.quadric[to as usize].add(&q);
     }
 
-    /// Queue the cheapest collapse out of `v` onto a neighbour not in `refused[v]`,
-    /// replacing `v`'s previous candidate (whether it is allowed is checked when it is
-    /// popped: the neighbourhood may change before then).
-    fn queue_from(&mut self, v: u32, heap: &mut CandidateHeap) {
-        if !self.alive[v as usize] || self.locked[v as usize] {
-            heap.remove(v);
-            return;
-        }
-        let mut best: Option<Candidate> = None;
-        let mut around = std::mem::take(&mut self.scratch);
-        self.neighbours_into(v, &mut around);
-        for &w in &around {
-            if self.refused[v as usize].contains(&w) {
-                continue;
-            }
-            let c = Candidate {
-                cost: self.cost(v, w),
-                from: v,
-                to: w,
-            };
-            if best.is_none_or(|b| c.before(&b)) {
-                best = Some(c);
+    /// Drops the removed vertices and the dead faces, keeping the order of both (so
+    /// the result's vertices stay in input order), and rebuilds the fans.
+    fn compact(&mut self) {
+        let n = self.alive.len();
+        let mut new_index = vec![u32::MAX; n];
+        let mut m = 0usize;
+        for (v, slot) in new_index.iter_mut().enumerate() {
+            if self.alive[v] {
+                *slot = m as u32;
+                self.pos[m] = self.pos[v];
+                self.orig[m] = self.orig[v];
+                self.quadric[m] = self.quadric[v];
+                self.boundary[m] = self.boundary[v];
+                self.locked[m] = self.locked[v];
+                m += 1;
             }
         }
-        self.scratch = around;
-        match best {
-            Some(c) => heap.set(c),
-            None => heap.remove(v),
+        for a in [&mut self.alive, &mut self.boundary, &mut self.locked] {
+            a.truncate(m);
         }
+        self.alive.fill(true);
+        self.pos.truncate(m);
+        self.orig.truncate(m);
+        self.quadric.truncate(m);
+        self.touched.clear();
+        self.touched.resize(m, 0);
+        let alive = &self.face_alive;
+        let mut f = 0;
+        self.faces.retain(|_| {
+            f += 1;
+            alive[f - 1]
+        });
+        for t in &mut self.faces {
+            *t = t.map(|w| new_index[w as usize]);
+        }
+        self.build_fans();
     }
 }
 
 /// Simplifies `mesh` to at most `params.target_vertices` vertices where the rules above
 /// allow (a mesh already at or below the target, or a target of 0, comes back
 /// unchanged). See the module documentation.
+///
+/// The collapses run in passes (as in meshoptimizer's simplifier): each pass finds every
+/// vertex's cheapest collapse, sorts them, and does them in cost order, skipping any
+/// whose neighbourhood an earlier collapse of the same pass changed. A pass stops at a
+/// cost of 1.5 times that of the candidate at rank half the collapses still needed
+/// (once it has done a tenth of them), so cheap collapses that later passes expose come
+/// before expensive ones. A pass reads the mesh in order and the next one runs on the
+/// smaller mesh it leaves, where one global queue of collapses (the first version)
+/// jumped about all of it: 88k vertices to 10k took 0.82 s that way, 0.32–0.37 s in
+/// passes, with the same eigenvalue error (docs/measurements.md, "Dense frames").
 pub fn simplify(mesh: &Mesh, params: &SimplifyParams) -> Simplified {
     let n = mesh.vertex_count();
     if params.target_vertices == 0 || n <= params.target_vertices {
@@ -518,25 +481,41 @@ pub fn simplify(mesh: &Mesh, params: &SimplifyParams) -> Simplified {
             locked[b] = true;
         }
     }
-    let mut vf: Vec<Vec<u32>> = vec![Vec::new(); n];
-    let mut quadric = vec![Quadric::default(); n];
-    for (f, t) in mesh.faces.iter().enumerate() {
-        let p = t.map(|w| mesh.positions[w as usize]);
-        for &w in t {
-            vf[w as usize].push(f as u32);
-        }
+    let mut st = State {
+        pos: mesh.positions.clone(),
+        orig: (0..n as u32).collect(),
+        faces: mesh.faces.clone(),
+        face_alive: Vec::new(),
+        vf_start: Vec::new(),
+        vf: Vec::new(),
+        alive: vec![true; n],
+        boundary,
+        locked,
+        touched: vec![0; n],
+        pass: 0,
+        quadric: vec![Quadric::default(); n],
+        self_cost: Vec::with_capacity(n),
+        link: (Vec::with_capacity(32), Vec::with_capacity(32)),
+    };
+    st.build_fans();
+    for (t, p) in mesh
+        .faces
+        .iter()
+        .map(|t| (t, t.map(|w| mesh.positions[w as usize])))
+    {
         let normal = cross(sub(p[1], p[0]), sub(p[2], p[0]));
         // Weighted by the face's area.
         if let Some(q) = Quadric::through(p[0], normal, 0.5 * norm(normal)) {
             for &w in t {
-                quadric[w as usize].add(&q);
+                st.quadric[w as usize].add(&q);
             }
         }
     }
     // Boundary edges: a plane through the edge, perpendicular to its face.
     for b in boundary_edges {
         let (a, c) = (b[0] as usize, b[1] as usize);
-        let Some(&f) = vf[a]
+        let Some(&f) = st
+            .fan(b[0])
             .iter()
             .find(|&&f| mesh.faces[f as usize].contains(&b[1]))
         else {
@@ -547,69 +526,113 @@ pub fn simplify(mesh: &Mesh, params: &SimplifyParams) -> Simplified {
         let perp = cross(e, cross(sub(p[1], p[0]), sub(p[2], p[0])));
         let w = params.boundary_weight * dot(e, e);
         if let Some(q) = Quadric::through(mesh.positions[a], perp, w) {
-            quadric[a].add(&q);
-            quadric[c].add(&q);
+            st.quadric[a].add(&q);
+            st.quadric[c].add(&q);
         }
-    }
-    let mut st = State {
-        pos: &mesh.positions,
-        faces: mesh.faces.clone(),
-        face_alive: vec![true; mesh.faces.len()],
-        vf,
-        alive: vec![true; n],
-        boundary,
-        locked,
-        refused: vec![Vec::new(); n],
-        quadric,
-        scratch: Vec::with_capacity(32),
-        link: (Vec::with_capacity(32), Vec::with_capacity(32)),
-    };
-    let mut heap = CandidateHeap::new(n);
-    for v in 0..n as u32 {
-        st.queue_from(v, &mut heap);
     }
     let mut left = n;
     let mut collapses = 0;
+    let mut candidates: Vec<Candidate> = Vec::with_capacity(n);
+    let mut around: Vec<u32> = Vec::with_capacity(32);
+    let mut options: Vec<Candidate> = Vec::with_capacity(32);
     while left > params.target_vertices {
-        let Some(c) = heap.pop() else { break };
-        if !st.alive[c.to as usize] || !st.allowed(c.from, c.to, params.min_quality) {
-            st.refused[c.from as usize].push(c.to);
-            st.queue_from(c.from, &mut heap);
-            continue;
-        }
-        let ring = st.neighbours(c.from);
-        st.collapse(c.from, c.to);
-        collapses += 1;
-        left -= 1;
-        // The kept vertex and the removed one's neighbours have new neighbourhoods (so
-        // their refusals may no longer hold); the kept vertex's other neighbours only see
-        // its quadric grow, which matters where their candidate collapses onto it.
-        for &w in ring.iter().chain(std::iter::once(&c.to)) {
-            st.refused[w as usize].clear();
-            st.queue_from(w, &mut heap);
-        }
-        for w in st.neighbours(c.to) {
-            if ring.binary_search(&w).is_err() && heap.target_of(w) == Some(c.to) {
-                st.queue_from(w, &mut heap);
+        st.pass += 1;
+        st.update_self_costs();
+        candidates.clear();
+        for v in 0..st.alive.len() as u32 {
+            if st.locked[v as usize] {
+                continue;
+            }
+            // Straight from the faces: a neighbour seen twice gives the same candidate,
+            // cheaper than sorting the neighbours out first.
+            let q = st.quadric[v as usize];
+            let mut best = Candidate {
+                cost: f64::INFINITY,
+                from: v,
+                to: u32::MAX,
+            };
+            for &f in st.fan(v) {
+                for w in st.faces[f as usize] {
+                    if w != v {
+                        let c = Candidate {
+                            cost: st.cost(&q, w),
+                            from: v,
+                            to: w,
+                        };
+                        if c.order(&best) == Ordering::Less {
+                            best = c;
+                        }
+                    }
+                }
+            }
+            if best.to != u32::MAX {
+                candidates.push(best);
             }
         }
-    }
-    // Compact: kept vertices in input order.
-    let mut new_index = vec![u32::MAX; n];
-    let mut kept = Vec::with_capacity(left);
-    for (v, slot) in new_index.iter_mut().enumerate() {
-        if st.alive[v] {
-            *slot = kept.len() as u32;
-            kept.push(v as u32);
+        if candidates.is_empty() {
+            break;
         }
+        candidates.sort_unstable_by(Candidate::order);
+        let need = left - params.target_vertices;
+        let rank = need / 2;
+        let cost_goal = if rank < candidates.len() {
+            1.5 * candidates[rank].cost
+        } else {
+            f64::INFINITY
+        };
+        // The goal applies once a pass has done a tenth of what is needed; the last few
+        // hundred collapses run in one pass (one each in many passes would cost more
+        // than they could gain).
+        let min_done = (need / 10).max(need.min(500));
+        let mut done = 0;
+        for c in &candidates {
+            if done == need {
+                break;
+            }
+            let over = |cost: f64| cost > cost_goal && done >= min_done;
+            if over(c.cost) {
+                break;
+            }
+            if st.is_touched(c.from) {
+                continue;
+            }
+            // The cheapest allowed collapse out of this vertex: mostly the candidate
+            // itself (the cheapest of them all), else the next cheapest.
+            if !st.is_touched(c.to) && st.allowed(c.from, c.to, params.min_quality) {
+                st.collapse(c.from, c.to);
+                done += 1;
+                continue;
+            }
+            st.neighbours_into(c.from, &mut around);
+            let q = st.quadric[c.from as usize];
+            options.clear();
+            options.extend(around.iter().map(|&w| Candidate {
+                cost: st.cost(&q, w),
+                from: c.from,
+                to: w,
+            }));
+            options.sort_unstable_by(Candidate::order);
+            for o in &options[1..] {
+                if over(o.cost) {
+                    break;
+                }
+                if !st.is_touched(o.to) && st.allowed(o.from, o.to, params.min_quality) {
+                    st.collapse(o.from, o.to);
+                    done += 1;
+                    break;
+                }
+            }
+        }
+        if done == 0 {
+            break;
+        }
+        left -= done;
+        collapses += done;
+        st.compact();
     }
-    let faces: Vec<[u32; 3]> = st
-        .faces
-        .iter()
-        .zip(&st.face_alive)
-        .filter(|(_, &a)| a)
-        .map(|(t, _)| t.map(|w| new_index[w as usize]))
-        .collect();
+    // The vertices left are in input order (compaction keeps it).
+    let kept = st.orig;
+    let faces = st.faces;
     let out = Mesh {
         positions: kept.iter().map(|&v| mesh.positions[v as usize]).collect(),
         faces,
@@ -657,6 +680,17 @@ mod tests {
         }
         let rel = (m.total_area() - s.total_area()).abs() / s.total_area();
         assert!(rel < 0.03, "area changed by {rel}");
+        // No face lost a corner or came twice (the passes' stale fans would do that).
+        let mut seen = std::collections::HashSet::new();
+        for t in &m.faces {
+            assert!(
+                t[0] != t[1] && t[1] != t[2] && t[0] != t[2],
+                "degenerate {t:?}"
+            );
+            let mut key = *t;
+            key.sort_unstable();
+            assert!(seen.insert(key), "face {t:?} twice");
+        }
         // Every triangle keeps its orientation (outward on the sphere) and a sane shape.
         for f in 0..m.face_count() {
             let c = m.corners(f);
