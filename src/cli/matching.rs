@@ -42,7 +42,7 @@ use serde_json::json;
 
 use crate::hkt::{self, MatchParams, Method, Shape};
 use crate::mesh::io::load;
-use crate::mesh::simplify::{simplify as simplify_mesh, SimplifyParams};
+use crate::mesh::simplify::{simplify as simplify_mesh, SimplifyParams, DENSE_HINT_VERTICES};
 use crate::mesh::smooth::{denoise, SmoothParams};
 use crate::spectrum::{self, EigenParams};
 
@@ -151,6 +151,15 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         let loaded = load(path).with_context(|| format!("loading {}", path.display()))?;
         timings.insert(format!("load_{tag}"), json!(ms(t)));
         let mut mesh = loaded.mesh;
+        if simplify.target_vertices == 0 && mesh.vertex_count() > DENSE_HINT_VERTICES {
+            tracing::warn!(
+                path = %path.display(),
+                vertices = mesh.vertex_count(),
+                "dense scan: its eigensolve will take long (an 88k-vertex capture 13x as \
+                 long as at 10k vertices); --simplify 20000 matches a subset of its \
+                 vertices, named as in the file"
+            );
+        }
         if simplify.target_vertices > 0 && mesh.vertex_count() > simplify.target_vertices {
             let t = Instant::now();
             mesh = simplify_mesh(&mesh, &simplify).mesh;

@@ -157,9 +157,6 @@ fn load_mesh(path: &Path, max_vertices: usize) -> Result<LoadedFrame, FrameError
     })
 }
 
-/// Frames above this many vertices with `[mesh.simplify]` off get a hint (once a run).
-const DENSE_HINT_VERTICES: usize = 50_000;
-
 /// Brings a dense frame down to `params.target_vertices` ([`crate::mesh::simplify`]);
 /// the kept vertices keep their file numbers, so every output still names file
 /// vertices. Counted in the frame's clean-up record and logged.
@@ -242,7 +239,7 @@ impl FrameProcessor for HktProcessor {
         let mut frame = load_mesh(path, max_vertices)?;
         let n = frame.mesh.vertex_count();
         if self.simplify.target_vertices == 0
-            && n > DENSE_HINT_VERTICES
+            && n > crate::mesh::simplify::DENSE_HINT_VERTICES
             && !self
                 .dense_hint_given
                 .swap(true, std::sync::atomic::Ordering::Relaxed)

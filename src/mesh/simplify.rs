@@ -38,6 +38,11 @@ use std::cmp::Ordering;
 
 use super::{cross, dot, norm, sub, Mesh};
 
+/// Meshes above this many vertices get a hint to simplify them where simplification is
+/// off (the tracker once a run, `match` per scan): the spectrum of an 88k-vertex capture
+/// took 13 times as long as at 10k vertices.
+pub const DENSE_HINT_VERTICES: usize = 50_000;
+
 /// Parameters of [`simplify`] (the `[mesh.simplify]` section of the configuration).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]

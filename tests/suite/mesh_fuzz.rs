@@ -3,13 +3,14 @@
 //!
 //! Property tests mutate the shipped meshes (hand.off, james_piece.obj) and PLY/STL
 //! files written from them by byte flips, truncation, inserted junk, deletions and
-//! header-count changes. `PROPTEST_CASES` sets the number of cases per property
-//! (default 1500). Exhaustive tests also try every prefix and many byte flips of small
-//! files in every format.
+//! header-count changes; what loads is also simplified and checked. `PROPTEST_CASES`
+//! sets the number of cases per property (default 1500). Exhaustive tests also try
+//! every prefix and many byte flips of small files in every format.
 
 use crate::mesh_util::*;
 use hkt_track::mesh::io::{load_bytes, LoadOptions, Place};
-use hkt_track::mesh::{shapes, Mesh};
+use hkt_track::mesh::simplify::{simplify, SimplifyParams};
+use hkt_track::mesh::{shapes, topology, Mesh};
 use proptest::prelude::*;
 use std::path::Path;
 use std::sync::OnceLock;
@@ -60,6 +61,7 @@ fn check(bytes: &[u8], name: &str) {
                 seen[s as usize] = true;
             }
             assert_eq!(m.report.output_vertices, n);
+            check_simplified(&m.mesh);
         }
         Err(e) => {
             assert_eq!(e.path(), path);
@@ -75,6 +77,53 @@ fn check(bytes: &[u8], name: &str) {
             }
         }
     }
+}
+
+/// Whatever a mutated file loads as, simplifying it to half its vertices keeps the
+/// promises of `mesh::simplify`: a subset of the vertices at their positions and file
+/// numbers, valid faces (none degenerate, none twice), the same components and holes, no
+/// new non-manifold element. Mutations make tangled, non-manifold meshes, the hard case
+/// for the passes' bookkeeping of which fans are stale.
+fn check_simplified(mesh: &Mesh) {
+    let n = mesh.vertex_count();
+    if n < 200 {
+        return;
+    }
+    let params = SimplifyParams {
+        target_vertices: n / 2,
+        ..SimplifyParams::default()
+    };
+    let out = simplify(mesh, &params);
+    let m = &out.mesh;
+    assert_eq!(out.collapses, n - m.vertex_count());
+    assert!(
+        out.kept.windows(2).all(|w| w[0] < w[1]),
+        "kept in input order"
+    );
+    for (v, &k) in out.kept.iter().enumerate() {
+        assert_eq!(m.positions[v], mesh.positions[k as usize]);
+        assert_eq!(m.source_index[v], mesh.source_index[k as usize]);
+    }
+    let mut seen = std::collections::HashSet::new();
+    for t in &m.faces {
+        assert!(t.iter().all(|&v| (v as usize) < m.vertex_count()));
+        assert!(
+            t[0] != t[1] && t[1] != t[2] && t[0] != t[2],
+            "degenerate {t:?}"
+        );
+        let mut key = *t;
+        key.sort_unstable();
+        assert!(seen.insert(key), "face {t:?} twice");
+    }
+    assert_eq!(topology::components(m).0, topology::components(mesh).0);
+    assert_eq!(
+        topology::boundary_loops(m).len(),
+        topology::boundary_loops(mesh).len()
+    );
+    assert!(topology::non_manifold_edges(m).len() <= topology::non_manifold_edges(mesh).len());
+    assert!(
+        topology::non_manifold_vertices(m).len() <= topology::non_manifold_vertices(mesh).len()
+    );
 }
 
 fn small_soup() -> Soup {
