@@ -9,7 +9,8 @@
 //! # options: --k K, --tol T (eigen.tol), --dirichlet-pairs P (match.dirichlet_pairs), --no-locate
 //! # (tracks.locate = false), --queue-depth D, --sample-s S, --out DIR (keep
 //! # the tracker's output there instead of a temp folder), --simplify V
-//! # (mesh.simplify.target_vertices: dense frames, e.g. --resolution 1000, tracked at V)
+//! # (mesh.simplify.target_vertices: dense frames, e.g. --resolution 1000, tracked at V),
+//! # --loaders L (pipeline.loaders)
 //! ```
 //!
 //! Frames come from the built-in simulator (dancing body, single-view depth capture),
@@ -59,6 +60,7 @@ fn main() -> anyhow::Result<()> {
     let mut resolution = 328usize;
     let mut k: Option<usize> = None;
     let mut depth = 2usize;
+    let mut loaders = 1usize;
     let mut sample_s = 5.0f64;
     let mut tol: Option<f64> = None;
     let mut no_locate = false;
@@ -76,6 +78,7 @@ fn main() -> anyhow::Result<()> {
             "--resolution" => resolution = val()?.parse()?,
             "--k" => k = Some(val()?.parse()?),
             "--queue-depth" => depth = val()?.parse()?,
+            "--loaders" => loaders = val()?.parse()?,
             "--sample-s" => sample_s = val()?.parse()?,
             "--tol" => tol = Some(val()?.parse()?),
             "--dirichlet-pairs" => dirichlet_pairs = Some(val()?.parse()?),
@@ -83,7 +86,7 @@ fn main() -> anyhow::Result<()> {
             "--no-locate" => no_locate = true,
             "--simplify" => simplify = Some(val()?.parse()?),
             "--help" | "-h" => {
-                println!("daemon_bench [--frames N] [--resolution PX] [--k K] [--tol T] [--dirichlet-pairs P] [--no-locate] [--queue-depth D] [--sample-s S] [--out DIR]");
+                println!("daemon_bench [--frames N] [--resolution PX] [--k K] [--tol T] [--dirichlet-pairs P] [--no-locate] [--queue-depth D] [--loaders L] [--sample-s S] [--out DIR] [--simplify V]");
                 return Ok(());
             }
             other => anyhow::bail!("unknown argument {other}"),
@@ -121,6 +124,7 @@ fn main() -> anyhow::Result<()> {
         config.mesh.simplify.target_vertices = v;
     }
     config.pipeline.queue_depth = depth;
+    config.pipeline.loaders = loaders;
     config.validate("daemon_bench")?;
     let proc = Arc::new(HktProcessor::from_config(&config));
     let opts = DaemonOptions {
@@ -177,6 +181,7 @@ fn main() -> anyhow::Result<()> {
         "tol": config.eigen.tol,
         "dirichlet_pairs": config.matching.features.dirichlet_pairs,
         "queue_depth": depth,
+        "loaders": loaders,
         "median_vertices": median(recs.iter().map(|r| r.mesh_vertex_count as f64).collect()),
         "median_features": median(recs.iter().map(|r| r.stats.features as f64).collect()),
         "median_matches_prev": median(recs.iter().map(|r| r.stats.matches_prev as f64).collect()),

@@ -319,11 +319,18 @@ pub struct PipelineSection {
     /// Capacity of each queue between stages (back-pressure: a full queue stalls the
     /// stage before it instead of buffering frames in memory).
     pub queue_depth: usize,
+    /// Threads loading frames (read, clean, simplify) side by side, frames still handed
+    /// on in order: more than one pays where loading is the slowest stage (very dense
+    /// frames simplified on loading).
+    pub loaders: usize,
 }
 
 impl Default for PipelineSection {
     fn default() -> Self {
-        Self { queue_depth: 2 }
+        Self {
+            queue_depth: 2,
+            loaders: 1,
+        }
     }
 }
 
@@ -488,6 +495,12 @@ impl Config {
             return Err(bad(
                 "pipeline.queue_depth",
                 format!("{} is outside 1..=64", self.pipeline.queue_depth),
+            ));
+        }
+        if !(1..=8).contains(&self.pipeline.loaders) {
+            return Err(bad(
+                "pipeline.loaders",
+                format!("{} is outside 1..=8", self.pipeline.loaders),
             ));
         }
         Ok(())

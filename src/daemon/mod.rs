@@ -16,7 +16,10 @@
 //!
 //! Each arrow is a bounded crossbeam channel of `pipeline.queue_depth` items: loading
 //! frame i+2 and solving frame i+1 overlap matching and exporting frame i, and a slow
-//! stage stalls the one before it instead of piling frames up in memory.
+//! stage stalls the one before it instead of piling frames up in memory. With
+//! `pipeline.loaders = n > 1`, n loaders take the frames in turn (frame j to loader
+//! `j mod n`) and the analyser takes their results in the same turn, so frames stay in
+//! order.
 //!
 //! ## Reliability
 //!
@@ -708,16 +711,12 @@ pub fn run<P: FrameProcessor>(
         })
         .expect("spawn feeder thread");
 
-    let (p_load, cfg_load, stop_load) = (proc.clone(), cfg.clone(), stop.clone());
-    let loader_h = std::thread::Builder::new()
-        .name("hkt-loader".into())
-        .spawn(move || loader(&*p_load, &cfg_load, job_rx, load_tx, &stop_load))
-        .expect("spawn loader thread");
+    let (loader_hs, loaded) = start_loaders(&proc, cfg, &stop, job_rx, load_tx, load_rx);
 
     let (p_ana, stop_ana, warm0) = (proc.clone(), stop.clone(), previous.clone());
     let analyser_h = std::thread::Builder::new()
         .name("hkt-analyser".into())
-        .spawn(move || analyser(&*p_ana, load_rx, ana_tx, warm0, &stop_ana))
+        .spawn(move || analyser(&*p_ana, loaded, ana_tx, warm0, &stop_ana))
         .expect("spawn analyser thread");
 
     // ---- committer ----
@@ -792,7 +791,9 @@ pub fn run<P: FrameProcessor>(
     }
     drop(ana_rx);
     let _ = feeder_h.join();
-    let _ = loader_h.join();
+    for h in loader_hs {
+        let _ = h.join();
+    }
     let _ = analyser_h.join();
     outcome?;
 
@@ -896,9 +897,82 @@ fn loader<P: FrameProcessor>(
     }
 }
 
+/// Loaded frames in frame order, from one loader or several ([`start_loaders`]): job j
+/// went to loader `j mod n`, so taking one result from each loader in turn restores
+/// the order without a reordering buffer, and each loader's queue bounds its memory.
+struct InOrder {
+    queues: Vec<Receiver<Loaded>>,
+    turn: usize,
+}
+
+impl Iterator for InOrder {
+    type Item = Loaded;
+
+    fn next(&mut self) -> Option<Loaded> {
+        let item = self.queues[self.turn].recv().ok()?;
+        self.turn = (self.turn + 1) % self.queues.len();
+        Some(item)
+    }
+}
+
+type LoaderThreads = Vec<std::thread::JoinHandle<()>>;
+
+/// The loading stage: one thread reading `jobs` (`pipeline.loaders = 1`), or a
+/// dispatcher handing job j to loader `j mod n`, each loader with its own queues.
+fn start_loaders<P: FrameProcessor>(
+    proc: &Arc<P>,
+    cfg: &Config,
+    stop: &StopToken,
+    jobs: Receiver<Job>,
+    load_tx: Sender<Loaded>,
+    load_rx: Receiver<Loaded>,
+) -> (LoaderThreads, InOrder) {
+    let spawn = |name: String, rx: Receiver<Job>, tx: Sender<Loaded>| {
+        let (p, c, st) = (proc.clone(), cfg.clone(), stop.clone());
+        std::thread::Builder::new()
+            .name(name)
+            .spawn(move || loader(&*p, &c, rx, tx, &st))
+            .expect("spawn loader thread")
+    };
+    let n = cfg.pipeline.loaders;
+    if n <= 1 {
+        let h = spawn("hkt-loader".into(), jobs, load_tx);
+        let order = InOrder {
+            queues: vec![load_rx],
+            turn: 0,
+        };
+        return (vec![h], order);
+    }
+    drop((load_tx, load_rx));
+    let depth = cfg.pipeline.queue_depth.div_ceil(n).max(1);
+    let mut handles = Vec::with_capacity(n + 1);
+    let (mut job_txs, mut queues) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    for i in 0..n {
+        let (jtx, jrx) = bounded::<Job>(1);
+        let (ltx, lrx) = bounded::<Loaded>(depth);
+        handles.push(spawn(format!("hkt-loader-{i}"), jrx, ltx));
+        job_txs.push(jtx);
+        queues.push(lrx);
+    }
+    let st = stop.clone();
+    handles.push(
+        std::thread::Builder::new()
+            .name("hkt-dispatch".into())
+            .spawn(move || {
+                for (j, job) in jobs.iter().enumerate() {
+                    if st.is_stopped() || !send_or_stop(&job_txs[j % n], job, &st) {
+                        return;
+                    }
+                }
+            })
+            .expect("spawn dispatch thread"),
+    );
+    (handles, InOrder { queues, turn: 0 })
+}
+
 fn analyser<P: FrameProcessor>(
     proc: &P,
-    rx: Receiver<Loaded>,
+    rx: InOrder,
     tx: Sender<Analysed<P::Shape>>,
     mut warm: Option<Arc<P::Shape>>,
     stop: &StopToken,
@@ -907,7 +981,7 @@ fn analyser<P: FrameProcessor>(
         job,
         result,
         load_ms,
-    } in rx.iter()
+    } in rx
     {
         if stop.is_stopped() {
             return;

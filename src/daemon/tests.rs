@@ -501,3 +501,86 @@ fn failed_eigensolve_is_a_failed_frame_and_the_run_goes_on() {
     assert!(f3.previous.unwrap().ends_with("f_1.ply"));
     assert!(f3.stats.matches_prev > 0);
 }
+
+/// The index double, loading early frames slowest (so that loaders side by side finish
+/// them out of order).
+struct SlowEarlyLoads {
+    inner: IndexProcessor,
+}
+
+impl FrameProcessor for SlowEarlyLoads {
+    type Shape = processor::IndexShape;
+    fn load(&self, path: &Path, max_vertices: usize) -> Result<LoadedFrame, FrameError> {
+        let stem = path.file_stem().unwrap().to_string_lossy();
+        let i: u64 = stem.trim_start_matches("f_").parse().unwrap_or(0);
+        std::thread::sleep(Duration::from_millis(15 * 8u64.saturating_sub(i)));
+        self.inner.load(path, max_vertices)
+    }
+    fn analyse(
+        &self,
+        mesh: Mesh,
+        warm: Option<&Self::Shape>,
+    ) -> Result<(Self::Shape, AnalyseReport), FrameError> {
+        self.inner.analyse(mesh, warm)
+    }
+    fn mesh<'a>(&self, s: &'a Self::Shape) -> &'a Mesh {
+        self.inner.mesh(s)
+    }
+    fn features<'a>(&self, s: &'a Self::Shape) -> &'a [usize] {
+        self.inner.features(s)
+    }
+    fn match_to(&self, a: &Self::Shape, b: &Self::Shape) -> Result<Vec<Match>, FrameError> {
+        self.inner.match_to(a, b)
+    }
+    fn save(&self, s: &Self::Shape, w: &mut dyn std::io::Write) -> std::io::Result<()> {
+        self.inner.save(s, w)
+    }
+    fn restore(&self, r: &mut dyn std::io::Read) -> Result<Self::Shape, FrameError> {
+        self.inner.restore(r)
+    }
+}
+
+#[test]
+fn loaders_side_by_side_keep_frame_order_and_outputs() {
+    let input = tempfile::tempdir().unwrap();
+    for i in 1..=7 {
+        if i == 4 {
+            fs::write(input.path().join("f_4.ply"), "ply\nformat ascii 1.0\njunk").unwrap();
+        } else {
+            write_frame(input.path(), &format!("f_{i}.ply"), i);
+        }
+    }
+    let run_with = |loaders: usize| {
+        let out = tempfile::tempdir().unwrap();
+        let mut o = opts(input.path(), out.path(), Mode::Batch);
+        o.config.pipeline.loaders = loaders;
+        let p = Arc::new(SlowEarlyLoads {
+            inner: IndexProcessor {
+                stride: 5,
+                delay_ms: 0,
+            },
+        });
+        let s = run(&o, p, StopToken::new()).unwrap();
+        assert_eq!((s.frames, s.good_frames), (7, 6), "loaders = {loaders}");
+        let f5: FrameRecord = serde_json::from_str(
+            &fs::read_to_string(out.path().join("frames/f_5.tracks.json")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(f5.frame, 4, "loaders = {loaders}");
+        assert!(f5.previous.unwrap().ends_with("f_3.ply"));
+        (outputs(out.path()), out)
+    };
+    let (one, _a) = run_with(1);
+    let (three, _b) = run_with(3);
+    assert_eq!(one, three);
+}
+
+#[test]
+fn loaders_outside_their_range_are_refused() {
+    let mut c = Config::default();
+    for bad in [0, 9] {
+        c.pipeline.loaders = bad;
+        let e = c.validate("test.toml").unwrap_err().to_string();
+        assert!(e.contains("pipeline.loaders"), "{e}");
+    }
+}
