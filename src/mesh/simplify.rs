@@ -456,8 +456,10 @@ impl State {
 /// vertex's cheapest collapse, sorts them, and does them in cost order, skipping any
 /// whose neighbourhood an earlier collapse of the same pass changed. A pass stops at a
 /// cost of 1.5 times that of the candidate at rank half the collapses still needed
-/// (once it has done a tenth of them), so cheap collapses that later passes expose come
-/// before expensive ones. A pass reads the mesh in order and the next one runs on the
+/// (once it has done a tenth of them, or all of them when they are fewer than 1/64 of
+/// the vertices), so cheap collapses that later passes expose come before expensive
+/// ones; where a vertex's cheapest collapse is refused, its next cheapest is taken only
+/// below that cost. A pass reads the mesh in order and the next one runs on the
 /// smaller mesh it leaves, where one global queue of collapses (the first version)
 /// jumped about all of it: 88k vertices to 10k took 0.82 s that way, 0.32–0.37 s in
 /// passes, with the same eigenvalue error (docs/measurements.md, "Dense frames").
@@ -540,6 +542,9 @@ pub fn simplify(mesh: &Mesh, params: &SimplifyParams) -> Simplified {
     let mut candidates: Vec<Candidate> = Vec::with_capacity(n);
     let mut around: Vec<u32> = Vec::with_capacity(32);
     let mut options: Vec<Candidate> = Vec::with_capacity(32);
+    // Whether a refused vertex's other collapses are held to the pass's goal from the
+    // start (lifted for one pass when a pass does nothing).
+    let mut capped = true;
     while left > params.target_vertices {
         st.pass += 1;
         st.update_self_costs();
@@ -585,24 +590,25 @@ pub fn simplify(mesh: &Mesh, params: &SimplifyParams) -> Simplified {
         } else {
             f64::INFINITY
         };
-        // The goal applies once a pass has done a tenth of what is needed; the last few
-        // hundred collapses run in one pass (one each in many passes would cost more
-        // than they could gain).
-        let min_done = (need / 10).max(need.min(500));
+        // The goal applies once a pass has done a tenth of what is needed, and the last
+        // 1/64 of the mesh's vertices are done without it (one collapse each in many
+        // passes over the whole mesh would cost more than their order could gain).
+        let min_done = (need / 10).max(need.min(left / 64));
         let mut done = 0;
         for c in &candidates {
             if done == need {
                 break;
             }
-            let over = |cost: f64| cost > cost_goal && done >= min_done;
-            if over(c.cost) {
+            if c.cost > cost_goal && done >= min_done {
                 break;
             }
             if st.is_touched(c.from) {
                 continue;
             }
             // The cheapest allowed collapse out of this vertex: mostly the candidate
-            // itself (the cheapest of them all), else the next cheapest.
+            // itself (the cheapest of them all), else the next cheapest, if that is not
+            // above the goal (it would jump ahead of cheaper candidates of other
+            // vertices; a pass that finds nothing else lifts this cap).
             if !st.is_touched(c.to) && st.allowed(c.from, c.to, params.min_quality) {
                 st.collapse(c.from, c.to);
                 done += 1;
@@ -618,7 +624,7 @@ pub fn simplify(mesh: &Mesh, params: &SimplifyParams) -> Simplified {
             }));
             options.sort_unstable_by(Candidate::order);
             for o in &options[1..] {
-                if over(o.cost) {
+                if o.cost > cost_goal && (capped || done >= min_done) {
                     break;
                 }
                 if !st.is_touched(o.to) && st.allowed(o.from, o.to, params.min_quality) {
@@ -628,6 +634,11 @@ pub fn simplify(mesh: &Mesh, params: &SimplifyParams) -> Simplified {
                 }
             }
         }
+        if done == 0 && capped {
+            capped = false;
+            continue;
+        }
+        capped = true;
         if done == 0 {
             break;
         }
