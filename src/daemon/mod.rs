@@ -17,8 +17,9 @@
 //! Each arrow is a bounded crossbeam channel of `pipeline.queue_depth` items: loading
 //! frame i+2 and solving frame i+1 overlap matching and exporting frame i, and a slow
 //! stage stalls the one before it instead of piling frames up in memory. With
-//! `pipeline.loaders = n > 1`, n loaders take the frames in turn (frame j to loader
-//! `j mod n`) and the analyser takes their results in the same turn, so frames stay in
+//! `pipeline.loaders = n > 1`, a dispatcher thread hands frame j to loader `j mod n`
+//! (one waiting job each), each loader has a queue of `ceil(queue_depth / n)` loaded
+//! frames, and the analyser takes their results in the same turn, so frames stay in
 //! order.
 //!
 //! ## Reliability
