@@ -155,6 +155,18 @@ pub enum DaemonError {
         /// Why.
         error: FrameError,
     },
+    /// A pipeline thread stopped with a panic (a bug): the frames after the last
+    /// committed one were not processed; a restart takes them.
+    #[error(
+        "pipeline thread {thread} failed ({message}); frames after the last committed one \
+         were not processed, a restart takes them"
+    )]
+    Stage {
+        /// The thread's name.
+        thread: String,
+        /// Its panic message.
+        message: String,
+    },
     /// A saved shape could not be restored.
     #[error("restoring {what} from the tracker state: {error}")]
     Restore {
@@ -791,11 +803,27 @@ pub fn run<P: FrameProcessor>(
         }
     }
     drop(ana_rx);
-    let _ = feeder_h.join();
-    for h in loader_hs {
-        let _ = h.join();
+    // The queue ends early only when a stage died; in watch mode the feeder would then
+    // wait for frames forever, so tell it to stop (after a normal end it has already).
+    stop.stop();
+    // A stage that panicked ended its queue early: the frames behind it were not
+    // processed, which must not look like a finished run.
+    let stages = std::iter::once(feeder_h)
+        .chain(loader_hs)
+        .chain(std::iter::once(analyser_h));
+    for h in stages {
+        let thread = h.thread().name().unwrap_or("unnamed").to_string();
+        if let Err(panic) = h.join() {
+            let message = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "a panic".into());
+            if outcome.is_ok() {
+                outcome = Err(DaemonError::Stage { thread, message });
+            }
+        }
     }
-    let _ = analyser_h.join();
     outcome?;
 
     let wall = run_start.elapsed().as_secs_f64();

@@ -584,3 +584,89 @@ fn loaders_outside_their_range_are_refused() {
         assert!(e.contains("pipeline.loaders"), "{e}");
     }
 }
+
+/// The index double, panicking (a bug) when it loads `f_3`.
+struct PanicsOnLoad {
+    inner: IndexProcessor,
+}
+
+impl FrameProcessor for PanicsOnLoad {
+    type Shape = processor::IndexShape;
+    fn load(&self, path: &Path, max_vertices: usize) -> Result<LoadedFrame, FrameError> {
+        if path.ends_with("f_3.ply") {
+            panic!("a bug in loading");
+        }
+        self.inner.load(path, max_vertices)
+    }
+    fn analyse(
+        &self,
+        mesh: Mesh,
+        warm: Option<&Self::Shape>,
+    ) -> Result<(Self::Shape, AnalyseReport), FrameError> {
+        self.inner.analyse(mesh, warm)
+    }
+    fn mesh<'a>(&self, s: &'a Self::Shape) -> &'a Mesh {
+        self.inner.mesh(s)
+    }
+    fn features<'a>(&self, s: &'a Self::Shape) -> &'a [usize] {
+        self.inner.features(s)
+    }
+    fn match_to(&self, a: &Self::Shape, b: &Self::Shape) -> Result<Vec<Match>, FrameError> {
+        self.inner.match_to(a, b)
+    }
+    fn save(&self, s: &Self::Shape, w: &mut dyn std::io::Write) -> std::io::Result<()> {
+        self.inner.save(s, w)
+    }
+    fn restore(&self, r: &mut dyn std::io::Read) -> Result<Self::Shape, FrameError> {
+        self.inner.restore(r)
+    }
+}
+
+#[test]
+fn a_panicking_stage_is_an_error_not_a_short_run() {
+    let input = tempfile::tempdir().unwrap();
+    for i in 1..=4 {
+        write_frame(input.path(), &format!("f_{i}.ply"), i);
+    }
+    for loaders in [1, 2] {
+        let out = tempfile::tempdir().unwrap();
+        let mut o = opts(input.path(), out.path(), Mode::Batch);
+        o.config.pipeline.loaders = loaders;
+        let p = Arc::new(PanicsOnLoad {
+            inner: IndexProcessor {
+                stride: 5,
+                delay_ms: 0,
+            },
+        });
+        let e = run(&o, p, StopToken::new()).unwrap_err();
+        assert!(
+            matches!(&e, DaemonError::Stage { thread, message }
+                if thread.starts_with("hkt-loader") && message.contains("a bug in loading")),
+            "loaders = {loaders}: {e}"
+        );
+        // The frames before it were committed; the restart would take the rest.
+        assert!(out.path().join("frames/f_2.tracks.json").exists());
+        assert!(!out.path().join("frames/f_4.tracks.json").exists());
+    }
+    // Watching, too, the run ends with the error instead of waiting for frames (here
+    // the failing frame is the last, so nothing else would wake the feeder).
+    fs::remove_file(input.path().join("f_4.ply")).unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let p = Arc::new(PanicsOnLoad {
+        inner: IndexProcessor {
+            stride: 5,
+            delay_ms: 0,
+        },
+    });
+    let o = opts(input.path(), out.path(), Mode::Watch);
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(run(&o, p, StopToken::new()));
+    });
+    let e = rx
+        .recv_timeout(Duration::from_secs(30))
+        .expect("the watching run ends when a stage dies")
+        .unwrap_err();
+    assert!(matches!(e, DaemonError::Stage { .. }), "{e}");
+    assert!(out.path().join("frames/f_2.tracks.json").exists());
+}
