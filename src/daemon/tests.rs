@@ -426,15 +426,31 @@ fn external_reference_anchors_tracks() {
         .all(|f| f.source == crate::tracks::Source::Reference && f.ref_vertex == Some(f.vertex)));
 }
 
-/// The index double, with an eigensolve that fails on meshes of one size.
-struct FailingSolve {
+/// The index double with hooks: `before_load` runs before each frame is loaded (a
+/// delay, a panic), and meshes of `fail_vertices` vertices fail their eigensolve.
+struct Hooked {
     inner: IndexProcessor,
-    fail_vertices: usize,
+    before_load: fn(&Path),
+    fail_vertices: Option<usize>,
 }
 
-impl FrameProcessor for FailingSolve {
+impl Hooked {
+    fn new(before_load: fn(&Path), fail_vertices: Option<usize>) -> Arc<Self> {
+        Arc::new(Self {
+            inner: IndexProcessor {
+                stride: 5,
+                delay_ms: 0,
+            },
+            before_load,
+            fail_vertices,
+        })
+    }
+}
+
+impl FrameProcessor for Hooked {
     type Shape = processor::IndexShape;
     fn load(&self, path: &Path, max_vertices: usize) -> Result<LoadedFrame, FrameError> {
+        (self.before_load)(path);
         self.inner.load(path, max_vertices)
     }
     fn analyse(
@@ -442,7 +458,7 @@ impl FrameProcessor for FailingSolve {
         mesh: Mesh,
         warm: Option<&Self::Shape>,
     ) -> Result<(Self::Shape, AnalyseReport), FrameError> {
-        if mesh.vertex_count() == self.fail_vertices {
+        if Some(mesh.vertex_count()) == self.fail_vertices {
             return Err(FrameError::new(
                 Stage::Spectrum,
                 "eigensolve did not verify: residual 1e-2",
@@ -474,13 +490,7 @@ fn failed_eigensolve_is_a_failed_frame_and_the_run_goes_on() {
     write_frame(input.path(), "f_1.ply", 0);
     save_ply(&input.path().join("f_2.ply"), &shapes::icosphere(2), None).unwrap();
     write_frame(input.path(), "f_3.ply", 1);
-    let p = Arc::new(FailingSolve {
-        inner: IndexProcessor {
-            stride: 5,
-            delay_ms: 0,
-        },
-        fail_vertices: shapes::icosphere(2).vertex_count(),
-    });
+    let p = Hooked::new(|_| {}, Some(shapes::icosphere(2).vertex_count()));
     let s = run(
         &opts(input.path(), out.path(), Mode::Batch),
         p,
@@ -502,42 +512,11 @@ fn failed_eigensolve_is_a_failed_frame_and_the_run_goes_on() {
     assert!(f3.stats.matches_prev > 0);
 }
 
-/// The index double, loading early frames slowest (so that loaders side by side finish
-/// them out of order).
-struct SlowEarlyLoads {
-    inner: IndexProcessor,
-}
-
-impl FrameProcessor for SlowEarlyLoads {
-    type Shape = processor::IndexShape;
-    fn load(&self, path: &Path, max_vertices: usize) -> Result<LoadedFrame, FrameError> {
-        let stem = path.file_stem().unwrap().to_string_lossy();
-        let i: u64 = stem.trim_start_matches("f_").parse().unwrap_or(0);
-        std::thread::sleep(Duration::from_millis(15 * 8u64.saturating_sub(i)));
-        self.inner.load(path, max_vertices)
-    }
-    fn analyse(
-        &self,
-        mesh: Mesh,
-        warm: Option<&Self::Shape>,
-    ) -> Result<(Self::Shape, AnalyseReport), FrameError> {
-        self.inner.analyse(mesh, warm)
-    }
-    fn mesh<'a>(&self, s: &'a Self::Shape) -> &'a Mesh {
-        self.inner.mesh(s)
-    }
-    fn features<'a>(&self, s: &'a Self::Shape) -> &'a [usize] {
-        self.inner.features(s)
-    }
-    fn match_to(&self, a: &Self::Shape, b: &Self::Shape) -> Result<Vec<Match>, FrameError> {
-        self.inner.match_to(a, b)
-    }
-    fn save(&self, s: &Self::Shape, w: &mut dyn std::io::Write) -> std::io::Result<()> {
-        self.inner.save(s, w)
-    }
-    fn restore(&self, r: &mut dyn std::io::Read) -> Result<Self::Shape, FrameError> {
-        self.inner.restore(r)
-    }
+/// Early frames load slowest, so that loaders side by side finish them out of order.
+fn slow_early_loads(path: &Path) {
+    let stem = path.file_stem().unwrap().to_string_lossy();
+    let i: u64 = stem.trim_start_matches("f_").parse().unwrap_or(0);
+    std::thread::sleep(Duration::from_millis(15 * 8u64.saturating_sub(i)));
 }
 
 #[test]
@@ -554,12 +533,7 @@ fn loaders_side_by_side_keep_frame_order_and_outputs() {
         let out = tempfile::tempdir().unwrap();
         let mut o = opts(input.path(), out.path(), Mode::Batch);
         o.config.pipeline.loaders = loaders;
-        let p = Arc::new(SlowEarlyLoads {
-            inner: IndexProcessor {
-                stride: 5,
-                delay_ms: 0,
-            },
-        });
+        let p = Hooked::new(slow_early_loads, None);
         let s = run(&o, p, StopToken::new()).unwrap();
         assert_eq!((s.frames, s.good_frames), (7, 6), "loaders = {loaders}");
         let f5: FrameRecord = serde_json::from_str(
@@ -585,40 +559,10 @@ fn loaders_outside_their_range_are_refused() {
     }
 }
 
-/// The index double, panicking (a bug) when it loads `f_3`.
-struct PanicsOnLoad {
-    inner: IndexProcessor,
-}
-
-impl FrameProcessor for PanicsOnLoad {
-    type Shape = processor::IndexShape;
-    fn load(&self, path: &Path, max_vertices: usize) -> Result<LoadedFrame, FrameError> {
-        if path.ends_with("f_3.ply") {
-            panic!("a bug in loading");
-        }
-        self.inner.load(path, max_vertices)
-    }
-    fn analyse(
-        &self,
-        mesh: Mesh,
-        warm: Option<&Self::Shape>,
-    ) -> Result<(Self::Shape, AnalyseReport), FrameError> {
-        self.inner.analyse(mesh, warm)
-    }
-    fn mesh<'a>(&self, s: &'a Self::Shape) -> &'a Mesh {
-        self.inner.mesh(s)
-    }
-    fn features<'a>(&self, s: &'a Self::Shape) -> &'a [usize] {
-        self.inner.features(s)
-    }
-    fn match_to(&self, a: &Self::Shape, b: &Self::Shape) -> Result<Vec<Match>, FrameError> {
-        self.inner.match_to(a, b)
-    }
-    fn save(&self, s: &Self::Shape, w: &mut dyn std::io::Write) -> std::io::Result<()> {
-        self.inner.save(s, w)
-    }
-    fn restore(&self, r: &mut dyn std::io::Read) -> Result<Self::Shape, FrameError> {
-        self.inner.restore(r)
+/// A bug in loading `f_3`.
+fn panic_on_f3(path: &Path) {
+    if path.ends_with("f_3.ply") {
+        panic!("a bug in loading");
     }
 }
 
@@ -632,12 +576,7 @@ fn a_panicking_stage_is_an_error_not_a_short_run() {
         let out = tempfile::tempdir().unwrap();
         let mut o = opts(input.path(), out.path(), Mode::Batch);
         o.config.pipeline.loaders = loaders;
-        let p = Arc::new(PanicsOnLoad {
-            inner: IndexProcessor {
-                stride: 5,
-                delay_ms: 0,
-            },
-        });
+        let p = Hooked::new(panic_on_f3, None);
         let e = run(&o, p, StopToken::new()).unwrap_err();
         assert!(
             matches!(&e, DaemonError::Stage { thread, message }
@@ -652,12 +591,7 @@ fn a_panicking_stage_is_an_error_not_a_short_run() {
     // the failing frame is the last, so nothing else would wake the feeder).
     fs::remove_file(input.path().join("f_4.ply")).unwrap();
     let out = tempfile::tempdir().unwrap();
-    let p = Arc::new(PanicsOnLoad {
-        inner: IndexProcessor {
-            stride: 5,
-            delay_ms: 0,
-        },
-    });
+    let p = Hooked::new(panic_on_f3, None);
     let o = opts(input.path(), out.path(), Mode::Watch);
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {
