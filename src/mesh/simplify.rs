@@ -669,6 +669,21 @@ mod tests {
     use super::*;
     use crate::mesh::{shapes, topology};
 
+    /// Nothing for the loader's clean-up to drop: no face lost a corner or came twice,
+    /// no vertex lost all its faces (the passes' stale fans would do the first two).
+    fn assert_already_clean(m: &Mesh) {
+        let (_, r) =
+            crate::mesh::clean::clean(m.positions.clone(), m.faces.clone(), &Default::default());
+        assert_eq!(
+            (
+                r.degenerate_faces_dropped,
+                r.duplicate_faces_dropped,
+                r.unreferenced_vertices_dropped
+            ),
+            (0, 0, 0)
+        );
+    }
+
     fn euler(m: &Mesh) -> i64 {
         let e = topology::edges(m).edges.len() as i64;
         m.vertex_count() as i64 - e + m.face_count() as i64
@@ -697,16 +712,7 @@ mod tests {
         let rel = (m.total_area() - s.total_area()).abs() / s.total_area();
         assert!(rel < 0.03, "area changed by {rel}");
         // No face lost a corner or came twice (the passes' stale fans would do that).
-        let mut seen = std::collections::HashSet::new();
-        for t in &m.faces {
-            assert!(
-                t[0] != t[1] && t[1] != t[2] && t[0] != t[2],
-                "degenerate {t:?}"
-            );
-            let mut key = *t;
-            key.sort_unstable();
-            assert!(seen.insert(key), "face {t:?} twice");
-        }
+        assert_already_clean(m);
         // Every triangle keeps its orientation (outward on the sphere) and a sane shape.
         for f in 0..m.face_count() {
             let c = m.corners(f);
@@ -729,6 +735,7 @@ mod tests {
         );
         let m = &out.mesh;
         assert!(m.vertex_count() <= 300, "{}", m.vertex_count());
+        assert_already_clean(m);
         assert_eq!(topology::boundary_loops(m).len(), loops_before);
         assert_eq!(euler(m), 1);
         // The outline's corners stay (the boundary only moves along itself).
@@ -764,6 +771,7 @@ mod tests {
             },
         );
         let m = &out.mesh;
+        assert_already_clean(m);
         assert!(
             m.vertex_count() <= n / 2 + n / 20,
             "{} of {n}",

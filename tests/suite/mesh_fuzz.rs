@@ -8,6 +8,7 @@
 //! every prefix and many byte flips of small files in every format.
 
 use crate::mesh_util::*;
+use hkt_track::mesh::clean::{clean, CleanOptions};
 use hkt_track::mesh::io::{load_bytes, LoadOptions, Place};
 use hkt_track::mesh::simplify::{simplify, SimplifyParams};
 use hkt_track::mesh::{shapes, topology, Mesh};
@@ -104,17 +105,21 @@ fn check_simplified(mesh: &Mesh) {
         assert_eq!(m.positions[v], mesh.positions[k as usize]);
         assert_eq!(m.source_index[v], mesh.source_index[k as usize]);
     }
-    let mut seen = std::collections::HashSet::new();
-    for t in &m.faces {
-        assert!(t.iter().all(|&v| (v as usize) < m.vertex_count()));
-        assert!(
-            t[0] != t[1] && t[1] != t[2] && t[0] != t[2],
-            "degenerate {t:?}"
-        );
-        let mut key = *t;
-        key.sort_unstable();
-        assert!(seen.insert(key), "face {t:?} twice");
-    }
+    // Nothing for the loader's clean-up to drop: no face lost a corner or came twice,
+    // no vertex lost all its faces.
+    let (_, r) = clean(
+        m.positions.clone(),
+        m.faces.clone(),
+        &CleanOptions::default(),
+    );
+    assert_eq!(
+        (
+            r.degenerate_faces_dropped,
+            r.duplicate_faces_dropped,
+            r.unreferenced_vertices_dropped
+        ),
+        (0, 0, 0)
+    );
     assert_eq!(topology::components(m).0, topology::components(mesh).0);
     assert_eq!(
         topology::boundary_loops(m).len(),
