@@ -155,12 +155,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             tracing::warn!(
                 path = %path.display(),
                 vertices = mesh.vertex_count(),
-                "dense scan: its eigensolve will take long (an 88k-vertex capture 13x as \
-                 long as at 10k vertices); --simplify 20000 matches a subset of its \
-                 vertices, named as in the file"
+                "dense scan: its eigensolve will take long (k = 100 on an 88k-vertex \
+                 capture took 15x as long as on the same capture simplified to 10k); \
+                 --simplify 20000 matches a subset of its vertices, named as in the file"
             );
         }
-        if simplify.target_vertices > 0 && mesh.vertex_count() > simplify.target_vertices {
+        if simplify.applies_to(mesh.vertex_count()) {
             let t = Instant::now();
             mesh = simplify_mesh(&mesh, &simplify).mesh;
             timings.insert(format!("simplify_{tag}"), json!(ms(t)));

@@ -703,7 +703,6 @@ pub fn run<P: FrameProcessor>(
 
     let depth = cfg.pipeline.queue_depth;
     let (job_tx, job_rx) = bounded::<Job>(depth);
-    let (load_tx, load_rx) = bounded::<Loaded>(depth);
     let (ana_tx, ana_rx) = bounded::<Analysed<P::Shape>>(depth);
 
     let feeder = Feeder {
@@ -724,7 +723,7 @@ pub fn run<P: FrameProcessor>(
         })
         .expect("spawn feeder thread");
 
-    let (loader_hs, loaded) = start_loaders(&proc, cfg, &stop, job_rx, load_tx, load_rx);
+    let (loader_hs, loaded) = start_loaders(&proc, cfg, &stop, job_rx);
 
     let (p_ana, stop_ana, warm0) = (proc.clone(), stop.clone(), previous.clone());
     let analyser_h = std::thread::Builder::new()
@@ -947,41 +946,41 @@ impl Iterator for InOrder {
 type LoaderThreads = Vec<std::thread::JoinHandle<()>>;
 
 /// The loading stage: one thread reading `jobs` (`pipeline.loaders = 1`), or a
-/// dispatcher handing job j to loader `j mod n`, each loader with its own queues.
+/// dispatcher handing job j to loader `j mod n`; each loader has its own queue of
+/// `ceil(queue_depth / n)` loaded frames (all of `queue_depth` for one loader).
 fn start_loaders<P: FrameProcessor>(
     proc: &Arc<P>,
     cfg: &Config,
     stop: &StopToken,
     jobs: Receiver<Job>,
-    load_tx: Sender<Loaded>,
-    load_rx: Receiver<Loaded>,
 ) -> (LoaderThreads, InOrder) {
-    let spawn = |name: String, rx: Receiver<Job>, tx: Sender<Loaded>| {
+    let n = cfg.pipeline.loaders.max(1);
+    let depth = cfg.pipeline.queue_depth.div_ceil(n).max(1);
+    let spawn = |name: String, rx: Receiver<Job>| {
+        let (tx, queue) = bounded::<Loaded>(depth);
         let (p, c, st) = (proc.clone(), cfg.clone(), stop.clone());
-        std::thread::Builder::new()
+        let h = std::thread::Builder::new()
             .name(name)
             .spawn(move || loader(&*p, &c, rx, tx, &st))
-            .expect("spawn loader thread")
+            .expect("spawn loader thread");
+        (h, queue)
     };
-    let n = cfg.pipeline.loaders;
-    if n <= 1 {
-        let h = spawn("hkt-loader".into(), jobs, load_tx);
+    if n == 1 {
+        let (h, queue) = spawn("hkt-loader".into(), jobs);
         let order = InOrder {
-            queues: vec![load_rx],
+            queues: vec![queue],
             turn: 0,
         };
         return (vec![h], order);
     }
-    drop((load_tx, load_rx));
-    let depth = cfg.pipeline.queue_depth.div_ceil(n).max(1);
     let mut handles = Vec::with_capacity(n + 1);
     let (mut job_txs, mut queues) = (Vec::with_capacity(n), Vec::with_capacity(n));
     for i in 0..n {
         let (jtx, jrx) = bounded::<Job>(1);
-        let (ltx, lrx) = bounded::<Loaded>(depth);
-        handles.push(spawn(format!("hkt-loader-{i}"), jrx, ltx));
+        let (h, queue) = spawn(format!("hkt-loader-{i}"), jrx);
+        handles.push(h);
         job_txs.push(jtx);
-        queues.push(lrx);
+        queues.push(queue);
     }
     let st = stop.clone();
     handles.push(

@@ -166,7 +166,7 @@ fn simplify_frame(
     path: &Path,
 ) {
     let before = frame.mesh.vertex_count();
-    if params.target_vertices == 0 || before <= params.target_vertices {
+    if !params.applies_to(before) {
         return;
     }
     let t = Instant::now();

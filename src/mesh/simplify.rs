@@ -67,6 +67,12 @@ impl Default for SimplifyParams {
 }
 
 impl SimplifyParams {
+    /// Whether a mesh of `vertices` vertices is simplified (the target is set and below
+    /// it); [`simplify`] returns any other mesh unchanged.
+    pub fn applies_to(&self, vertices: usize) -> bool {
+        self.target_vertices != 0 && vertices > self.target_vertices
+    }
+
     /// The first out-of-range field, as (key, message).
     pub fn check(&self) -> Result<(), (&'static str, String)> {
         if self.target_vertices != 0 && self.target_vertices < 100 {
@@ -465,7 +471,7 @@ impl State {
 /// passes, with the same eigenvalue error (docs/measurements.md, "Dense frames").
 pub fn simplify(mesh: &Mesh, params: &SimplifyParams) -> Simplified {
     let n = mesh.vertex_count();
-    if params.target_vertices == 0 || n <= params.target_vertices {
+    if !params.applies_to(n) {
         return Simplified {
             mesh: mesh.clone(),
             kept: (0..n as u32).collect(),
@@ -650,7 +656,7 @@ pub fn simplify(mesh: &Mesh, params: &SimplifyParams) -> Simplified {
     let kept = st.orig;
     let faces = st.faces;
     let out = Mesh {
-        positions: kept.iter().map(|&v| mesh.positions[v as usize]).collect(),
+        positions: st.pos,
         faces,
         source_index: kept
             .iter()
@@ -684,6 +690,17 @@ mod tests {
         );
     }
 
+    /// [`simplify`] with the default rules to `target` vertices.
+    fn simplified_to(mesh: &Mesh, target: usize) -> Simplified {
+        simplify(
+            mesh,
+            &SimplifyParams {
+                target_vertices: target,
+                ..Default::default()
+            },
+        )
+    }
+
     fn euler(m: &Mesh) -> i64 {
         let e = topology::edges(m).edges.len() as i64;
         m.vertex_count() as i64 - e + m.face_count() as i64
@@ -692,13 +709,7 @@ mod tests {
     #[test]
     fn sphere_keeps_topology_positions_and_area() {
         let s = shapes::icosphere(4);
-        let out = simplify(
-            &s,
-            &SimplifyParams {
-                target_vertices: 500,
-                ..Default::default()
-            },
-        );
+        let out = simplified_to(&s, 500);
         let m = &out.mesh;
         assert_eq!(m.vertex_count(), 500);
         assert_eq!(out.collapses, s.vertex_count() - 500);
@@ -726,13 +737,7 @@ mod tests {
     fn open_grid_keeps_its_outline() {
         let g = shapes::grid(40, 30);
         let loops_before = topology::boundary_loops(&g).len();
-        let out = simplify(
-            &g,
-            &SimplifyParams {
-                target_vertices: 300,
-                ..Default::default()
-            },
-        );
+        let out = simplified_to(&g, 300);
         let m = &out.mesh;
         assert!(m.vertex_count() <= 300, "{}", m.vertex_count());
         assert_already_clean(m);
@@ -763,13 +768,7 @@ mod tests {
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/james_piece.obj");
         let scan = crate::mesh::io::load(&path).unwrap().mesh;
         let n = scan.vertex_count();
-        let out = simplify(
-            &scan,
-            &SimplifyParams {
-                target_vertices: n / 2,
-                ..Default::default()
-            },
-        );
+        let out = simplified_to(&scan, n / 2);
         let m = &out.mesh;
         assert_already_clean(m);
         assert!(
