@@ -18,6 +18,7 @@
 //!                    "dropped", "added" (the best direction's matches dropped as
 //!                    inconsistent, and added from the others), "direct_score"},
 //!  "params": {"match": {...}, "eigen": {...}},
+//!  "producer": "hkt-track VERSION (output revision N)" (crate::producer),
 //!  "stats": {...}, "solve": {"a": {...}, "b": {...}}}
 //! ```
 //!
@@ -252,6 +253,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         "matches": matches,
         "timings_ms": timings,
         "params": {"match": mp, "eigen": ep},
+        "producer": crate::producer(),
         "stats": m.stats,
         "solve": {"a": rep_a, "b": rep_b},
     });

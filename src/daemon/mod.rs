@@ -627,6 +627,23 @@ pub fn run<P: FrameProcessor>(
                 }
                 .into());
             }
+            if s.output_revision != crate::OUTPUT_REVISION {
+                let maker = if s.producer.is_empty() {
+                    "an hkt-track from before output revisions were recorded".to_string()
+                } else {
+                    s.producer.clone()
+                };
+                return Err(StateError::Corrupt {
+                    path: out.join("state/state.json"),
+                    message: format!(
+                        "this output folder was started by {maker}, and this is {}, whose \
+                         tracks differ for the same frames; resuming would mix the two in one \
+                         folder, so use another --out or remove it",
+                        crate::producer()
+                    ),
+                }
+                .into());
+            }
             tracing::info!(
                 frames = s.next_frame,
                 good = s.good_frames,
@@ -637,6 +654,8 @@ pub fn run<P: FrameProcessor>(
         None => State {
             schema: STATE_SCHEMA.into(),
             config_fingerprint: fingerprint,
+            output_revision: crate::OUTPUT_REVISION,
+            producer: crate::producer(),
             next_frame: 0,
             good_frames: 0,
             csv_len: 0,
@@ -828,6 +847,7 @@ pub fn run<P: FrameProcessor>(
     let wall = run_start.elapsed().as_secs_f64();
     let summary = Summary {
         schema: export::SUMMARY_SCHEMA.into(),
+        producer: crate::producer(),
         frames: st.next_frame,
         good_frames: st.good_frames,
         failed: st.failed.clone(),
@@ -1312,6 +1332,7 @@ fn commit_good<P: FrameProcessor>(
     let s = out.stats;
     let mut record = FrameRecord {
         schema: export::FRAME_SCHEMA.into(),
+        producer: crate::producer(),
         frame: job.index,
         source: g.source.to_string(),
         vertex_count: g.file_vertices,

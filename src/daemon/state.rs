@@ -46,6 +46,13 @@ pub struct State {
     pub schema: String,
     /// Fingerprint of the output-relevant config (a restart with another is refused).
     pub config_fingerprint: String,
+    /// [`crate::OUTPUT_REVISION`] of the build that started this folder (0: a folder
+    /// from before revisions were recorded); a restart by another revision is refused.
+    #[serde(default)]
+    pub output_revision: u32,
+    /// [`crate::producer`] of that build, for the refusal's message.
+    #[serde(default)]
+    pub producer: String,
     /// Next frame index.
     pub next_frame: u64,
     /// Good frames committed.
@@ -229,6 +236,8 @@ mod tests {
         State {
             schema: STATE_SCHEMA.into(),
             config_fingerprint: "x".into(),
+            output_revision: crate::OUTPUT_REVISION,
+            producer: crate::producer(),
             next_frame: 0,
             good_frames: 0,
             csv_len: 0,

@@ -319,6 +319,55 @@ fn wait_for(what: &str, timeout: Duration, mut f: impl FnMut() -> bool) {
 }
 
 #[test]
+fn restart_by_another_output_revision_is_refused() {
+    let input = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    write_frame(input.path(), "a.ply", 0);
+    let o = opts(input.path(), out.path(), Mode::Batch);
+    run(&o, proc(0), StopToken::new()).unwrap();
+    // Every output names its maker.
+    let producer = crate::producer();
+    let read = |rel: &str| fs::read_to_string(out.path().join(rel)).unwrap();
+    let summary: Summary = serde_json::from_str(&read("summary.json")).unwrap();
+    assert_eq!(summary.producer, producer);
+    let rec: FrameRecord = serde_json::from_str(&read("frames/a.tracks.json")).unwrap();
+    assert_eq!(rec.producer, producer);
+    // The same build resumes.
+    run(&o, proc(0), StopToken::new()).unwrap();
+    let state_path = out.path().join("state/state.json");
+    let edit = |f: &dyn Fn(&mut serde_json::Map<String, serde_json::Value>)| {
+        let mut v: serde_json::Value =
+            serde_json::from_str(&fs::read_to_string(&state_path).unwrap()).unwrap();
+        f(v.as_object_mut().unwrap());
+        fs::write(&state_path, serde_json::to_vec(&v).unwrap()).unwrap();
+    };
+    // A folder from before revisions were recorded has neither field.
+    edit(&|m| {
+        m.remove("output_revision");
+        m.remove("producer");
+    });
+    let e = run(&o, proc(0), StopToken::new()).unwrap_err().to_string();
+    assert!(e.contains("before output revisions were recorded"), "{e}");
+    assert!(e.contains(&producer) && e.contains("another --out"), "{e}");
+    // A later revision, named by its producer.
+    edit(&|m| {
+        m.insert(
+            "output_revision".into(),
+            (crate::OUTPUT_REVISION + 1).into(),
+        );
+        m.insert(
+            "producer".into(),
+            "hkt-track 9.9.9 (output revision 99)".into(),
+        );
+    });
+    let e = run(&o, proc(0), StopToken::new()).unwrap_err().to_string();
+    assert!(e.contains("started by hkt-track 9.9.9"), "{e}");
+    // Nothing was written over: the refused runs left the outputs as they were.
+    let again: FrameRecord = serde_json::from_str(&read("frames/a.tracks.json")).unwrap();
+    assert_eq!(again, rec);
+}
+
+#[test]
 fn watch_takes_frames_written_in_place_and_by_rename_then_stops() {
     let input = tempfile::tempdir().unwrap();
     let out = tempfile::tempdir().unwrap();

@@ -221,6 +221,9 @@ pub struct Timings {
 pub struct FrameRecord {
     /// [`FRAME_SCHEMA`].
     pub schema: String,
+    /// The build that wrote it, [`crate::producer`] (empty in records from before it).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub producer: String,
     /// Frame index: position in processing order, counting failed frames too.
     pub frame: u64,
     /// Path of the frame file as given (DIR joined with the file name).
@@ -294,6 +297,9 @@ pub struct StageStats {
 pub struct Summary {
     /// [`SUMMARY_SCHEMA`].
     pub schema: String,
+    /// The build that wrote it, [`crate::producer`] (empty in summaries from before it).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub producer: String,
     /// Frames processed (good + failed), over all restarts.
     pub frames: u64,
     /// Good frames.
@@ -718,6 +724,7 @@ mod tests {
     fn record(frame: u64, n: usize) -> FrameRecord {
         FrameRecord {
             schema: FRAME_SCHEMA.into(),
+            producer: crate::producer(),
             frame,
             source: format!("in/f{frame}.ply"),
             vertex_count: 10,

@@ -15,6 +15,7 @@ use hkt_track::tracks::Source;
 fn record(frame: usize, truth_dir: &Path, feats: Vec<FeatureRecord>) -> FrameRecord {
     FrameRecord {
         schema: FRAME_SCHEMA.into(),
+        producer: String::new(),
         frame: frame as u64,
         source: truth_dir
             .join(simulate::frame_name(frame))

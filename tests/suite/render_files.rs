@@ -17,6 +17,7 @@ fn record(
 ) -> FrameRecord {
     FrameRecord {
         schema: FRAME_SCHEMA.into(),
+        producer: String::new(),
         frame,
         source: source.into(),
         vertex_count: n,
