@@ -235,9 +235,14 @@ fn load_mesh(name: &str, subdiv: u32) -> Mesh {
     } else {
         data_dir().join(name)
     };
-    let mut m = io::load(&path)
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-        .mesh;
+    let mut m = match io::load(&path) {
+        Ok(l) => l.mesh,
+        Err(e) => {
+            // The error names the file.
+            eprintln!("bench_eigs: {e}");
+            std::process::exit(1)
+        }
+    };
     for _ in 0..subdiv {
         m = loop_subdivide(&m);
     }

@@ -29,28 +29,42 @@ fn main() {
     let mut k = 50usize;
     let mut runs = 3usize;
     let mut meshes: Vec<PathBuf> = Vec::new();
+    const USAGE: &str = "usage: simplify_bench --target N [--k K] [--runs R] MESH...";
+    let fail = |msg: String| -> ! {
+        eprintln!("simplify_bench: {msg}\n{USAGE}");
+        std::process::exit(2)
+    };
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         let mut num = |name: &str| -> usize {
             args.next()
                 .and_then(|s| s.parse().ok())
-                .unwrap_or_else(|| panic!("{name} needs a number"))
+                .unwrap_or_else(|| fail(format!("{name} needs a number")))
         };
         match a.as_str() {
             "--target" => target = num("--target"),
             "--k" => k = num("--k"),
             "--runs" => runs = num("--runs").max(1),
+            "-h" | "--help" => {
+                println!("{USAGE}");
+                return;
+            }
+            flag if flag.starts_with('-') => fail(format!("unknown option {flag}")),
             _ => meshes.push(PathBuf::from(a)),
         }
     }
-    assert!(
-        !meshes.is_empty(),
-        "usage: simplify_bench --target N [--k K] [--runs R] MESH..."
-    );
+    if meshes.is_empty() {
+        fail("no mesh given".into());
+    }
     for path in meshes {
-        let mesh = load(&path)
-            .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-            .mesh;
+        let mesh = match load(&path) {
+            Ok(m) => m.mesh,
+            Err(e) => {
+                // The error names the file already.
+                eprintln!("simplify_bench: {e}");
+                std::process::exit(1)
+            }
+        };
         let params = SimplifyParams {
             target_vertices: target,
             ..Default::default()
