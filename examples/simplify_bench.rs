@@ -91,12 +91,22 @@ fn main() {
                 2.0 * 3f64.sqrt() * norm(n) / l
             })
             .fold(f64::INFINITY, f64::min);
+        // FNV-1a over the kept vertices and the faces: equal for equal results, so a
+        // change meant to be faster only can be checked to give the same mesh.
+        let mut checksum: u64 = 0xcbf2_9ce4_8422_2325;
+        for x in out.kept.iter().chain(m.faces.iter().flatten()) {
+            for b in x.to_le_bytes() {
+                checksum = (checksum ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+        let checksum = format!("{checksum:016x}");
         if k == 0 {
             // Simplification alone (for profiling).
             println!(
                 "{}",
                 serde_json::json!({"mesh": path.display().to_string(), "vertices": mesh.vertex_count(),
-                    "simplified_vertices": m.vertex_count(), "median_simplify_ms": median(times)})
+                    "simplified_vertices": m.vertex_count(), "median_simplify_ms": median(times),
+                    "checksum": checksum})
             );
             continue;
         }
@@ -126,6 +136,7 @@ fn main() {
                 "vertices": mesh.vertex_count(),
                 "simplified_vertices": m.vertex_count(),
                 "collapses": out.collapses,
+                "checksum": checksum,
                 "median_simplify_ms": median(times),
                 "min_quality": min_quality,
                 "area_change": m.total_area() / mesh.total_area() - 1.0,
