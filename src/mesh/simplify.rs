@@ -223,8 +223,12 @@ struct State {
     quadric: Vec<Quadric>,
     /// `quadric[v]` at `pos[v]`, as of the start of the pass.
     self_cost: Vec<f64>,
-    /// Reused neighbour lists of [`State::allowed`].
-    link: (Vec<u32>, Vec<u32>),
+    /// Marks of [`State::allowed`]: `near_to[w] == stamp` while checking a collapse
+    /// onto `to` says that `w` is a neighbour of `to`, `near_from` the same for `from`
+    /// (so the link condition needs no sorted neighbour lists; one fresh stamp a check).
+    near_to: Vec<u32>,
+    near_from: Vec<u32>,
+    stamp: u32,
 }
 
 impl State {
@@ -294,27 +298,10 @@ impl State {
 
     /// Whether `from -> to` keeps the mesh manifold, its outline and its triangles.
     fn allowed(&mut self, from: u32, to: u32, min_quality: f64) -> bool {
-        let (mut nu, mut nv) = std::mem::take(&mut self.link);
-        let ok = self.allowed_with(from, to, min_quality, &mut nu, &mut nv);
-        self.link = (nu, nv);
-        ok
-    }
-
-    /// [`State::allowed`] with its two neighbour lists as scratch.
-    fn allowed_with(
-        &self,
-        from: u32,
-        to: u32,
-        min_quality: f64,
-        nu: &mut Vec<u32>,
-        nv: &mut Vec<u32>,
-    ) -> bool {
         let (fu, tu) = (from as usize, to as usize);
         if !self.alive[fu] || !self.alive[tu] || self.locked[fu] {
             return false;
         }
-        self.neighbours_into(from, nu);
-        self.neighbours_into(to, nv);
         // The faces on the edge and their third corners.
         let (mut shared, mut opposite) = (0usize, [u32::MAX; 2]);
         for &f in self.fan(from) {
@@ -339,21 +326,36 @@ impl State {
         if self.boundary[fu] != edge_is_boundary {
             return false;
         }
-        let opposite = &mut opposite[..shared];
-        opposite.sort_unstable();
+        let opposite = &opposite[..shared];
         // Link condition: the common neighbours are exactly the edge faces' third corners.
-        let (mut i, mut j, mut common) = (0, 0, 0usize);
-        while i < nu.len() && j < nv.len() {
-            match nu[i].cmp(&nv[j]) {
-                Ordering::Less => i += 1,
-                Ordering::Greater => j += 1,
-                Ordering::Equal => {
-                    if common >= shared || opposite[common] != nu[i] {
-                        return false;
+        // The neighbours are marked, not listed and sorted (that was a sixth of the run).
+        if self.stamp == u32::MAX {
+            self.near_to.fill(0);
+            self.near_from.fill(0);
+            self.stamp = 0;
+        }
+        self.stamp += 1;
+        let s = self.stamp;
+        let (mut nu, mut nv, mut common) = (0usize, 0usize, 0usize);
+        for &f in &self.vf[self.vf_start[tu] as usize..self.vf_start[tu + 1] as usize] {
+            for w in self.faces[f as usize] {
+                if w != to && self.near_to[w as usize] != s {
+                    self.near_to[w as usize] = s;
+                    nv += 1;
+                }
+            }
+        }
+        for &f in &self.vf[self.vf_start[fu] as usize..self.vf_start[fu + 1] as usize] {
+            for w in self.faces[f as usize] {
+                if w != from && self.near_from[w as usize] != s {
+                    self.near_from[w as usize] = s;
+                    nu += 1;
+                    if self.near_to[w as usize] == s {
+                        if !opposite.contains(&w) {
+                            return false;
+                        }
+                        common += 1;
                     }
-                    common += 1;
-                    i += 1;
-                    j += 1;
                 }
             }
         }
@@ -361,7 +363,7 @@ impl State {
             return false;
         }
         // A triangle (or a tetrahedron's worth) would fold onto itself.
-        if nu.len() <= 2 || (nv.len() <= 3 && !self.boundary[tu]) {
+        if nu <= 2 || (nv <= 3 && !self.boundary[tu]) {
             return false;
         }
         // The faces that move: no flip, no sliver.
@@ -441,6 +443,11 @@ impl State {
         self.quadric.truncate(m);
         self.touched.clear();
         self.touched.resize(m, 0);
+        for marks in [&mut self.near_to, &mut self.near_from] {
+            marks.clear();
+            marks.resize(m, 0);
+        }
+        self.stamp = 0;
         let alive = &self.face_alive;
         let mut f = 0;
         self.faces.retain(|_| {
@@ -508,7 +515,9 @@ pub fn simplify(mesh: &Mesh, params: &SimplifyParams) -> Simplified {
         pass: 0,
         quadric: vec![Quadric::default(); n],
         self_cost: Vec::with_capacity(n),
-        link: (Vec::with_capacity(32), Vec::with_capacity(32)),
+        near_to: vec![0; n],
+        near_from: vec![0; n],
+        stamp: 0,
     };
     st.build_fans();
     for (t, p) in mesh
