@@ -11,7 +11,9 @@ fn main() -> std::process::ExitCode {
             // One line: the error and its causes, outermost first.
             let chain: Vec<String> = e.chain().map(|c| c.to_string()).collect();
             eprintln!("hkt-track: error: {}", chain.join(": "));
-            std::process::ExitCode::FAILURE
+            // 78 where a restart cannot help (bad config, a folder another build or
+            // configuration started), so that systemd does not restart in a loop.
+            std::process::ExitCode::from(hkt_track::cli::exit_status(&e))
         }
     }
 }

@@ -66,6 +66,26 @@ pub enum Command {
     Render(render::Args),
 }
 
+/// Exit status for an error that restarting cannot fix until someone acts: a bad
+/// configuration, or an output folder that another configuration or build started
+/// (sysexits' EX_CONFIG; the systemd units do not restart on it).
+pub const EXIT_CONFIG: u8 = 78;
+
+/// The exit status for `e`: [`EXIT_CONFIG`] where any cause is a configuration error or
+/// a permanent daemon error ([`crate::daemon::DaemonError::is_permanent`]), else 1.
+pub fn exit_status(e: &anyhow::Error) -> u8 {
+    let permanent = e.chain().any(|c| {
+        c.downcast_ref::<crate::config::ConfigError>().is_some()
+            || c.downcast_ref::<crate::daemon::DaemonError>()
+                .is_some_and(|d| d.is_permanent())
+    });
+    if permanent {
+        EXIT_CONFIG
+    } else {
+        1
+    }
+}
+
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {

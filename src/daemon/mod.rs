@@ -141,6 +141,12 @@ pub enum DaemonError {
         /// What is wrong.
         message: String,
     },
+    /// `--out` is the input folder.
+    #[error("output folder {path}: the output folder must not be the input folder (DIR is never written)")]
+    OutIsInput {
+        /// The folder.
+        path: PathBuf,
+    },
     /// The state of `OUT` cannot be used.
     #[error(transparent)]
     State(#[from] StateError),
@@ -175,6 +181,20 @@ pub enum DaemonError {
         /// Why.
         error: FrameError,
     },
+}
+
+impl DaemonError {
+    /// Whether restarting cannot help until someone acts: the output folder was started
+    /// by another configuration or build ([`StateError::Refused`]), or it is the input
+    /// folder. The binary exits with status 78 (EX_CONFIG) for these, so that a service
+    /// manager does not restart it in a loop (the systemd units say
+    /// `RestartPreventExitStatus=78`).
+    pub fn is_permanent(&self) -> bool {
+        matches!(
+            self,
+            DaemonError::State(StateError::Refused { .. }) | DaemonError::OutIsInput { .. }
+        )
+    }
 }
 
 /// One unit of work travelling down the pipeline.
@@ -592,9 +612,8 @@ pub fn run<P: FrameProcessor>(
         message: e.to_string(),
     })?;
     if out == input {
-        return Err(DaemonError::Input {
+        return Err(DaemonError::OutIsInput {
             path: opts.out.clone(),
-            message: "the output folder must not be the input folder (DIR is never written)".into(),
         });
     }
     let run_start = Instant::now();
@@ -617,7 +636,7 @@ pub fn run<P: FrameProcessor>(
     let mut st = match saved {
         Some(s) => {
             if s.config_fingerprint != fingerprint {
-                return Err(StateError::Corrupt {
+                return Err(StateError::Refused {
                     path: out.join("state/state.json"),
                     message: format!(
                         "this output folder was made with a different configuration \
@@ -633,7 +652,7 @@ pub fn run<P: FrameProcessor>(
                 } else {
                     s.producer.clone()
                 };
-                return Err(StateError::Corrupt {
+                return Err(StateError::Refused {
                     path: out.join("state/state.json"),
                     message: format!(
                         "this output folder was started by {maker}, and this is {}, whose \

@@ -94,6 +94,15 @@ pub enum StateError {
         /// What is wrong.
         message: String,
     },
+    /// The folder was started by another configuration or another output revision:
+    /// resuming would mix two kinds of tracks in it. A restart cannot fix this.
+    #[error("tracker state {path}: {message}")]
+    Refused {
+        /// File.
+        path: PathBuf,
+        /// What differs, and what to do.
+        message: String,
+    },
     /// Writing an output failed.
     #[error(transparent)]
     Export(#[from] ExportError),

@@ -300,6 +300,7 @@ fn restart_with_another_config_is_refused() {
     o.config.tracks.max_gap = 9;
     let e = run(&o, proc(0), StopToken::new()).unwrap_err();
     assert!(e.to_string().contains("different configuration"), "{e}");
+    assert!(e.is_permanent(), "a restart cannot fix {e}");
     // Output folder equal to the input folder is refused too.
     let e = run(
         &opts(input.path(), input.path(), Mode::Batch),
@@ -308,6 +309,7 @@ fn restart_with_another_config_is_refused() {
     )
     .unwrap_err();
     assert!(e.to_string().contains("must not be the input"), "{e}");
+    assert!(e.is_permanent());
 }
 
 fn wait_for(what: &str, timeout: Duration, mut f: impl FnMut() -> bool) {
@@ -360,7 +362,9 @@ fn restart_by_another_output_revision_is_refused() {
             "hkt-track 9.9.9 (output revision 99)".into(),
         );
     });
-    let e = run(&o, proc(0), StopToken::new()).unwrap_err().to_string();
+    let e = run(&o, proc(0), StopToken::new()).unwrap_err();
+    assert!(e.is_permanent());
+    let e = e.to_string();
     assert!(e.contains("started by hkt-track 9.9.9"), "{e}");
     // Nothing was written over: the refused runs left the outputs as they were.
     let again: FrameRecord = serde_json::from_str(&read("frames/a.tracks.json")).unwrap();

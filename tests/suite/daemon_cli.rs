@@ -431,7 +431,8 @@ fn bad_configuration_is_refused_naming_the_key() {
             .arg(&cfg)
             .output()
             .unwrap();
-        assert!(!o.status.success());
+        // 78 (EX_CONFIG): a restart cannot fix it, so systemd does not retry.
+        assert_eq!(o.status.code(), Some(78));
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(key), "stderr should name {key}: {err}");
     }
@@ -444,8 +445,27 @@ fn bad_configuration_is_refused_naming_the_key() {
         .args(["--k", "1"])
         .output()
         .unwrap();
-    assert!(!o.status.success());
+    assert_eq!(o.status.code(), Some(78));
     assert!(String::from_utf8_lossy(&o.stderr).contains("eigen.k"));
+    // So is an output folder that is the input folder.
+    let o = Command::new(BIN)
+        .arg("run")
+        .arg(&dir)
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(78));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("must not be the input"));
+    // An input folder that is not there may yet appear (a mount): status 1, retried.
+    let o = Command::new(BIN)
+        .arg("run")
+        .arg(tmp.path().join("nowhere"))
+        .arg("--out")
+        .arg(tmp.path().join("out2"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
 }
 
 #[test]
@@ -500,6 +520,7 @@ fn systemd_units_run_unprivileged_and_hardened() {
             "ReadWritePaths",
             "ReadOnlyPaths",
             "Restart=on-failure",
+            "RestartPreventExitStatus=78",
             "StandardOutput=journal",
             "KillSignal=SIGTERM",
         ] {
