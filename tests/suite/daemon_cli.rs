@@ -412,6 +412,21 @@ fn bad_configuration_is_refused_naming_the_key() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("capture");
     fs::create_dir_all(&dir).unwrap();
+    let run = |input: &Path, out: &Path, extra: &[&std::ffi::OsStr]| {
+        let o = Command::new(BIN)
+            .arg("run")
+            .arg(input)
+            .arg("--out")
+            .arg(out)
+            .args(extra)
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let out = tmp.path().join("out");
     for (extra, key) in [
         ("[tracks]\nmax_gapp = 2\n", "max_gapp"),
         ("[pipeline]\nqueue_depth = 0\n", "pipeline.queue_depth"),
@@ -422,50 +437,22 @@ fn bad_configuration_is_refused_naming_the_key() {
     ] {
         let cfg = tmp.path().join("bad.toml");
         fs::write(&cfg, extra).unwrap();
-        let o = Command::new(BIN)
-            .arg("run")
-            .arg(&dir)
-            .arg("--out")
-            .arg(tmp.path().join("out"))
-            .arg("--config")
-            .arg(&cfg)
-            .output()
-            .unwrap();
+        let (code, err) = run(&dir, &out, &["--config".as_ref(), cfg.as_os_str()]);
         // 78 (EX_CONFIG): a restart cannot fix it, so systemd does not retry.
-        assert_eq!(o.status.code(), Some(78));
-        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(code, Some(78), "{err}");
         assert!(err.contains(key), "stderr should name {key}: {err}");
     }
     // A flag that breaks a limit is refused the same way.
-    let o = Command::new(BIN)
-        .arg("run")
-        .arg(&dir)
-        .arg("--out")
-        .arg(tmp.path().join("out"))
-        .args(["--k", "1"])
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(78));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("eigen.k"));
+    let (code, err) = run(&dir, &out, &["--k".as_ref(), "1".as_ref()]);
+    assert_eq!(code, Some(78), "{err}");
+    assert!(err.contains("eigen.k"), "{err}");
     // So is an output folder that is the input folder.
-    let o = Command::new(BIN)
-        .arg("run")
-        .arg(&dir)
-        .arg("--out")
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(78));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("must not be the input"));
+    let (code, err) = run(&dir, &dir, &[]);
+    assert_eq!(code, Some(78), "{err}");
+    assert!(err.contains("must not be the input"), "{err}");
     // An input folder that is not there may yet appear (a mount): status 1, retried.
-    let o = Command::new(BIN)
-        .arg("run")
-        .arg(tmp.path().join("nowhere"))
-        .arg("--out")
-        .arg(tmp.path().join("out2"))
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(1));
+    let (code, err) = run(&tmp.path().join("nowhere"), &out, &[]);
+    assert_eq!(code, Some(1), "{err}");
 }
 
 #[test]
