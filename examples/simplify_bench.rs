@@ -100,13 +100,21 @@ fn main() {
             }
         }
         let checksum = format!("{checksum:016x}");
+        // Vertices left without a face (there should be none).
+        let mut used = vec![false; m.vertex_count()];
+        for f in &m.faces {
+            for &v in f {
+                used[v as usize] = true;
+            }
+        }
+        let orphans = used.iter().filter(|&&u| !u).count();
         if k == 0 {
             // Simplification alone (for profiling).
             println!(
                 "{}",
                 serde_json::json!({"mesh": path.display().to_string(), "vertices": mesh.vertex_count(),
                     "simplified_vertices": m.vertex_count(), "median_simplify_ms": median(times),
-                    "checksum": checksum})
+                    "checksum": checksum, "orphans": orphans})
             );
             continue;
         }
@@ -137,6 +145,7 @@ fn main() {
                 "simplified_vertices": m.vertex_count(),
                 "collapses": out.collapses,
                 "checksum": checksum,
+                "orphans": orphans,
                 "median_simplify_ms": median(times),
                 "min_quality": min_quality,
                 "area_change": m.total_area() / mesh.total_area() - 1.0,

@@ -377,11 +377,16 @@ impl State {
             let (_, n_old) = quality(p[0], p[1], p[2]);
             let moved = t.map(|w| if w == from { pt } else { self.pos[w as usize] });
             let (q_new, n_new) = quality(moved[0], moved[1], moved[2]);
-            if q_new < min_quality {
+            // A quality that overflowed or underflowed (coordinates near the ends of the
+            // f64 range, as a corrupt binary file gives) is NaN or 0: refused, never let
+            // through (the fuzzer found collapses onto such corners making faces of zero
+            // area).
+            if !q_new.is_finite() || q_new < min_quality {
                 return false;
             }
-            // Normal turned by more than 60 degrees.
-            if dot(n_old, n_new) < 0.5 * norm(n_old) * norm(n_new) {
+            // Normal turned by more than 60 degrees (or not finite).
+            let turn = dot(n_old, n_new) - 0.5 * norm(n_old) * norm(n_new);
+            if turn.is_nan() || turn < 0.0 {
                 return false;
             }
         }

@@ -4,8 +4,11 @@
 //! Property tests mutate the shipped meshes (hand.off, james_piece.obj) and PLY/STL
 //! files written from them by byte flips, truncation, inserted junk, deletions and
 //! header-count changes; what loads is also simplified and checked. `PROPTEST_CASES`
-//! sets the number of cases per property (default 1500). Exhaustive tests also try
-//! every prefix and many byte flips of small files in every format.
+//! sets the number of cases per property (default 1500), `HKT_FUZZ_SEED` the seed (a
+//! fixed one by default, so that `cargo test` gives the same cases every run; `random`
+//! for a fresh one, printed, to search further by hand). A case found that way is kept
+//! as a named test below. Exhaustive tests also try every prefix and many byte flips of
+//! small files in every format.
 
 use crate::mesh_util::*;
 use hkt_track::mesh::clean::{clean, CleanOptions};
@@ -282,9 +285,26 @@ fn cases() -> u32 {
         .unwrap_or(1500)
 }
 
+/// The properties' seed: `HKT_FUZZ_SEED` (a number, or `random`), else a fixed one.
+fn seed() -> proptest::test_runner::RngSeed {
+    use proptest::test_runner::RngSeed;
+    match std::env::var("HKT_FUZZ_SEED").as_deref() {
+        Ok("random") => {
+            let s = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(1, |d| d.as_nanos() as u64);
+            eprintln!("HKT_FUZZ_SEED={s}");
+            RngSeed::Fixed(s)
+        }
+        Ok(v) => RngSeed::Fixed(v.parse().expect("HKT_FUZZ_SEED: a number or `random`")),
+        Err(_) => RngSeed::Fixed(24301),
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: cases(),
+        rng_seed: seed(),
         failure_persistence: None,
         ..ProptestConfig::default()
     })]
@@ -356,4 +376,16 @@ fn every_prefix_and_byte_of_small_files() {
     }
     eprintln!("every_prefix_and_byte_of_small_files: {n} cases clean");
     assert!(n > 10_000);
+}
+
+/// A case the property above found (CI, session 33): the little-endian hand PLY with 12
+/// bytes deleted loads with coordinates near the ends of the f64 range, where the
+/// simplifier's triangle quality overflowed to NaN and let collapses make faces of zero
+/// area.
+#[test]
+fn mutated_hand_ply_found_by_the_fuzzer_simplifies_cleanly() {
+    let (orig, name) = &bases()[3];
+    let mut bytes = orig.clone();
+    apply(&mut bytes, &Mutation::Delete(5226580753565623047, 12));
+    check(&bytes, name);
 }
