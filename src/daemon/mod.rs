@@ -635,34 +635,7 @@ pub fn run<P: FrameProcessor>(
     let fingerprint = cfg.output_fingerprint();
     let mut st = match saved {
         Some(s) => {
-            if s.config_fingerprint != fingerprint {
-                return Err(StateError::Refused {
-                    path: out.join("state/state.json"),
-                    message: format!(
-                        "this output folder was made with a different configuration \
-                         (fingerprint {} vs {fingerprint}); use another --out or remove it",
-                        s.config_fingerprint
-                    ),
-                }
-                .into());
-            }
-            if s.output_revision != crate::OUTPUT_REVISION {
-                let maker = if s.producer.is_empty() {
-                    "an hkt-track from before output revisions were recorded".to_string()
-                } else {
-                    s.producer.clone()
-                };
-                return Err(StateError::Refused {
-                    path: out.join("state/state.json"),
-                    message: format!(
-                        "this output folder was started by {maker}, and this is {}, whose \
-                         tracks differ for the same frames; resuming would mix the two in one \
-                         folder, so use another --out or remove it",
-                        crate::producer()
-                    ),
-                }
-                .into());
-            }
+            s.check_resumable(&fingerprint, &out.join("state/state.json"))?;
             tracing::info!(
                 frames = s.next_frame,
                 good = s.good_frames,

@@ -75,6 +75,42 @@ pub struct State {
     pub quality_ref: (f64, u64),
 }
 
+impl State {
+    /// Refuses ([`StateError::Refused`], naming `path`) a saved state that this run must
+    /// not continue: one made with another output-relevant configuration (`fingerprint`,
+    /// [`crate::config::Config::output_fingerprint`]) or by a build of another
+    /// [`crate::OUTPUT_REVISION`]; either would mix two kinds of tracks in one folder.
+    pub fn check_resumable(&self, fingerprint: &str, path: &Path) -> Result<(), StateError> {
+        let refuse = |message: String| {
+            Err(StateError::Refused {
+                path: path.to_path_buf(),
+                message,
+            })
+        };
+        if self.config_fingerprint != fingerprint {
+            return refuse(format!(
+                "this output folder was made with a different configuration \
+                 (fingerprint {} vs {fingerprint}); use another --out or remove it",
+                self.config_fingerprint
+            ));
+        }
+        if self.output_revision != crate::OUTPUT_REVISION {
+            let maker = if self.producer.is_empty() {
+                "an hkt-track from before output revisions were recorded"
+            } else {
+                &self.producer
+            };
+            return refuse(format!(
+                "this output folder was started by {maker}, and this is {}, whose tracks \
+                 differ for the same frames; resuming would mix the two in one folder, so \
+                 use another --out or remove it",
+                crate::producer()
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Why the state could not be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum StateError {
