@@ -405,6 +405,10 @@ pub fn non_manifold_vertices(mesh: &Mesh) -> Vec<u32> {
 /// Boundary loops as closed vertex walks (the closing edge back to the first vertex is
 /// implied); every boundary edge lies on exactly one loop, once. A pinch vertex where two
 /// holes touch appears twice in its loop. Loops come in order of their first edge.
+/// Where edges with more than two faces cut the boundary into open chains, a loop is a
+/// vertex-connected group of such chains, each with both its ends, and no closing edge
+/// is implied; the count is then that of the boundary's connected pieces, which edge
+/// collapses along the boundary do not change.
 pub fn boundary_loops(mesh: &Mesh) -> Vec<Vec<u32>> {
     let (e, f) = edges_and_fans(mesh);
     boundary_loops_from(mesh, &e, &f)
@@ -538,6 +542,14 @@ fn boundary_cycles(mesh: &Mesh, e: &Edges, fans: &Fans) -> Vec<Vec<u32>> {
             let [x, y] = e.edges[bidx[next]];
             v = if x == v { y } else { x };
             cur_e = next;
+        }
+        // An open walk (it stopped at a non-manifold edge's corner, with no boundary
+        // edge left to go on) keeps its last vertex. Without it, which loop an open
+        // chain was grouped with depended on the direction it was walked in, and a
+        // simplification that shortened the chain could change the count (the fuzzer's
+        // case in tests/suite/mesh_fuzz.rs).
+        if v != lp[0] {
+            lp.push(v);
         }
         loops.push(lp);
     }

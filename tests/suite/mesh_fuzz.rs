@@ -389,3 +389,13 @@ fn mutated_hand_ply_found_by_the_fuzzer_simplifies_cleanly() {
     apply(&mut bytes, &Mutation::Delete(5226580753565623047, 12));
     check(&bytes, name);
 }
+
+/// A case the property above found (session 33, a random seed): `james_piece.obj` with
+/// one byte flipped, simplified to half its vertices, lost a boundary loop.
+#[test]
+fn mutated_james_obj_found_by_the_fuzzer_keeps_its_holes() {
+    let (orig, name) = &bases()[1];
+    let mut bytes = orig.clone();
+    apply(&mut bytes, &Mutation::Flip(17145526821693635564, 4));
+    check(&bytes, name);
+}
