@@ -373,6 +373,18 @@ impl State {
             if t.contains(&to) {
                 continue;
             }
+            // (from, o0, o1) would become (to, o0, o1): refused where `to` already has
+            // that face, which would then be there twice. The link condition does not
+            // see it on some non-manifold meshes (a corrupt OBJ the fuzzer made).
+            if shared == 2 && t.contains(&opposite[0]) && t.contains(&opposite[1]) {
+                let (o0, o1) = (opposite[0], opposite[1]);
+                if self.fan(to).iter().any(|&g| {
+                    let u = self.faces[g as usize];
+                    u.contains(&o0) && u.contains(&o1)
+                }) {
+                    return false;
+                }
+            }
             let p = t.map(|w| self.pos[w as usize]);
             let (_, n_old) = quality(p[0], p[1], p[2]);
             let moved = t.map(|w| if w == from { pt } else { self.pos[w as usize] });

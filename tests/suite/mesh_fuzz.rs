@@ -399,3 +399,13 @@ fn mutated_james_obj_found_by_the_fuzzer_keeps_its_holes() {
     apply(&mut bytes, &Mutation::Flip(17145526821693635564, 4));
     check(&bytes, name);
 }
+
+/// A case the property above found (session 34, a random seed): `james_piece.obj` with 47
+/// bytes deleted, simplified to half its vertices.
+#[test]
+fn mutated_james_obj_with_bytes_deleted_simplifies_cleanly() {
+    let (orig, name) = &bases()[1];
+    let mut bytes = orig.clone();
+    apply(&mut bytes, &Mutation::Delete(3186613195033558812, 47));
+    check(&bytes, name);
+}
