@@ -378,34 +378,34 @@ fn every_prefix_and_byte_of_small_files() {
     assert!(n > 10_000);
 }
 
-/// A case the property above found (CI, session 33): the little-endian hand PLY with 12
-/// bytes deleted loads with coordinates near the ends of the f64 range, where the
-/// simplifier's triangle quality overflowed to NaN and let collapses make faces of zero
-/// area.
+/// Cases the properties above found, each once a failure: (base file, mutation, what went
+/// wrong). Every one loads or fails cleanly and what loads simplifies cleanly.
 #[test]
-fn mutated_hand_ply_found_by_the_fuzzer_simplifies_cleanly() {
-    let (orig, name) = &bases()[3];
-    let mut bytes = orig.clone();
-    apply(&mut bytes, &Mutation::Delete(5226580753565623047, 12));
-    check(&bytes, name);
-}
-
-/// A case the property above found (session 33, a random seed): `james_piece.obj` with
-/// one byte flipped, simplified to half its vertices, lost a boundary loop.
-#[test]
-fn mutated_james_obj_found_by_the_fuzzer_keeps_its_holes() {
-    let (orig, name) = &bases()[1];
-    let mut bytes = orig.clone();
-    apply(&mut bytes, &Mutation::Flip(17145526821693635564, 4));
-    check(&bytes, name);
-}
-
-/// A case the property above found (session 34, a random seed): `james_piece.obj` with 47
-/// bytes deleted, simplified to half its vertices.
-#[test]
-fn mutated_james_obj_with_bytes_deleted_simplifies_cleanly() {
-    let (orig, name) = &bases()[1];
-    let mut bytes = orig.clone();
-    apply(&mut bytes, &Mutation::Delete(3186613195033558812, 47));
-    check(&bytes, name);
+fn mutated_files_the_fuzzer_found_load_and_simplify_cleanly() {
+    let cases = [
+        // CI, session 33: coordinates near the ends of the f64 range made the
+        // simplifier's triangle quality NaN, and collapses made faces of zero area.
+        (3, Mutation::Delete(5226580753565623047, 12), "hand_le.ply"),
+        // Session 33, a random seed: a flipped newline merges two face lines; the
+        // simplified mesh counted 8 boundary loops instead of 9 (an open chain's end
+        // vertex was left out of its walk).
+        (
+            1,
+            Mutation::Flip(17145526821693635564, 4),
+            "james_piece.obj",
+        ),
+        // Session 34, a random seed: a collapse left a face twice.
+        (
+            1,
+            Mutation::Delete(3186613195033558812, 47),
+            "james_piece.obj",
+        ),
+    ];
+    for (base, mutation, want) in cases {
+        let (orig, name) = &bases()[base];
+        assert_eq!(*name, want);
+        let mut bytes = orig.clone();
+        apply(&mut bytes, &mutation);
+        check(&bytes, name);
+    }
 }
